@@ -1,0 +1,48 @@
+cmake_minimum_required(VERSION 3.22)
+project(hapnet VERSION 0.1.0 LANGUAGES C CXX
+        DESCRIPTION "Networked bilateral haptics with DFS spatial modal analysis")
+
+set(CMAKE_CXX_STANDARD 20)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+set(CMAKE_EXPORT_COMPILE_COMMANDS ON)
+if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
+  set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
+endif()
+
+option(HAPNET_BUILD_TESTS "Build the GoogleTest suite" ON)
+option(HAPNET_BUILD_BENCHMARKS "Build the Google Benchmark suite" ON)
+option(HAPNET_STRICT "Treat compiler warnings as errors" OFF)
+option(HAPNET_SANITIZE "Build with address and undefined-behaviour sanitizers" OFF)
+
+include(GNUInstallDirs)
+set(CMAKE_RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/bin)
+
+find_package(Eigen3 3.3 REQUIRED NO_MODULE)
+find_package(yaml-cpp REQUIRED)
+find_package(CLI11 REQUIRED)
+find_package(spdlog REQUIRED)
+
+# Warnings for every hapnet target, errors under HAPNET_STRICT.
+add_library(hapnet_warnings INTERFACE)
+target_compile_options(hapnet_warnings INTERFACE -Wall -Wextra -Wpedantic -Wshadow -Wconversion
+                       -Wno-sign-conversion -Wnon-virtual-dtor -Wold-style-cast
+                       $<$<BOOL:${HAPNET_STRICT}>:-Werror>)
+if(HAPNET_SANITIZE)
+  target_compile_options(hapnet_warnings INTERFACE -fsanitize=address,undefined -fno-omit-frame-pointer)
+  target_link_options(hapnet_warnings INTERFACE -fsanitize=address,undefined)
+endif()
+
+# Where the installed tree keeps data; the build tree uses the source paths directly.
+set(HAPNET_INSTALL_DATADIR ${CMAKE_INSTALL_FULL_DATADIR}/hapnet)
+
+add_subdirectory(common)
+add_subdirectory(analyzer)
+
+if(HAPNET_BUILD_TESTS)
+  enable_testing()
+  add_subdirectory(tests)
+endif()
+
+install(DIRECTORY deploy/scenarios DESTINATION ${CMAKE_INSTALL_DATADIR}/hapnet)
+install(PROGRAMS analyzer/plot_modes.py DESTINATION ${CMAKE_INSTALL_DATADIR}/hapnet)

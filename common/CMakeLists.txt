@@ -1,0 +1,26 @@
+# One library per concern; public headers under <concern>/include/hapnet/<concern>/.
+function(hapnet_library name)
+  cmake_parse_arguments(ARG "" "" "SOURCES;DEPS" ${ARGN})
+  add_library(hapnet_${name} STATIC ${ARG_SOURCES})
+  add_library(hapnet::${name} ALIAS hapnet_${name})
+  target_include_directories(hapnet_${name} PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/${name}/include)
+  target_link_libraries(hapnet_${name} PUBLIC ${ARG_DEPS} PRIVATE hapnet_warnings)
+  set_target_properties(hapnet_${name} PROPERTIES POSITION_INDEPENDENT_CODE ON)
+endfunction()
+
+hapnet_library(config SOURCES config/yaml_reader.cpp DEPS yaml-cpp)
+hapnet_library(modal SOURCES modal/dfs.cpp modal/indices.cpp DEPS Eigen3::Eigen)
+hapnet_library(control SOURCES control/observers.cpp control/bilateral.cpp control/side_controller.cpp
+               DEPS hapnet::modal)
+hapnet_library(record SOURCES record/recording_csv.cpp DEPS hapnet::modal)
+hapnet_library(analysis SOURCES analysis/offline.cpp analysis/summary.cpp
+               DEPS hapnet::modal hapnet::record)
+hapnet_library(sim SOURCES sim/plant.cpp sim/scenario.cpp sim/link.cpp sim/lockstep.cpp
+               DEPS hapnet::control hapnet::config hapnet::record)
+target_compile_definitions(hapnet_analysis PRIVATE
+  HAPNET_SOURCE_PLOT_SCRIPT="${PROJECT_SOURCE_DIR}/analyzer/plot_modes.py"
+  HAPNET_INSTALLED_PLOT_SCRIPT="${HAPNET_INSTALL_DATADIR}/plot_modes.py")
+
+add_executable(hapnet-sim sim/tool/hapnet_sim_main.cpp)
+target_link_libraries(hapnet-sim PRIVATE hapnet::sim hapnet::analysis CLI11::CLI11 hapnet_warnings)
+install(TARGETS hapnet-sim RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})

@@ -1,0 +1,94 @@
+#pragma once
+/// @file
+/// Modal analysis of recordings: per-sample modes, THD and content rates of both sides, the
+/// modes CSV, and the offline run used by `hapnet-analyzer offline`. The per-sample code is the
+/// same for live analysis.
+
+#include <optional>
+#include <string>
+#include <string_view>
+#include <vector>
+
+#include "hapnet/analysis/summary.hpp"
+#include "hapnet/modal/dfs.hpp"
+#include "hapnet/modal/indices.hpp"
+#include "hapnet/record/recording_csv.hpp"
+
+namespace hapnet::analysis {
+
+/// Modal information of both sides at one instant.
+struct PairModes {
+  modal::SideModes master;
+  modal::SideModes slave;
+};
+
+/// Analyses one sample of both sides. No allocation per sample.
+class PairAnalyzer {
+ public:
+  PairAnalyzer(modal::DfsTransform transform, modal::IndexFloors floors)
+      : analyzer_(std::move(transform), floors) {}
+  void Analyze(const record::RecordingRow& row, PairModes& out) const noexcept {
+    analyzer_.Analyze(row.master_position_m, row.master_force_N, out.master);
+    analyzer_.Analyze(row.slave_position_m, row.slave_force_N, out.slave);
+  }
+  const modal::DfsTransform& transform() const noexcept { return analyzer_.transform(); }
+
+ private:
+  modal::ModalAnalyzer analyzer_;
+};
+
+/// Column names of the modes CSV for @p mode_names, in order.
+std::vector<std::string> ModesCsvColumns(const std::vector<std::string>& mode_names,
+                                         bool with_phase);
+
+/// Writes the modes CSV: t, phase (optional), then per side m, s: {side}_X_{mode},
+/// {side}_F_{mode}, {side}_thd_x, {side}_thd_f, {side}_cr_x_{mode}, {side}_cr_f_{mode}.
+/// Undefined indices are written as `nan`.
+class ModesCsvWriter {
+ public:
+  /// @throws record::RecordingError if @p path cannot be created.
+  ModesCsvWriter(const std::string& path, const std::vector<std::string>& mode_names,
+                 bool with_phase);
+  void Write(double t_s, std::string_view phase, const PairModes& modes);
+  /// @throws record::RecordingError on a write error.
+  void Close();
+  ~ModesCsvWriter();
+
+ private:
+  std::string path_;
+  std::ofstream out_;
+  bool with_phase_;
+  std::string buffer_;
+};
+
+/// Options of an offline run.
+struct OfflineOptions {
+  std::string input;                              ///< Recording CSV.
+  std::string output;                             ///< Modes CSV to write.
+  std::optional<std::vector<double>> angles_deg;  ///< Overrides the recording's metadata.
+  modal::IndexFloors floors;
+  modal::DfsOptions dfs;
+};
+
+/// Result of an offline run.
+struct OfflineResult {
+  long rows = 0;
+  int axes = 0;
+  std::vector<double> angles_deg;
+  std::vector<std::string> mode_names;
+  PhaseSummary summary;
+  double seconds = 0.0;  ///< Wall time of read + compute + write. Unit: [s].
+};
+
+/// Reads @p options.input, writes @p options.output, and summarises per phase.
+/// @throws record::RecordingError or std::invalid_argument with file, line and column.
+OfflineResult RunOffline(const OfflineOptions& options);
+
+/// Runs the plotting script (analyzer/plot_modes.py) with Debian's python3 on a recording and
+/// its modes CSV, writing PNGs into @p out_dir. The script is found through $HAPNET_PLOT_SCRIPT,
+/// the source tree, then the install prefix; the interpreter is $HAPNET_PYTHON or
+/// /usr/bin/python3. @throws std::runtime_error if it cannot run or fails.
+void RunPlotScript(const std::string& recording, const std::string& modes,
+                   const std::string& out_dir, const std::string& title);
+
+}  // namespace hapnet::analysis

@@ -1,0 +1,79 @@
+#pragma once
+/// @file
+/// Per-phase summary of an analysed run: mean THD, the leading content rates and the
+/// transparency errors, for each contiguous phase segment.
+
+#include <array>
+#include <string>
+#include <vector>
+
+#include "hapnet/modal/indices.hpp"
+#include "hapnet/record/recording_csv.hpp"
+
+namespace hapnet::analysis {
+
+struct PairModes;
+
+/// Means of one side over a segment. NaN samples are left out of the means.
+struct SideStats {
+  double mean_thd_x = modal::kUndefined;  ///< Mean position THD.
+  double mean_thd_f = modal::kUndefined;  ///< Mean force THD.
+  double defined_thd_f = 0.0;             ///< Fraction of samples whose force THD is defined.
+  std::vector<double> mean_cr_x;          ///< Mean position content rate per mode.
+  std::vector<double> mean_cr_f;          ///< Mean force content rate per mode.
+  /// The two modes with the highest mean content rate, as indices (-1 if undefined).
+  std::array<int, 2> top_x{-1, -1};
+  std::array<int, 2> top_f{-1, -1};
+};
+
+/// Statistics of one contiguous phase segment (or of all segments with one label).
+struct PhaseStats {
+  std::string label;     ///< Phase label ("" if the recording has none).
+  int segment = 0;       ///< 1-based segment number in time order.
+  double t_begin_s = 0;  ///< Unit: [s].
+  double t_end_s = 0;    ///< Unit: [s].
+  long rows = 0;
+  SideStats master;
+  SideStats slave;
+  double rms_position_error_m = 0;  ///< RMS of x_m - x_s over rows and axes. Unit: [m].
+  double rms_force_sum_N = 0;       ///< RMS of f_m + f_s over rows and axes. Unit: [N].
+  double max_position_error_m = 0;  ///< Max |x_m - x_s|. Unit: [m].
+};
+
+/// Accumulates rows into phase segments.
+class PhaseSummary {
+ public:
+  PhaseSummary() = default;
+  explicit PhaseSummary(std::vector<std::string> mode_names);
+  /// Adds one analysed sample in phase @p label.
+  void Add(const record::RecordingRow& row, const std::string& label, const PairModes& modes);
+  /// The segments in time order.
+  std::vector<PhaseStats> Segments() const;
+  /// All segments with the same label merged, in order of first appearance.
+  std::vector<PhaseStats> ByLabel() const;
+  /// The summary as a markdown table, one row per segment.
+  std::string Markdown() const;
+  const std::vector<std::string>& mode_names() const noexcept { return mode_names_; }
+
+ private:
+  struct SideAccum {
+    double thd_x = 0, thd_f = 0;
+    long n_thd_x = 0, n_thd_f = 0;
+    std::vector<double> cr_x, cr_f;
+    long n_cr_x = 0, n_cr_f = 0;
+  };
+  struct Accum {
+    std::string label;
+    double t_begin = 0, t_end = 0;
+    long rows = 0;
+    SideAccum side[2];
+    double sq_x = 0, sq_f = 0, max_x = 0;
+    long samples = 0;
+  };
+  static void Merge(Accum& into, const Accum& from);
+  PhaseStats Finish(const Accum& a, int segment) const;
+  std::vector<std::string> mode_names_;
+  std::vector<Accum> segments_;
+};
+
+}  // namespace hapnet::analysis

@@ -1,0 +1,190 @@
+#include "hapnet/analysis/summary.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <sstream>
+
+#include "hapnet/analysis/offline.hpp"
+
+namespace hapnet::analysis {
+namespace {
+
+void AddSide(const modal::SideModes& m, auto& acc) {
+  if (std::isfinite(m.thd_position)) {
+    acc.thd_x += m.thd_position;
+    ++acc.n_thd_x;
+  }
+  if (std::isfinite(m.thd_force)) {
+    acc.thd_f += m.thd_force;
+    ++acc.n_thd_f;
+  }
+  if (m.content_position.allFinite()) {
+    for (int i = 0; i < m.content_position.size(); ++i) acc.cr_x[i] += m.content_position(i);
+    ++acc.n_cr_x;
+  }
+  if (m.content_force.allFinite()) {
+    for (int i = 0; i < m.content_force.size(); ++i) acc.cr_f[i] += m.content_force(i);
+    ++acc.n_cr_f;
+  }
+}
+
+std::array<int, 2> TopTwo(const std::vector<double>& v) {
+  std::array<int, 2> top{-1, -1};
+  if (v.empty() || !std::isfinite(v[0])) return top;
+  std::vector<int> idx(v.size());
+  for (std::size_t i = 0; i < v.size(); ++i) idx[i] = static_cast<int>(i);
+  std::stable_sort(idx.begin(), idx.end(), [&](int a, int b) { return v[a] > v[b]; });
+  top[0] = idx[0];
+  if (idx.size() > 1) top[1] = idx[1];
+  return top;
+}
+
+std::string Fmt(const char* format, double v) {
+  if (!std::isfinite(v)) return "nan";
+  char buf[64];
+  std::snprintf(buf, sizeof(buf), format, v);
+  return buf;
+}
+
+}  // namespace
+
+PhaseSummary::PhaseSummary(std::vector<std::string> mode_names)
+    : mode_names_(std::move(mode_names)) {}
+
+void PhaseSummary::Add(const record::RecordingRow& row, const std::string& label,
+                       const PairModes& modes) {
+  if (segments_.empty() || segments_.back().label != label) {
+    Accum a;
+    a.label = label;
+    a.t_begin = row.t_s;
+    for (auto& s : a.side) {
+      s.cr_x.assign(mode_names_.size(), 0.0);
+      s.cr_f.assign(mode_names_.size(), 0.0);
+    }
+    segments_.push_back(std::move(a));
+  }
+  Accum& a = segments_.back();
+  a.t_end = row.t_s;
+  ++a.rows;
+  AddSide(modes.master, a.side[0]);
+  AddSide(modes.slave, a.side[1]);
+  for (int n = 0; n < row.master_position_m.size(); ++n) {
+    const double ex = row.master_position_m(n) - row.slave_position_m(n);
+    const double ef = row.master_force_N(n) + row.slave_force_N(n);
+    a.sq_x += ex * ex;
+    a.sq_f += ef * ef;
+    a.max_x = std::max(a.max_x, std::abs(ex));
+    ++a.samples;
+  }
+}
+
+void PhaseSummary::Merge(Accum& into, const Accum& from) {
+  into.t_end = from.t_end;
+  into.rows += from.rows;
+  into.sq_x += from.sq_x;
+  into.sq_f += from.sq_f;
+  into.max_x = std::max(into.max_x, from.max_x);
+  into.samples += from.samples;
+  for (int s = 0; s < 2; ++s) {
+    SideAccum& d = into.side[s];
+    const SideAccum& f = from.side[s];
+    d.thd_x += f.thd_x;
+    d.thd_f += f.thd_f;
+    d.n_thd_x += f.n_thd_x;
+    d.n_thd_f += f.n_thd_f;
+    d.n_cr_x += f.n_cr_x;
+    d.n_cr_f += f.n_cr_f;
+    for (std::size_t i = 0; i < d.cr_x.size(); ++i) {
+      d.cr_x[i] += f.cr_x[i];
+      d.cr_f[i] += f.cr_f[i];
+    }
+  }
+}
+
+PhaseStats PhaseSummary::Finish(const Accum& a, int segment) const {
+  PhaseStats p;
+  p.label = a.label;
+  p.segment = segment;
+  p.t_begin_s = a.t_begin;
+  p.t_end_s = a.t_end;
+  p.rows = a.rows;
+  for (int s = 0; s < 2; ++s) {
+    const SideAccum& acc = a.side[s];
+    SideStats& out = s == 0 ? p.master : p.slave;
+    out.mean_thd_x = acc.n_thd_x ? acc.thd_x / static_cast<double>(acc.n_thd_x) : modal::kUndefined;
+    out.mean_thd_f = acc.n_thd_f ? acc.thd_f / static_cast<double>(acc.n_thd_f) : modal::kUndefined;
+    out.defined_thd_f = a.rows ? static_cast<double>(acc.n_thd_f) / static_cast<double>(a.rows) : 0;
+    out.mean_cr_x.resize(acc.cr_x.size());
+    out.mean_cr_f.resize(acc.cr_f.size());
+    for (std::size_t i = 0; i < acc.cr_x.size(); ++i) {
+      out.mean_cr_x[i] =
+          acc.n_cr_x ? acc.cr_x[i] / static_cast<double>(acc.n_cr_x) : modal::kUndefined;
+      out.mean_cr_f[i] =
+          acc.n_cr_f ? acc.cr_f[i] / static_cast<double>(acc.n_cr_f) : modal::kUndefined;
+    }
+    out.top_x = TopTwo(out.mean_cr_x);
+    out.top_f = TopTwo(out.mean_cr_f);
+  }
+  const double samples = a.samples ? static_cast<double>(a.samples) : 1.0;
+  p.rms_position_error_m = std::sqrt(a.sq_x / samples);
+  p.rms_force_sum_N = std::sqrt(a.sq_f / samples);
+  p.max_position_error_m = a.max_x;
+  return p;
+}
+
+std::vector<PhaseStats> PhaseSummary::Segments() const {
+  std::vector<PhaseStats> out;
+  for (std::size_t i = 0; i < segments_.size(); ++i) {
+    out.push_back(Finish(segments_[i], static_cast<int>(i) + 1));
+  }
+  return out;
+}
+
+std::vector<PhaseStats> PhaseSummary::ByLabel() const {
+  std::vector<Accum> merged;
+  for (const Accum& a : segments_) {
+    auto it = std::find_if(merged.begin(), merged.end(),
+                           [&](const Accum& m) { return m.label == a.label; });
+    if (it == merged.end()) {
+      merged.push_back(a);
+    } else {
+      Merge(*it, a);
+    }
+  }
+  std::vector<PhaseStats> out;
+  for (std::size_t i = 0; i < merged.size(); ++i) {
+    out.push_back(Finish(merged[i], static_cast<int>(i) + 1));
+  }
+  return out;
+}
+
+std::string PhaseSummary::Markdown() const {
+  auto top = [&](const std::array<int, 2>& t, const std::vector<double>& cr) {
+    if (t[0] < 0) return std::string("nan");
+    std::string s = mode_names_[t[0]] + " " + Fmt("%.2f", cr[t[0]]);
+    if (t[1] >= 0) s += ", " + mode_names_[t[1]] + " " + Fmt("%.2f", cr[t[1]]);
+    return s;
+  };
+  std::ostringstream md;
+  md << "| # | phase | t [s] | THD x m | THD x s | THD f m | THD f s | top CR x m | top CR x s "
+        "| top CR f m | top CR f s | RMS x_m-x_s [um] | RMS f_m+f_s [N] |\n";
+  md << "|---|---|---|---|---|---|---|---|---|---|---|---|---|\n";
+  for (const PhaseStats& p : Segments()) {
+    md << "| " << p.segment << " | " << (p.label.empty() ? "-" : p.label) << " | "
+       << Fmt("%.2f", p.t_begin_s) << "-" << Fmt("%.2f", p.t_end_s) << " | "
+       << Fmt("%.4f", p.master.mean_thd_x) << " | " << Fmt("%.4f", p.slave.mean_thd_x) << " | "
+       << Fmt("%.3f", p.master.mean_thd_f) << " | " << Fmt("%.3f", p.slave.mean_thd_f) << " | "
+       << top(p.master.top_x, p.master.mean_cr_x) << " | " << top(p.slave.top_x, p.slave.mean_cr_x)
+       << " | " << top(p.master.top_f, p.master.mean_cr_f) << " | "
+       << top(p.slave.top_f, p.slave.mean_cr_f) << " | "
+       << Fmt("%.2f", p.rms_position_error_m * 1e6) << " | " << Fmt("%.4f", p.rms_force_sum_N)
+       << " |\n";
+  }
+  md << "\nTHD: eq. (17), mean over the samples where it is defined. Force THD and content rates "
+        "are undefined (nan) while the force modes are below the floor (free motion). Content "
+        "rates: |R_j| / sum |R_i|, top two modes by mean.\n";
+  return md.str();
+}
+
+}  // namespace hapnet::analysis

@@ -1,0 +1,238 @@
+#include "hapnet/config/yaml_reader.hpp"
+
+#include <charconv>
+#include <cmath>
+#include <fstream>
+#include <sstream>
+
+namespace hapnet::config {
+namespace {
+
+std::string Scalar(const YAML::Node& node) {
+  if (node.IsScalar()) return node.Scalar();
+  if (node.IsSequence()) return "a list";
+  if (node.IsMap()) return "a mapping";
+  return "null";
+}
+
+std::string DescribeRange(Range r) {
+  std::ostringstream s;
+  if (std::isinf(r.max)) {
+    s << (r.exclusive_min ? "> " : ">= ") << r.min;
+  } else if (std::isinf(r.min)) {
+    s << "<= " << r.max;
+  } else {
+    s << "in " << (r.exclusive_min ? "(" : "[") << r.min << ", " << r.max << "]";
+  }
+  return s.str();
+}
+
+}  // namespace
+
+MapReader::MapReader(YAML::Node node, std::shared_ptr<const std::string> file, std::string path)
+    : node_(std::move(node)), file_(std::move(file)), path_(std::move(path)) {}
+
+MapReader MapReader::LoadString(const std::string& text, const std::string& name) {
+  YAML::Node root;
+  try {
+    root = YAML::Load(text);
+  } catch (const YAML::Exception& e) {
+    throw ConfigError(name + ":" + std::to_string(e.mark.line + 1) + ":" +
+                      std::to_string(e.mark.column + 1) + ": not valid YAML: " + e.msg);
+  }
+  return FromNode(root, name);
+}
+
+MapReader MapReader::FromNode(YAML::Node node, const std::string& name) {
+  if (!node.IsMap()) {
+    throw ConfigError(name + ": expected a YAML mapping (key: value lines) at the top level");
+  }
+  return MapReader(node, std::make_shared<const std::string>(name), "");
+}
+
+MapReader MapReader::LoadFile(const std::string& path) {
+  std::ifstream in(path);
+  if (!in) throw ConfigError(path + ": cannot open file for reading");
+  std::stringstream buffer;
+  buffer << in.rdbuf();
+  if (in.bad()) throw ConfigError(path + ": read error");
+  return LoadString(buffer.str(), path);
+}
+
+bool MapReader::Has(const std::string& key) const { return node_.IsMap() && node_[key]; }
+
+std::string MapReader::KeyPath(const std::string& key) const {
+  if (path_.empty()) return key;
+  if (key.empty()) return path_;
+  return path_ + "." + key;
+}
+
+std::string MapReader::Location(const YAML::Node& node) const {
+  const YAML::Mark mark = node.Mark();
+  if (mark.line < 0) return *file_;
+  return *file_ + ":" + std::to_string(mark.line + 1) + ":" + std::to_string(mark.column + 1);
+}
+
+void MapReader::Fail(const std::string& key, const std::string& message) const {
+  YAML::Node at = node_;
+  if (!key.empty() && node_.IsMap() && node_[key]) at = node_[key];
+  throw ConfigError(Location(at) + ": key '" + KeyPath(key) + "': " + message);
+}
+
+YAML::Node MapReader::Get(const std::string& key) {
+  read_.insert(key);
+  if (!node_.IsMap()) return YAML::Node();
+  return node_[key];
+}
+
+double MapReader::ToNumber(const YAML::Node& node, const std::string& key, Range range) const {
+  if (!node.IsScalar()) Fail(key, "expected a number, got " + Scalar(node));
+  const std::string& text = node.Scalar();
+  double value = 0.0;
+  const char* end = text.data() + text.size();
+  auto [ptr, ec] = std::from_chars(text.data(), end, value);
+  if (text.empty() || ec != std::errc() || ptr != end) {
+    throw ConfigError(Location(node) + ": key '" + KeyPath(key) + "': expected a number, got '" +
+                      text + "'");
+  }
+  if (!std::isfinite(value)) {
+    throw ConfigError(Location(node) + ": key '" + KeyPath(key) +
+                      "': expected a finite number, got '" + text + "'");
+  }
+  const bool below = range.exclusive_min ? value <= range.min : value < range.min;
+  if (below || value > range.max) {
+    throw ConfigError(Location(node) + ": key '" + KeyPath(key) + "': value " + text +
+                      " is out of range, must be " + DescribeRange(range));
+  }
+  return value;
+}
+
+double MapReader::Number(const std::string& key, double fallback, Range range) {
+  YAML::Node n = Get(key);
+  if (!n) return fallback;
+  return ToNumber(n, key, range);
+}
+
+double MapReader::RequiredNumber(const std::string& key, Range range) {
+  if (!Has(key)) Fail("", "missing required key '" + key + "'");
+  return Number(key, 0.0, range);
+}
+
+long MapReader::Integer(const std::string& key, long fallback, long min, long max) {
+  YAML::Node n = Get(key);
+  if (!n) return fallback;
+  const std::string text = n.IsScalar() ? n.Scalar() : Scalar(n);
+  long value = 0;
+  const char* end = text.data() + text.size();
+  auto [ptr, ec] = std::from_chars(text.data(), end, value);
+  if (!n.IsScalar() || text.empty() || ec != std::errc() || ptr != end) {
+    Fail(key, "expected an integer, got '" + text + "'");
+  }
+  if (value < min || value > max) {
+    Fail(key, "value " + text + " is out of range, must be in [" + std::to_string(min) + ", " +
+                  std::to_string(max) + "]");
+  }
+  return value;
+}
+
+bool MapReader::Boolean(const std::string& key, bool fallback) {
+  YAML::Node n = Get(key);
+  if (!n) return fallback;
+  if (n.IsScalar()) {
+    const std::string& t = n.Scalar();
+    if (t == "true" || t == "yes" || t == "on") return true;
+    if (t == "false" || t == "no" || t == "off") return false;
+  }
+  Fail(key, "expected true or false, got '" + Scalar(n) + "'");
+}
+
+std::string MapReader::String(const std::string& key, const std::string& fallback,
+                              const std::vector<std::string>& allowed) {
+  YAML::Node n = Get(key);
+  if (!n) return fallback;
+  if (!n.IsScalar()) Fail(key, "expected a string, got " + Scalar(n));
+  const std::string value = n.Scalar();
+  if (!allowed.empty()) {
+    for (const auto& a : allowed) {
+      if (a == value) return value;
+    }
+    std::string list;
+    for (const auto& a : allowed) list += (list.empty() ? "" : ", ") + a;
+    Fail(key, "value '" + value + "' is not one of: " + list);
+  }
+  return value;
+}
+
+std::string MapReader::RequiredString(const std::string& key,
+                                      const std::vector<std::string>& allowed) {
+  if (!Has(key)) Fail("", "missing required key '" + key + "'");
+  return String(key, "", allowed);
+}
+
+std::vector<double> MapReader::NumberList(const std::string& key,
+                                          const std::vector<double>& fallback,
+                                          std::size_t min_size, std::size_t max_size,
+                                          Range range) {
+  YAML::Node n = Get(key);
+  if (!n) return fallback;
+  if (!n.IsSequence()) Fail(key, "expected a list of numbers, got '" + Scalar(n) + "'");
+  if (n.size() < min_size || n.size() > max_size) {
+    Fail(key, "expected " + std::to_string(min_size) +
+                  (min_size == max_size ? "" : " to " + std::to_string(max_size)) +
+                  " numbers, got " + std::to_string(n.size()));
+  }
+  std::vector<double> out;
+  for (std::size_t i = 0; i < n.size(); ++i) {
+    out.push_back(ToNumber(n[i], key + "[" + std::to_string(i) + "]", range));
+  }
+  return out;
+}
+
+std::vector<double> MapReader::NumberOrList(const std::string& key, double fallback,
+                                            std::size_t size, Range range) {
+  if (Has(key) && node_[key].IsScalar()) {
+    return std::vector<double>(size, Number(key, fallback, range));
+  }
+  if (!Has(key)) {
+    read_.insert(key);
+    return std::vector<double>(size, fallback);
+  }
+  return NumberList(key, {}, size, size, range);
+}
+
+MapReader MapReader::Map(const std::string& key) {
+  YAML::Node n = Get(key);
+  if (!n) return MapReader(YAML::Node(YAML::NodeType::Map), file_, KeyPath(key));
+  if (!n.IsMap()) Fail(key, "expected a mapping (nested key: value lines), got " + Scalar(n));
+  return MapReader(n, file_, KeyPath(key));
+}
+
+std::vector<MapReader> MapReader::MapList(const std::string& key) {
+  YAML::Node n = Get(key);
+  if (!n) Fail("", "missing required key '" + key + "'");
+  if (!n.IsSequence() || n.size() == 0) Fail(key, "expected a non-empty list of mappings");
+  std::vector<MapReader> out;
+  for (std::size_t i = 0; i < n.size(); ++i) {
+    if (!n[i].IsMap()) {
+      throw ConfigError(Location(n[i]) + ": key '" + KeyPath(key) + "[" + std::to_string(i) +
+                        "]': expected a mapping, got " + Scalar(n[i]));
+    }
+    out.push_back(MapReader(n[i], file_, KeyPath(key) + "[" + std::to_string(i) + "]"));
+  }
+  return out;
+}
+
+void MapReader::Finish() const {
+  if (!node_.IsMap()) return;
+  for (const auto& kv : node_) {
+    const std::string key = kv.first.as<std::string>();
+    if (read_.count(key) == 0) {
+      std::string known;
+      for (const auto& k : read_) known += (known.empty() ? "" : ", ") + k;
+      throw ConfigError(Location(kv.first) + ": unknown key '" + KeyPath(key) +
+                        "' (known keys here: " + known + ")");
+    }
+  }
+}
+
+}  // namespace hapnet::config

@@ -1,0 +1,55 @@
+#pragma once
+/// @file
+/// Acceleration-based bilateral control through the second-order Hadamard projection,
+/// Section 2 of Shimono, Hatta and Motoi (2013), with the signs derived in docs/control.md.
+///
+/// Convention: x is the actuator position (positive inward, towards the grasped object), f the
+/// reaction force of M x'' = Kt I - f: the force the environment (operator's hand or object)
+/// exerts against positive motion. An operator pushing the master inward gives f_m < 0; an object
+/// squeezed by the slave gives f_s > 0. Goals: x_m - x_s -> 0 and f_m + f_s -> 0.
+///
+///   x''_dif_ref = -Kp (x_m - x_s) - Kv (v_m - v_s)     position control, differential mode
+///   x''_com_ref = -Kf (f_m + f_s)                      force control, common mode
+///   x''_m_ref = (x''_com_ref + x''_dif_ref) / 2        inverse Hadamard projection
+///   x''_s_ref = (x''_com_ref - x''_dif_ref) / 2
+
+namespace hapnet::control {
+
+/// Which side of the bilateral pair.
+enum class Side { kMaster, kSlave };
+
+/// "master" or "slave".
+const char* SideName(Side side) noexcept;
+
+/// One axis of one side as exchanged with the peer.
+struct AxisSample {
+  double position_m = 0.0;        ///< Unit: [m].
+  double velocity_m_per_s = 0.0;  ///< Unit: [m/s].
+  double force_N = 0.0;           ///< RFOB reaction-force estimate. Unit: [N].
+};
+
+/// Controller gains of Table 1.
+struct BilateralGains {
+  double kp_per_s2 = 1e4;          ///< Position gain Kp. Unit: [1/s^2].
+  double kv_per_s = 200.0;         ///< Velocity gain Kv. Unit: [1/s].
+  double kf_m_per_s2_N = 1.0;      ///< Force gain Kf. Unit: [(m/s^2)/N].
+};
+
+/// Modal acceleration references of one axis.
+struct ModalAcceleration {
+  double common_m_per_s2 = 0.0;        ///< x''_com_ref. Unit: [m/s^2].
+  double differential_m_per_s2 = 0.0;  ///< x''_dif_ref. Unit: [m/s^2].
+};
+
+/// The modal references for one axis. @p coupling in [0, 1] scales everything that depends on
+/// the peer (the position error and the peer's force); 1 is full bilateral coupling.
+ModalAcceleration BilateralModalReference(const AxisSample& master, const AxisSample& slave,
+                                          const BilateralGains& gains,
+                                          double coupling = 1.0) noexcept;
+
+/// Acceleration reference of @p side for one axis, from its own sample and the peer's.
+/// Unit: [m/s^2].
+double SideAccelerationReference(Side side, const AxisSample& local, const AxisSample& peer,
+                                 const BilateralGains& gains, double coupling = 1.0) noexcept;
+
+}  // namespace hapnet::control

@@ -1,0 +1,92 @@
+#pragma once
+/// @file
+/// One side's controller for N axes: pseudo-differentiation, DOB, RFOB, the bilateral law per
+/// axis, and the current reference I_ref = (M_n / Kt_n) x''_ref + f_dis_hat / Kt_n, checked for
+/// finiteness and saturated. No I/O, no allocation after construction.
+
+#include <cstdint>
+#include <vector>
+
+#include "hapnet/control/bilateral.hpp"
+#include "hapnet/control/observers.hpp"
+#include "hapnet/modal/types.hpp"
+
+namespace hapnet::control {
+
+/// Parameters of a side controller. Defaults are Table 1 of the paper.
+struct ControlConfig {
+  double period_s = 1e-4;                        ///< Sampling period st. Unit: [s].
+  double nominal_mass_kg = 0.5;                  ///< M_n. Unit: [kg].
+  double nominal_force_constant_N_per_A = 33.0;  ///< Kt_n. Unit: [N/A].
+  BilateralGains gains;                          ///< Kp, Kv, Kf.
+  double dob_cutoff_rad_s = 600.0;               ///< g_dis. Unit: [rad/s].
+  double rfob_cutoff_rad_s = 600.0;              ///< g_env. Unit: [rad/s].
+  /// Cut-off of the pseudo-differentiation. The DOB's disturbance rejection has the time
+  /// constant 1/g_dis only when this is well above g_dis (docs/control.md). Unit: [rad/s].
+  double velocity_cutoff_rad_s = 20000.0;
+  double current_limit_A = 10.0;                 ///< |I_ref| limit. Unit: [A].
+  FrictionModel rfob_friction;                   ///< Friction removed by the RFOB.
+};
+
+/// Status bits of one control step.
+enum ControlStatus : std::uint32_t {
+  kControlOk = 0,
+  kCurrentSaturated = 1u << 0,  ///< At least one axis hit the current limit.
+  kNonFiniteCommand = 1u << 1,  ///< At least one axis computed NaN/inf; its current is set to 0.
+};
+
+/// The state one side publishes to its peer: per-axis position, velocity and force.
+struct SideState {
+  AxisVector position_m;        ///< Unit: [m].
+  AxisVector velocity_m_per_s;  ///< Unit: [m/s].
+  AxisVector force_N;           ///< RFOB estimate. Unit: [N].
+  AxisVector current_A;         ///< Current reference last applied. Unit: [A].
+};
+
+/// Checks @p current_A for finiteness (non-finite -> 0, flag kNonFiniteCommand) and clamps it to
+/// +-limit_A (flag kCurrentSaturated). @return the current to apply. Unit: [A].
+double LimitCurrent(double current_A, double limit_A, std::uint32_t& status) noexcept;
+
+/// Controller of one side with N axes.
+class SideController {
+ public:
+  /// @throws std::invalid_argument on an out-of-range parameter.
+  SideController(Side side, int axes, const ControlConfig& config);
+
+  /// Starts at rest at @p position_m: velocity, estimates and current zero.
+  void Reset(const AxisVector& position_m) noexcept;
+
+  /// Updates velocity, DOB and RFOB from this cycle's positions ([m]) and returns the local state
+  /// to publish. Uses the current applied during the previous period.
+  const SideState& Observe(const AxisVector& position_m) noexcept;
+
+  /// Computes the current reference of every axis from the local state of the last Observe()
+  /// and the peer's latest state. @p coupling in [0, 1] (1: full bilateral coupling).
+  /// @return ControlStatus bits.
+  std::uint32_t Command(const SideState& peer, double coupling, AxisVector& current_A) noexcept;
+
+  /// Acceleration references of the last Command(). Unit: [m/s^2].
+  const AxisVector& acceleration_reference() const noexcept { return acceleration_ref_; }
+  /// DOB estimates of the last Observe(). Unit: [N].
+  const AxisVector& disturbance_N() const noexcept { return disturbance_; }
+  const SideState& state() const noexcept { return state_; }
+  Side side() const noexcept { return side_; }
+  int axes() const noexcept { return axes_; }
+  const ControlConfig& config() const noexcept { return config_; }
+
+ private:
+  Side side_;
+  int axes_;
+  ControlConfig config_;
+  std::vector<PseudoDifferentiator> velocity_;
+  std::vector<DisturbanceObserver> dob_;
+  std::vector<ReactionForceObserver> rfob_;
+  SideState state_;
+  AxisVector disturbance_;
+  AxisVector acceleration_ref_;
+};
+
+/// Validates @p config. @throws std::invalid_argument naming the parameter and value.
+void ValidateControlConfig(const ControlConfig& config);
+
+}  // namespace hapnet::control

@@ -1,0 +1,122 @@
+#include "hapnet/control/side_controller.hpp"
+
+#include <cmath>
+#include <stdexcept>
+#include <string>
+
+namespace hapnet::control {
+namespace {
+
+void RequirePositive(const char* name, double value) {
+  if (!(std::isfinite(value) && value > 0.0)) {
+    throw std::invalid_argument(std::string("control parameter ") + name +
+                                " must be a positive finite number, got " + std::to_string(value));
+  }
+}
+
+void RequireNonNegative(const char* name, double value) {
+  if (!(std::isfinite(value) && value >= 0.0)) {
+    throw std::invalid_argument(std::string("control parameter ") + name +
+                                " must be a finite number >= 0, got " + std::to_string(value));
+  }
+}
+
+}  // namespace
+
+void ValidateControlConfig(const ControlConfig& c) {
+  RequirePositive("period_s", c.period_s);
+  RequirePositive("nominal_mass_kg", c.nominal_mass_kg);
+  RequirePositive("nominal_force_constant_N_per_A", c.nominal_force_constant_N_per_A);
+  RequireNonNegative("kp", c.gains.kp_per_s2);
+  RequireNonNegative("kv", c.gains.kv_per_s);
+  RequireNonNegative("kf", c.gains.kf_m_per_s2_N);
+  RequirePositive("dob_cutoff_rad_s", c.dob_cutoff_rad_s);
+  RequirePositive("rfob_cutoff_rad_s", c.rfob_cutoff_rad_s);
+  RequirePositive("velocity_cutoff_rad_s", c.velocity_cutoff_rad_s);
+  RequirePositive("current_limit_A", c.current_limit_A);
+  RequireNonNegative("rfob_friction.coulomb_N", c.rfob_friction.coulomb_N);
+  RequireNonNegative("rfob_friction.viscous_N_s_per_m", c.rfob_friction.viscous_N_s_per_m);
+  RequirePositive("rfob_friction.stiction_velocity_m_per_s",
+                  c.rfob_friction.stiction_velocity_m_per_s);
+}
+
+double LimitCurrent(double current_A, double limit_A, std::uint32_t& status) noexcept {
+  if (!std::isfinite(current_A)) {
+    status |= kNonFiniteCommand;
+    return 0.0;
+  }
+  if (current_A > limit_A) {
+    status |= kCurrentSaturated;
+    return limit_A;
+  }
+  if (current_A < -limit_A) {
+    status |= kCurrentSaturated;
+    return -limit_A;
+  }
+  return current_A;
+}
+
+SideController::SideController(Side side, int axes, const ControlConfig& config)
+    : side_(side), axes_(axes), config_(config) {
+  if (axes < 1 || axes > kMaxAxes) {
+    throw std::invalid_argument("a side needs 1 to " + std::to_string(kMaxAxes) +
+                                " axes, got " + std::to_string(axes));
+  }
+  ValidateControlConfig(config);
+  ObserverParameters dob{config.nominal_mass_kg, config.nominal_force_constant_N_per_A,
+                         config.dob_cutoff_rad_s, config.period_s};
+  ObserverParameters rfob = dob;
+  rfob.cutoff_rad_s = config.rfob_cutoff_rad_s;
+  for (int i = 0; i < axes; ++i) {
+    velocity_.emplace_back(config.velocity_cutoff_rad_s, config.period_s);
+    dob_.emplace_back(dob);
+    rfob_.emplace_back(rfob, config.rfob_friction);
+  }
+  AxisVector zero = AxisVector::Zero(axes);
+  Reset(zero);
+}
+
+void SideController::Reset(const AxisVector& position_m) noexcept {
+  state_.position_m = position_m;
+  state_.velocity_m_per_s.setZero(axes_);
+  state_.force_N.setZero(axes_);
+  state_.current_A.setZero(axes_);
+  disturbance_.setZero(axes_);
+  acceleration_ref_.setZero(axes_);
+  for (int i = 0; i < axes_; ++i) {
+    velocity_[i].Reset(position_m(i));
+    dob_[i].Reset(0.0);
+    rfob_[i].Reset(0.0);
+  }
+}
+
+const SideState& SideController::Observe(const AxisVector& position_m) noexcept {
+  for (int i = 0; i < axes_; ++i) {
+    const double v = velocity_[i].Update(position_m(i));
+    state_.position_m(i) = position_m(i);
+    state_.velocity_m_per_s(i) = v;
+    disturbance_(i) = dob_[i].Update(state_.current_A(i), v);
+    state_.force_N(i) = rfob_[i].Update(state_.current_A(i), v);
+  }
+  return state_;
+}
+
+std::uint32_t SideController::Command(const SideState& peer, double coupling,
+                                      AxisVector& current_A) noexcept {
+  std::uint32_t status = kControlOk;
+  current_A.resize(axes_);
+  const double mass_over_kt = config_.nominal_mass_kg / config_.nominal_force_constant_N_per_A;
+  for (int i = 0; i < axes_; ++i) {
+    const AxisSample local{state_.position_m(i), state_.velocity_m_per_s(i), state_.force_N(i)};
+    const AxisSample remote{peer.position_m(i), peer.velocity_m_per_s(i), peer.force_N(i)};
+    const double a_ref = SideAccelerationReference(side_, local, remote, config_.gains, coupling);
+    acceleration_ref_(i) = a_ref;
+    const double raw = mass_over_kt * a_ref +
+                       disturbance_(i) / config_.nominal_force_constant_N_per_A;
+    current_A(i) = LimitCurrent(raw, config_.current_limit_A, status);
+  }
+  state_.current_A = current_A;
+  return status;
+}
+
+}  // namespace hapnet::control

@@ -1,0 +1,110 @@
+#pragma once
+/// @file
+/// The recording CSV, written by hapnet-sim and by real runs, read by the offline analyzer.
+///
+/// Format: optional leading `# key: value` metadata lines (`# angles_deg: a,b,...`,
+/// `# rate_hz: 10000`, ...), a header row, then one row per sample. Columns: `t` [s]; for every
+/// axis n = 1..N, `m_x{n}`, `s_x{n}` [m] and `m_f{n}`, `s_f{n}` [N, RFOB estimate]; an optional
+/// `phase` label; any further columns, which readers ignore. Column order is free.
+
+#include <cstdint>
+#include <fstream>
+#include <map>
+#include <optional>
+#include <stdexcept>
+#include <string>
+#include <string_view>
+#include <vector>
+
+#include "hapnet/modal/types.hpp"
+
+namespace hapnet::record {
+
+/// A malformed or unreadable recording. what() is "FILE:LINE:COL (column NAME): message".
+class RecordingError : public std::runtime_error {
+ public:
+  using std::runtime_error::runtime_error;
+};
+
+/// One sample of both sides.
+struct RecordingRow {
+  double t_s = 0.0;              ///< Unit: [s].
+  int phase = -1;                ///< Index into RecordingReader::phase_labels(), -1 if none.
+  AxisVector master_position_m;  ///< Unit: [m].
+  AxisVector slave_position_m;   ///< Unit: [m].
+  AxisVector master_force_N;     ///< Unit: [N].
+  AxisVector slave_force_N;      ///< Unit: [N].
+};
+
+/// Ordered `# key: value` metadata.
+using Metadata = std::vector<std::pair<std::string, std::string>>;
+
+/// Streams a recording row by row.
+class RecordingReader {
+ public:
+  /// Opens @p path and reads metadata and header.
+  /// @throws RecordingError if unreadable, empty, without header, or missing a required column.
+  explicit RecordingReader(const std::string& path);
+
+  /// Number of axes N, from the m_x{n} columns.
+  int axes() const noexcept { return axes_; }
+  const Metadata& metadata() const noexcept { return metadata_; }
+  /// Value of metadata @p key, if present.
+  std::optional<std::string> Meta(const std::string& key) const;
+  bool has_phase() const noexcept { return phase_column_ >= 0; }
+  /// Phase labels seen so far, in order of first appearance.
+  const std::vector<std::string>& phase_labels() const noexcept { return phase_labels_; }
+  const std::string& path() const noexcept { return path_; }
+  /// Line number of the last row read (1-based, counting metadata and header).
+  long line() const noexcept { return line_number_; }
+
+  /// Reads the next row into @p row. @return false at the end of the file.
+  /// @throws RecordingError on a short row, a non-numeric or non-finite cell, or time going back.
+  bool Next(RecordingRow& row);
+
+ private:
+  [[noreturn]] void Fail(int column, const std::string& message) const;
+  std::string path_;
+  std::ifstream in_;
+  std::string line_;
+  long line_number_ = 0;
+  Metadata metadata_;
+  std::vector<std::string> columns_;
+  int axes_ = 0;
+  int t_column_ = -1;
+  int phase_column_ = -1;
+  // column index for each (quantity, axis): m_x, s_x, m_f, s_f
+  std::vector<int> m_x_, s_x_, m_f_, s_f_;
+  std::vector<std::string> phase_labels_;
+  std::vector<std::string_view> cells_;
+  double last_t_ = -1e300;
+};
+
+/// Writes a recording. Extra columns follow the standard ones.
+class RecordingWriter {
+ public:
+  /// @throws RecordingError if @p path cannot be created.
+  RecordingWriter(const std::string& path, const Metadata& metadata, int axes, bool with_phase,
+                  const std::vector<std::string>& extra_columns = {});
+  /// Writes one row; @p extras must have one value per extra column.
+  void Write(const RecordingRow& row, std::string_view phase, const double* extras = nullptr);
+  /// Flushes and closes. @throws RecordingError on a write error.
+  void Close();
+  ~RecordingWriter();
+
+ private:
+  std::string path_;
+  std::ofstream out_;
+  int axes_;
+  bool with_phase_;
+  std::size_t extras_;
+  std::string buffer_;
+};
+
+/// Appends @p value to @p out with 10 significant digits (%g style); NaN as `nan`.
+void AppendNumber(std::string& out, double value);
+
+/// Splits @p line at commas into @p cells (views into @p line), without allocation once warm.
+void SplitCsv(std::string_view line, std::vector<std::string_view>& cells);
+
+}  // namespace hapnet::record

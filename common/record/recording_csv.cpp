@@ -1,0 +1,241 @@
+#include "hapnet/record/recording_csv.hpp"
+
+#include <charconv>
+#include <cmath>
+
+namespace hapnet::record {
+namespace {
+
+std::string_view Trim(std::string_view s) {
+  while (!s.empty() && (s.front() == ' ' || s.front() == '\t')) s.remove_prefix(1);
+  while (!s.empty() && (s.back() == ' ' || s.back() == '\t' || s.back() == '\r')) s.remove_suffix(1);
+  return s;
+}
+
+}  // namespace
+
+void SplitCsv(std::string_view line, std::vector<std::string_view>& cells) {
+  cells.clear();
+  std::size_t start = 0;
+  while (true) {
+    const std::size_t comma = line.find(',', start);
+    if (comma == std::string_view::npos) {
+      cells.push_back(Trim(line.substr(start)));
+      return;
+    }
+    cells.push_back(Trim(line.substr(start, comma - start)));
+    start = comma + 1;
+  }
+}
+
+void AppendNumber(std::string& out, double value) {
+  if (std::isnan(value)) {
+    out += "nan";
+    return;
+  }
+  char buf[32];
+  auto [ptr, ec] = std::to_chars(buf, buf + sizeof(buf), value, std::chars_format::general, 10);
+  out.append(buf, ec == std::errc() ? ptr : buf);
+}
+
+RecordingReader::RecordingReader(const std::string& path) : path_(path), in_(path) {
+  if (!in_) throw RecordingError(path + ": cannot open the recording for reading");
+  bool have_header = false;
+  while (std::getline(in_, line_)) {
+    ++line_number_;
+    std::string_view l = Trim(line_);
+    if (l.empty()) continue;
+    if (l.front() == '#') {
+      l.remove_prefix(1);
+      const std::size_t colon = l.find(':');
+      if (colon != std::string_view::npos) {
+        metadata_.emplace_back(std::string(Trim(l.substr(0, colon))),
+                               std::string(Trim(l.substr(colon + 1))));
+      }
+      continue;
+    }
+    SplitCsv(l, cells_);
+    for (auto c : cells_) columns_.emplace_back(c);
+    have_header = true;
+    break;
+  }
+  if (in_.bad()) throw RecordingError(path + ": read error");
+  if (!have_header) {
+    throw RecordingError(path + ":" + std::to_string(line_number_ + 1) +
+                         ": the recording is empty (no header row)");
+  }
+  auto find = [&](const std::string& name) {
+    for (std::size_t i = 0; i < columns_.size(); ++i) {
+      if (columns_[i] == name) return static_cast<int>(i);
+    }
+    return -1;
+  };
+  auto require = [&](const std::string& name) {
+    const int c = find(name);
+    if (c < 0) {
+      throw RecordingError(path + ":" + std::to_string(line_number_) +
+                           ": missing column '" + name + "' in the header");
+    }
+    return c;
+  };
+  t_column_ = require("t");
+  phase_column_ = find("phase");
+  while (find("m_x" + std::to_string(axes_ + 1)) >= 0) ++axes_;
+  if (axes_ == 0) {
+    throw RecordingError(path + ":" + std::to_string(line_number_) +
+                         ": missing column 'm_x1' in the header (no master positions)");
+  }
+  if (axes_ > kMaxAxes) {
+    throw RecordingError(path + ":" + std::to_string(line_number_) + ": " +
+                         std::to_string(axes_) + " axes, more than the supported " +
+                         std::to_string(kMaxAxes));
+  }
+  for (int n = 1; n <= axes_; ++n) {
+    const std::string s = std::to_string(n);
+    m_x_.push_back(require("m_x" + s));
+    s_x_.push_back(require("s_x" + s));
+    m_f_.push_back(require("m_f" + s));
+    s_f_.push_back(require("s_f" + s));
+  }
+  if (find("s_x" + std::to_string(axes_ + 1)) >= 0 || find("m_f" + std::to_string(axes_ + 1)) >= 0) {
+    throw RecordingError(path + ":" + std::to_string(line_number_) + ": missing column 'm_x" +
+                         std::to_string(axes_ + 1) + "' (other columns exist for axis " +
+                         std::to_string(axes_ + 1) + ")");
+  }
+}
+
+std::optional<std::string> RecordingReader::Meta(const std::string& key) const {
+  for (const auto& [k, v] : metadata_) {
+    if (k == key) return v;
+  }
+  return std::nullopt;
+}
+
+void RecordingReader::Fail(int column, const std::string& message) const {
+  std::string where = path_ + ":" + std::to_string(line_number_);
+  if (column >= 0) {
+    where += ":" + std::to_string(column + 1) + " (column '" + columns_[column] + "')";
+  }
+  throw RecordingError(where + ": " + message);
+}
+
+bool RecordingReader::Next(RecordingRow& row) {
+  while (true) {
+    if (!std::getline(in_, line_)) {
+      if (in_.bad()) Fail(-1, "read error");
+      return false;
+    }
+    ++line_number_;
+    std::string_view l = Trim(line_);
+    if (l.empty() || l.front() == '#') continue;
+    SplitCsv(l, cells_);
+    break;
+  }
+  if (cells_.size() < columns_.size()) {
+    Fail(static_cast<int>(cells_.size()), "row has " + std::to_string(cells_.size()) +
+                                              " cells, the header has " +
+                                              std::to_string(columns_.size()));
+  }
+  if (cells_.size() > columns_.size()) {
+    Fail(-1, "row has " + std::to_string(cells_.size()) + " cells, the header has " +
+                 std::to_string(columns_.size()));
+  }
+  auto number = [&](int c) {
+    const std::string_view s = cells_[c];
+    double v = 0.0;
+    auto [ptr, ec] = std::from_chars(s.data(), s.data() + s.size(), v);
+    if (s.empty() || ec != std::errc() || ptr != s.data() + s.size()) {
+      Fail(c, "not a number: '" + std::string(s) + "'");
+    }
+    if (!std::isfinite(v)) Fail(c, "not a finite number: '" + std::string(s) + "'");
+    return v;
+  };
+  row.t_s = number(t_column_);
+  if (row.t_s < last_t_) {
+    Fail(t_column_, "time goes backwards (" + std::string(cells_[t_column_]) + " after " +
+                        std::to_string(last_t_) + ")");
+  }
+  last_t_ = row.t_s;
+  row.master_position_m.resize(axes_);
+  row.slave_position_m.resize(axes_);
+  row.master_force_N.resize(axes_);
+  row.slave_force_N.resize(axes_);
+  for (int n = 0; n < axes_; ++n) {
+    row.master_position_m(n) = number(m_x_[n]);
+    row.slave_position_m(n) = number(s_x_[n]);
+    row.master_force_N(n) = number(m_f_[n]);
+    row.slave_force_N(n) = number(s_f_[n]);
+  }
+  row.phase = -1;
+  if (phase_column_ >= 0) {
+    const std::string_view label = cells_[phase_column_];
+    for (std::size_t i = 0; i < phase_labels_.size(); ++i) {
+      if (phase_labels_[i] == label) {
+        row.phase = static_cast<int>(i);
+        break;
+      }
+    }
+    if (row.phase < 0) {
+      phase_labels_.emplace_back(label);
+      row.phase = static_cast<int>(phase_labels_.size()) - 1;
+    }
+  }
+  return true;
+}
+
+RecordingWriter::RecordingWriter(const std::string& path, const Metadata& metadata, int axes,
+                                 bool with_phase, const std::vector<std::string>& extra_columns)
+    : path_(path), out_(path), axes_(axes), with_phase_(with_phase), extras_(extra_columns.size()) {
+  if (!out_) throw RecordingError(path + ": cannot create the recording");
+  for (const auto& [k, v] : metadata) out_ << "# " << k << ": " << v << '\n';
+  out_ << 't';
+  for (const char* q : {"m_x", "s_x", "m_f", "s_f"}) {
+    for (int n = 1; n <= axes; ++n) out_ << ',' << q << n;
+  }
+  if (with_phase) out_ << ",phase";
+  for (const auto& c : extra_columns) out_ << ',' << c;
+  out_ << '\n';
+  buffer_.reserve(1 << 16);
+}
+
+void RecordingWriter::Write(const RecordingRow& row, std::string_view phase,
+                            const double* extras) {
+  AppendNumber(buffer_, row.t_s);
+  for (const AxisVector* v : {&row.master_position_m, &row.slave_position_m, &row.master_force_N,
+                              &row.slave_force_N}) {
+    for (int n = 0; n < axes_; ++n) {
+      buffer_ += ',';
+      AppendNumber(buffer_, (*v)(n));
+    }
+  }
+  if (with_phase_) {
+    buffer_ += ',';
+    buffer_ += phase;
+  }
+  for (std::size_t i = 0; i < extras_; ++i) {
+    buffer_ += ',';
+    AppendNumber(buffer_, extras[i]);
+  }
+  buffer_ += '\n';
+  if (buffer_.size() > (1 << 15)) {
+    out_.write(buffer_.data(), static_cast<std::streamsize>(buffer_.size()));
+    buffer_.clear();
+  }
+}
+
+void RecordingWriter::Close() {
+  if (!out_.is_open()) return;
+  out_.write(buffer_.data(), static_cast<std::streamsize>(buffer_.size()));
+  buffer_.clear();
+  out_.close();
+  if (out_.fail()) throw RecordingError(path_ + ": write error (disk full?)");
+}
+
+RecordingWriter::~RecordingWriter() {
+  try {
+    Close();
+  } catch (...) {
+  }
+}
+
+}  // namespace hapnet::record

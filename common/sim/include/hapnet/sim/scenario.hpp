@@ -1,0 +1,93 @@
+#pragma once
+/// @file
+/// Scenarios: YAML files (deploy/scenarios/) that describe a whole experiment: the actuator
+/// layout, controller, true plant parameters, the link, and the operator's intent as a list of
+/// phases. See docs/scenarios.md for every key.
+
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include "hapnet/control/side_controller.hpp"
+#include "hapnet/sim/plant.hpp"
+
+namespace hapnet::sim {
+
+/// The phase labels of the paper's experiment (Section 5.2).
+inline const std::vector<std::string> kPhaseLabels = {"free", "grasp", "horizontal", "vertical",
+                                                      "release"};
+
+/// One phase of the operator's intent. The intent per finger k is
+///   x_k = s_k g(t) - h(t) cos(theta_k) - v(t) sin(theta_k)
+/// with grasp g moving smoothly (minimum jerk) from the previous phase's value to grasp_to_m
+/// over transition_s, plus (1 - cos(2 pi n tau)) / 2 grasp_amplitude_m, and horizontal and
+/// vertical displacements h, v = amplitude sin(2 pi n tau), tau = (t - start) / duration.
+struct Phase {
+  std::string label;            ///< One of kPhaseLabels.
+  double start_s = 0.0;         ///< Unit: [s].
+  double duration_s = 1.0;      ///< Unit: [s].
+  double grasp_from_m = 0.0;    ///< Grasp intent at the start. Unit: [m].
+  double grasp_to_m = 0.0;      ///< Grasp intent after the transition. Unit: [m].
+  double transition_s = 1.0;    ///< Unit: [s].
+  double grasp_amplitude_m = 0.0;       ///< Unit: [m].
+  double horizontal_amplitude_m = 0.0;  ///< Unit: [m].
+  double vertical_amplitude_m = 0.0;    ///< Unit: [m].
+  double cycles = 1.0;                  ///< n, oscillations over the phase.
+};
+
+/// Link between master and slave in the lockstep simulation (each direction alike).
+struct LinkParameters {
+  double delay_s = 0.0;      ///< Fixed one-way delay. Unit: [s].
+  double jitter_s = 0.0;     ///< Extra delay, uniform in [0, jitter_s]. Unit: [s].
+  double loss_rate = 0.0;    ///< Probability that a sample is lost, in [0, 1).
+  std::uint64_t seed = 1;    ///< Random seed of jitter and loss.
+};
+
+/// A complete experiment.
+struct Scenario {
+  std::string name;
+  std::string description;
+  std::string source_file;
+  double rate_hz = 10000.0;  ///< Control rate. Unit: [Hz].
+  int substeps = 4;          ///< Plant integration substeps per control period.
+  std::vector<double> angles_deg;  ///< Actuator angles. Unit: [deg].
+  control::ControlConfig control;  ///< Both sides use the same controller parameters.
+  MotorParameters motor;           ///< True motor parameters, both sides.
+  HandParameters hand;
+  std::vector<double> finger_scale;  ///< s_k, the operator's per-finger grasp scale.
+  double initial_grasp_m = 0.003;    ///< Grasp intent at t = 0. Unit: [m].
+  BallParameters ball;
+  LinkParameters link;
+  std::vector<Phase> phases;
+
+  int axes() const noexcept { return static_cast<int>(angles_deg.size()); }
+  double period_s() const noexcept { return 1.0 / rate_hz; }
+  /// Sum of the phase durations. Unit: [s].
+  double duration_s() const noexcept;
+  /// Index of the phase at @p t_s (the last phase after the end).
+  int PhaseIndexAt(double t_s) const noexcept;
+  /// Actuator angles. Unit: [rad].
+  std::vector<double> angles_rad() const;
+};
+
+/// Loads and validates a scenario. A file may start with `base: other.yaml` (relative to it):
+/// the base is loaded and validated first, then this file's keys override it (mappings merge,
+/// lists and scalars replace).
+/// @throws config::ConfigError naming file, line, key and value.
+Scenario LoadScenario(const std::string& path);
+
+/// The operator's intent of a scenario.
+class ScenarioIntent final : public IntentSource {
+ public:
+  explicit ScenarioIntent(const Scenario& scenario);
+  void Evaluate(double t_s, AxisVector& position_m,
+                AxisVector& velocity_m_per_s) const noexcept override;
+  /// Grasp, horizontal and vertical intent (g, h, v) and their rates at @p t_s.
+  void Modal(double t_s, double out[3], double rate[3]) const noexcept;
+
+ private:
+  std::vector<Phase> phases_;
+  AxisVector scale_, cos_, sin_;
+};
+
+}  // namespace hapnet::sim

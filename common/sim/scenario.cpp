@@ -1,0 +1,258 @@
+#include "hapnet/sim/scenario.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <filesystem>
+#include <numbers>
+
+#include "hapnet/config/yaml_reader.hpp"
+#include "hapnet/modal/dfs.hpp"
+
+namespace hapnet::sim {
+namespace {
+
+using config::ConfigError;
+using config::kNonNegative;
+using config::kPositive;
+using config::MapReader;
+using config::Range;
+
+// Deep merge: mappings merge key by key, anything else in the overlay replaces. Nodes are
+// shared, not cloned, so that every value keeps the line and column of the file it came from.
+YAML::Node Merge(const YAML::Node& base, const YAML::Node& overlay) {
+  if (!base.IsMap() || !overlay.IsMap()) return overlay;
+  YAML::Node out(YAML::NodeType::Map);
+  for (const auto& kv : base) {
+    const std::string key = kv.first.as<std::string>();
+    out[key] = overlay[key] ? Merge(kv.second, overlay[key]) : kv.second;
+  }
+  for (const auto& kv : overlay) {
+    const std::string key = kv.first.as<std::string>();
+    if (!base[key]) out[key] = kv.second;
+  }
+  return out;
+}
+
+// Resolves `base:` chains into one document, validating each base on its own first so that an
+// error in a base names the base file.
+YAML::Node ResolvedNode(const std::string& path, int depth);
+
+void ReadControl(MapReader m, control::ControlConfig& c) {
+  c.nominal_mass_kg = m.Number("nominal_mass_kg", c.nominal_mass_kg, kPositive);
+  c.nominal_force_constant_N_per_A =
+      m.Number("nominal_force_constant_N_per_A", c.nominal_force_constant_N_per_A, kPositive);
+  c.gains.kp_per_s2 = m.Number("kp_per_s2", c.gains.kp_per_s2, kNonNegative);
+  c.gains.kv_per_s = m.Number("kv_per_s", c.gains.kv_per_s, kNonNegative);
+  c.gains.kf_m_per_s2_N = m.Number("kf_m_per_s2_N", c.gains.kf_m_per_s2_N, kNonNegative);
+  c.dob_cutoff_rad_s = m.Number("dob_cutoff_rad_s", c.dob_cutoff_rad_s, kPositive);
+  c.rfob_cutoff_rad_s = m.Number("rfob_cutoff_rad_s", c.rfob_cutoff_rad_s, kPositive);
+  c.velocity_cutoff_rad_s = m.Number("velocity_cutoff_rad_s", c.velocity_cutoff_rad_s, kPositive);
+  c.current_limit_A = m.Number("current_limit_A", c.current_limit_A, Range{0.0, 1000.0, true});
+  MapReader f = m.Map("rfob_friction");
+  c.rfob_friction.coulomb_N = f.Number("coulomb_N", c.rfob_friction.coulomb_N, kNonNegative);
+  c.rfob_friction.viscous_N_s_per_m =
+      f.Number("viscous_N_s_per_m", c.rfob_friction.viscous_N_s_per_m, kNonNegative);
+  c.rfob_friction.stiction_velocity_m_per_s = f.Number(
+      "stiction_velocity_m_per_s", c.rfob_friction.stiction_velocity_m_per_s, kPositive);
+  f.Finish();
+  m.Finish();
+}
+
+void ReadMotor(MapReader m, MotorParameters& p) {
+  p.mass_kg = m.Number("mass_kg", p.mass_kg, kPositive);
+  p.force_constant_N_per_A = m.Number("force_constant_N_per_A", p.force_constant_N_per_A, kPositive);
+  p.coulomb_friction_N = m.Number("coulomb_friction_N", p.coulomb_friction_N, kNonNegative);
+  p.viscous_friction_N_s_per_m =
+      m.Number("viscous_friction_N_s_per_m", p.viscous_friction_N_s_per_m, kNonNegative);
+  p.stiction_velocity_m_per_s =
+      m.Number("stiction_velocity_m_per_s", p.stiction_velocity_m_per_s, kPositive);
+  p.encoder_resolution_m = m.Number("encoder_resolution_m", p.encoder_resolution_m,
+                                    Range{0.0, 1e-3, false});
+  m.Finish();
+}
+
+void ReadBall(MapReader m, BallParameters& b) {
+  b.gap_m = m.Number("gap_m", b.gap_m, kNonNegative);
+  b.contact_stiffness = m.Number("contact_stiffness", b.contact_stiffness, kPositive);
+  b.contact_exponent = m.Number("contact_exponent", b.contact_exponent, Range{1.0, 3.0, false});
+  b.contact_damping_s_per_m =
+      m.Number("contact_damping_s_per_m", b.contact_damping_s_per_m, kNonNegative);
+  b.mass_kg = m.Number("mass_kg", b.mass_kg, kPositive);
+  b.stand_stiffness_N_per_m =
+      m.Number("stand_stiffness_N_per_m", b.stand_stiffness_N_per_m, kNonNegative);
+  b.stand_damping_N_s_per_m =
+      m.Number("stand_damping_N_s_per_m", b.stand_damping_N_s_per_m, kNonNegative);
+  m.Finish();
+}
+
+void ReadLink(MapReader m, LinkParameters& l) {
+  l.delay_s = m.Number("delay_s", l.delay_s, Range{0.0, 1.0, false});
+  l.jitter_s = m.Number("jitter_s", l.jitter_s, Range{0.0, 1.0, false});
+  l.loss_rate = m.Number("loss_rate", l.loss_rate, Range{0.0, 0.99, false});
+  l.seed = static_cast<std::uint64_t>(m.Integer("seed", static_cast<long>(l.seed), 0, 1L << 62));
+  m.Finish();
+}
+
+Scenario Parse(MapReader& root, const std::string& path) {
+  Scenario s;
+  s.source_file = path;
+  root.String("base", "");
+  s.name = root.String("name", std::filesystem::path(path).stem().string());
+  s.description = root.String("description", "");
+  s.rate_hz = root.Number("rate_hz", s.rate_hz, Range{10.0, 100000.0, false});
+  s.substeps = static_cast<int>(root.Integer("substeps", s.substeps, 1, 100));
+  if (!root.Has("angles_deg")) root.Fail("", "missing required key 'angles_deg'");
+  s.angles_deg = root.NumberList("angles_deg", {}, 1, kMaxAxes, Range{-720.0, 720.0, false});
+  try {
+    (void)modal::DfsTransform::FromDegrees(s.angles_deg);
+  } catch (const std::invalid_argument& e) {
+    root.Fail("angles_deg", e.what());
+  }
+  const std::size_t n = s.angles_deg.size();
+  s.control.period_s = 1.0 / s.rate_hz;
+  ReadControl(root.Map("control"), s.control);
+  ReadMotor(root.Map("motor"), s.motor);
+  MapReader hand = root.Map("hand");
+  s.hand.stiffness_N_per_m = hand.NumberOrList("stiffness_N_per_m", 300.0, n, kPositive);
+  s.hand.damping_N_s_per_m = hand.NumberOrList("damping_N_s_per_m", 4.0, n, kNonNegative);
+  s.finger_scale = hand.NumberOrList("finger_scale", 1.0, n, Range{0.0, 2.0, true});
+  hand.Finish();
+  ReadBall(root.Map("ball"), s.ball);
+  ReadLink(root.Map("link"), s.link);
+  s.initial_grasp_m = root.Number("initial_grasp_m", s.initial_grasp_m, Range{-0.1, 0.1, false});
+
+  double t = 0.0;
+  double grasp = s.initial_grasp_m;
+  for (MapReader& p : root.MapList("phases")) {
+    Phase ph;
+    ph.label = p.RequiredString("label", kPhaseLabels);
+    ph.duration_s = p.RequiredNumber("duration_s", Range{0.0, 3600.0, true});
+    ph.start_s = t;
+    ph.grasp_from_m = grasp;
+    ph.grasp_to_m = p.Number("grasp_m", grasp, Range{-0.1, 0.1, false});
+    ph.transition_s = p.Number("transition_s", ph.duration_s, kPositive);
+    if (ph.transition_s > ph.duration_s) {
+      p.Fail("transition_s", "value " + std::to_string(ph.transition_s) +
+                                 " is longer than the phase (duration_s " +
+                                 std::to_string(ph.duration_s) + ")");
+    }
+    MapReader osc = p.Map("oscillation");
+    ph.grasp_amplitude_m = osc.Number("grasp_m", 0.0, Range{-0.1, 0.1, false});
+    ph.horizontal_amplitude_m = osc.Number("horizontal_m", 0.0, Range{-0.1, 0.1, false});
+    ph.vertical_amplitude_m = osc.Number("vertical_m", 0.0, Range{-0.1, 0.1, false});
+    ph.cycles = osc.Number("cycles", 1.0, Range{0.0, 1000.0, false});
+    osc.Finish();
+    p.Finish();
+    s.phases.push_back(ph);
+    t += ph.duration_s;
+    grasp = ph.grasp_to_m;
+  }
+  root.Finish();
+  try {
+    control::ValidateControlConfig(s.control);
+  } catch (const std::invalid_argument& e) {
+    root.Fail("control", e.what());
+  }
+  return s;
+}
+
+YAML::Node ResolvedNode(const std::string& path, int depth) {
+  MapReader probe = MapReader::LoadFile(path);
+  if (!probe.Has("base")) return probe.node();
+  if (depth > 8) probe.Fail("base", "base files nest more than 8 deep (a cycle?)");
+  const std::string base_name = probe.String("base", "");
+  const std::filesystem::path base_path =
+      std::filesystem::path(path).parent_path() / std::filesystem::path(base_name);
+  if (!std::filesystem::exists(base_path)) {
+    probe.Fail("base", "base scenario '" + base_path.string() + "' does not exist");
+  }
+  const YAML::Node base = ResolvedNode(base_path.string(), depth + 1);
+  MapReader base_reader = MapReader::FromNode(base, base_path.string());
+  (void)Parse(base_reader, base_path.string());
+  YAML::Node merged = Merge(base, probe.node());
+  merged.remove("base");
+  return merged;
+}
+
+double MinimumJerk(double tau) {
+  if (tau <= 0.0) return 0.0;
+  if (tau >= 1.0) return 1.0;
+  return tau * tau * tau * (10.0 + tau * (-15.0 + 6.0 * tau));
+}
+
+double MinimumJerkRate(double tau) {
+  if (tau <= 0.0 || tau >= 1.0) return 0.0;
+  return 30.0 * tau * tau * (1.0 - tau) * (1.0 - tau);
+}
+
+}  // namespace
+
+double Scenario::duration_s() const noexcept {
+  double d = 0.0;
+  for (const Phase& p : phases) d += p.duration_s;
+  return d;
+}
+
+int Scenario::PhaseIndexAt(double t_s) const noexcept {
+  for (int i = 0; i < static_cast<int>(phases.size()); ++i) {
+    if (t_s < phases[i].start_s + phases[i].duration_s) return i;
+  }
+  return static_cast<int>(phases.size()) - 1;
+}
+
+std::vector<double> Scenario::angles_rad() const {
+  std::vector<double> out;
+  for (double a : angles_deg) out.push_back(a * std::numbers::pi / 180.0);
+  return out;
+}
+
+Scenario LoadScenario(const std::string& path) {
+  MapReader root = MapReader::FromNode(ResolvedNode(path, 0), path);
+  return Parse(root, path);
+}
+
+ScenarioIntent::ScenarioIntent(const Scenario& scenario) : phases_(scenario.phases) {
+  const int n = scenario.axes();
+  scale_.resize(n);
+  cos_.resize(n);
+  sin_.resize(n);
+  const std::vector<double> rad = scenario.angles_rad();
+  for (int i = 0; i < n; ++i) {
+    scale_(i) = scenario.finger_scale[i];
+    cos_(i) = std::cos(rad[i]);
+    sin_(i) = std::sin(rad[i]);
+  }
+}
+
+void ScenarioIntent::Modal(double t_s, double out[3], double rate[3]) const noexcept {
+  const Phase* p = &phases_.back();
+  for (const Phase& ph : phases_) {
+    if (t_s < ph.start_s + ph.duration_s) {
+      p = &ph;
+      break;
+    }
+  }
+  const double local = std::clamp(t_s - p->start_s, 0.0, p->duration_s);
+  const double tau = local / p->duration_s;
+  const double tt = local / p->transition_s;
+  const double w = 2.0 * std::numbers::pi * p->cycles;
+  const double dg = p->grasp_to_m - p->grasp_from_m;
+  out[0] = p->grasp_from_m + dg * MinimumJerk(tt) + p->grasp_amplitude_m * 0.5 * (1.0 - std::cos(w * tau));
+  rate[0] = dg * MinimumJerkRate(tt) / p->transition_s +
+            p->grasp_amplitude_m * 0.5 * w * std::sin(w * tau) / p->duration_s;
+  out[1] = p->horizontal_amplitude_m * std::sin(w * tau);
+  rate[1] = p->horizontal_amplitude_m * w * std::cos(w * tau) / p->duration_s;
+  out[2] = p->vertical_amplitude_m * std::sin(w * tau);
+  rate[2] = p->vertical_amplitude_m * w * std::cos(w * tau) / p->duration_s;
+}
+
+void ScenarioIntent::Evaluate(double t_s, AxisVector& position_m,
+                              AxisVector& velocity_m_per_s) const noexcept {
+  double g[3];
+  double r[3];
+  Modal(t_s, g, r);
+  position_m = g[0] * scale_ - g[1] * cos_ - g[2] * sin_;
+  velocity_m_per_s = r[0] * scale_ - r[1] * cos_ - r[2] * sin_;
+}
+
+}  // namespace hapnet::sim

@@ -1,0 +1,82 @@
+# The experiment of Section 5 of Shimono, Hatta and Motoi (2013), compressed in time.
+# The paper's run: grasp twice (25-30 s, 35-40 s) with free motion between (30-35 s),
+# horizontal manipulation twice while grasping (40-60 s), vertical manipulation (60-70 s).
+# Here the same sequence takes 23 s, preceded by free motion and followed by the release.
+# Every key is documented in docs/scenarios.md. Units are SI.
+name: paper
+description: >-
+  Five-finger non-uniform hand grasping a rubber ball: free motion, grasp twice,
+  horizontal manipulation twice, vertical manipulation, release.
+rate_hz: 10000          # control rate, Table 1 (0.1 ms)
+substeps: 4             # plant integration substeps per control period
+# Thumb below, four fingers above: a non-uniform layout (DFS needs no symmetry).
+angles_deg: [-100, 25, 70, 110, 150]
+initial_grasp_m: 0.004  # the hand starts slightly closed (fingertip travel from fully open)
+
+control:                # Table 1
+  nominal_mass_kg: 0.5
+  nominal_force_constant_N_per_A: 33.0
+  kp_per_s2: 1.0e4
+  kv_per_s: 200.0
+  kf_m_per_s2_N: 1.0
+  dob_cutoff_rad_s: 600.0
+  rfob_cutoff_rad_s: 600.0
+  velocity_cutoff_rad_s: 20000.0
+  current_limit_A: 10.0
+  rfob_friction:        # identified friction, slightly off the true values below
+    coulomb_N: 0.18
+    viscous_N_s_per_m: 0.9
+
+motor:                  # the true plant: mass and force constant differ from nominal
+  mass_kg: 0.55
+  force_constant_N_per_A: 31.5
+  coulomb_friction_N: 0.2
+  viscous_friction_N_s_per_m: 1.0
+  encoder_resolution_m: 1.0e-8
+
+hand:                   # operator's fingertips: spring-damper to the intent
+  stiffness_N_per_m: [450, 300, 300, 280, 250]   # thumb stiffest
+  damping_N_s_per_m: 4.0
+  finger_scale: [1.0, 1.01, 0.995, 1.0, 1.005]   # small natural differences between fingers
+
+ball:                   # rubber ball on a compliant stand
+  gap_m: 0.015          # fingertip travel from fully open to the ball surface
+  contact_stiffness: 14000.0      # Hertz-like: 1.2 N at 2 mm indentation
+  contact_exponent: 1.5
+  contact_damping_s_per_m: 0.5
+  mass_kg: 0.05
+  stand_stiffness_N_per_m: 150.0
+  stand_damping_N_s_per_m: 3.0
+
+link:                   # the paper's delay is negligible
+  delay_s: 0.0
+  jitter_s: 0.0
+  loss_rate: 0.0
+
+phases:
+  - label: free         # open and close the hand twice in the air
+    duration_s: 3.0
+    oscillation: {grasp_m: 0.006, cycles: 2}
+  - label: grasp        # close on the ball and hold
+    duration_s: 3.0
+    grasp_m: 0.021
+    transition_s: 1.0
+  - label: free         # let go, open and close once in the air
+    duration_s: 3.0
+    grasp_m: 0.004
+    transition_s: 1.0
+    oscillation: {grasp_m: 0.004, cycles: 1}
+  - label: grasp        # grasp again and keep holding
+    duration_s: 3.0
+    grasp_m: 0.021
+    transition_s: 1.0
+  - label: horizontal   # move the grasped ball left and right, twice
+    duration_s: 6.0
+    oscillation: {horizontal_m: 0.006, cycles: 2}
+  - label: vertical     # move it up and down once
+    duration_s: 3.0
+    oscillation: {vertical_m: 0.006, cycles: 1}
+  - label: release
+    duration_s: 2.0
+    grasp_m: 0.003
+    transition_s: 1.5

@@ -1,0 +1,34 @@
+#!/usr/bin/env bash
+# Installs every system dependency of hapnet with apt. Idempotent: packages already present are
+# not reinstalled, and apt-get update runs only when something is missing.
+set -euo pipefail
+
+packages=(
+  build-essential cmake ninja-build pkg-config
+  cyclonedds-dev cyclonedds-tools libddsc0debian
+  libeigen3-dev
+  googletest libgtest-dev libgmock-dev libbenchmark-dev
+  libcli11-dev libyaml-cpp-dev libspdlog-dev libfmt-dev
+  python3 python3-matplotlib python3-numpy
+  clang-format
+)
+
+missing=()
+for p in "${packages[@]}"; do
+  if ! dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed"; then
+    missing+=("$p")
+  fi
+done
+
+if [ ${#missing[@]} -eq 0 ]; then
+  echo "setup-deps: all ${#packages[@]} packages present"
+  exit 0
+fi
+
+echo "setup-deps: installing ${missing[*]}"
+sudo_cmd=()
+if [ "$(id -u)" -ne 0 ]; then sudo_cmd=(sudo); fi
+export DEBIAN_FRONTEND=noninteractive
+"${sudo_cmd[@]}" apt-get update -qq
+"${sudo_cmd[@]}" apt-get install -y -qq --no-install-recommends "${missing[@]}"
+echo "setup-deps: done"
