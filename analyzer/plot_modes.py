@@ -23,6 +23,8 @@ import numpy as np
 import matplotlib
 
 matplotlib.use('Agg')
+matplotlib.rcParams['axes.formatter.useoffset'] = False   # no offset text colliding with legends
+matplotlib.rcParams['axes.formatter.limits'] = (-4, 5)
 import matplotlib.pyplot as plt  # noqa: E402
 from matplotlib.lines import Line2D  # noqa: E402
 from matplotlib.patches import Patch  # noqa: E402
@@ -259,10 +261,14 @@ def palette(n):
     return [cmap(i % cmap.N) for i in range(n)]
 
 
-def legend_above(ax, handles, ncol=None):
-    """Legend outside the axes, just above its top edge, so it never covers data."""
-    ncol = ncol or len(handles)
-    ax.legend(handles=handles, loc='lower left', bbox_to_anchor=(0.0, 1.005), ncol=ncol, fontsize=8,
+def legend_above(ax, handles, max_per_row):
+    """Legend outside the axes, just above its top edge, so it never covers data. Entries read
+    row by row (matplotlib fills columns first, so the handles are reordered)."""
+    n = len(handles)
+    rows = math.ceil(n / max_per_row)
+    ncol = math.ceil(n / rows)
+    ordered = [handles[r * ncol + c] for c in range(ncol) for r in range(rows) if r * ncol + c < n]
+    ax.legend(handles=ordered, loc='lower left', bbox_to_anchor=(0.0, 1.005), ncol=ncol, fontsize=8,
               frameon=False, handlelength=2.2, borderaxespad=0.2, columnspacing=1.4,
               handletextpad=0.5, borderpad=0.1, labelspacing=0.25)
 
@@ -283,13 +289,16 @@ def robust_ylim(ax, arrays, low=0.0, pct=99.5, caption=None):
         return ''
     top = float(np.percentile(vals, pct)) * 1.15
     vmax = float(vals.max())
+    if vmax <= 0:
+        ax.set_ylim(low, 1.0)
+        return ''
     if not top > 0:
-        top = vmax * 1.05 if vmax > 0 else 1.0
+        top = vmax * 1.05
     if vmax <= top * 1.0001:
-        ax.set_ylim(low, max(vmax * 1.05, 1e-12))
+        ax.set_ylim(low, vmax * 1.05)
         return ''
     ax.set_ylim(low, top)
-    return f'; y capped at {top:.3g} (max {vmax:.3g})'
+    return f'\n(y axis capped at {top:.3g}; max {vmax:.3g})'
 
 
 def new_figure(title, spans, colours):
@@ -338,9 +347,8 @@ def plot_fig6(rec, mod, modes, spans, colours, title, out_path):
         ax_b.plot(t, rec[f'm_f{n}'], color=c, lw=0.9, ls='-')
         ax_b.plot(t, -rec[f's_f{n}'], color=c, lw=0.9, ls='--')
     act_handles = [Line2D([], [], color=act_col[n], lw=1.5, label=f'#{n + 1}') for n in range(n_act)]
-    legend_above(ax_a, act_handles + side_handles(), ncol=min(len(act_handles) + 2, 8))
-    legend_above(ax_b, act_handles + side_handles('master $f_m$', 'slave $-f_s$'),
-                 ncol=min(len(act_handles) + 2, 8))
+    legend_above(ax_a, act_handles + side_handles(), max_per_row=8)
+    legend_above(ax_b, act_handles + side_handles('master $f_m$', 'slave $-f_s$'), max_per_row=7)
     ax_a.set_ylabel('Position $x_n$ [mm]')
     ax_b.set_ylabel('Force [N]\nmaster $f_m$, slave $-f_s$')
     set_caption(ax_a, '(a) Position of each actuator (master solid, slave dashed)')
@@ -353,12 +361,11 @@ def plot_fig6(rec, mod, modes, spans, colours, title, out_path):
         ax_c.plot(tm, mod[f's_X_{m}'] * 1e3, color=c, lw=0.9, ls='--')
         ax_d.plot(tm, mod[f'm_F_{m}'], color=c, lw=0.9, ls='-')
         ax_d.plot(tm, -mod[f's_F_{m}'], color=c, lw=0.9, ls='--')
-    ncol_modes = math.ceil((len(modes) + 2) / 2)
     legend_above(ax_c, [Line2D([], [], color=mode_col[j], lw=1.5, label=mode_label('X', m))
-                        for j, m in enumerate(modes)] + side_handles(), ncol=ncol_modes)
+                        for j, m in enumerate(modes)] + side_handles(), max_per_row=4)
     legend_above(ax_d, [Line2D([], [], color=mode_col[j], lw=1.5, label=mode_label('F', m))
                         for j, m in enumerate(modes)] + side_handles('master', 'slave $-F_s$'),
-                 ncol=ncol_modes)
+                 max_per_row=4)
     ax_c.set_ylabel('Position modal information $X$ [mm]')
     ax_d.set_ylabel('Force modal information [N]\nmaster $F_m$, slave $-F_s$')
     set_caption(ax_c, '(c) Position modal information (master solid, slave dashed)')
@@ -380,11 +387,13 @@ def plot_fig7(mod, modes, spans, colours, title, out_path):
         ax.plot(t, mod[f'm_thd_{q}'], color=side_col['m'], lw=1.6, ls='-', alpha=0.75)
         ax.plot(t, mod[f's_thd_{q}'], color=side_col['s'], lw=0.8, ls='--')
         note = robust_ylim(ax, [mod[f'm_thd_{q}'], mod[f's_thd_{q}']])
+        if len(modes) <= 3:
+            note += '\n(N <= 3: no higher-order modes, so THD is 0)'
         ax.set_ylabel(f'THD of {name} modes [-]')
         letter = 'a' if q == 'x' else 'b'
         set_caption(ax, f'({letter}) THD of spatial modal information of {name}{note}')
         legend_above(ax, [Line2D([], [], color=side_col['m'], lw=1.5, ls='-', label='master'),
-                          Line2D([], [], color=side_col['s'], lw=1.2, ls='--', label='slave')], ncol=2)
+                          Line2D([], [], color=side_col['s'], lw=1.2, ls='--', label='slave')], max_per_row=2)
     for ax, q, sym, name, letter in ((ax_c, 'x', 'X', 'position', 'c'), (ax_d, 'f', 'F', 'force', 'd')):
         for j, m in enumerate(modes):
             ax.plot(t, mod[f'm_cr_{q}_{m}'], color=mode_col[j], lw=0.7, ls=':', alpha=0.7)
@@ -392,10 +401,9 @@ def plot_fig7(mod, modes, spans, colours, title, out_path):
         ax.set_ylim(0.0, 1.05)
         ax.set_ylabel(f'Content rate of {name} modes [-]')
         set_caption(ax, f'({letter}) Content rate of spatial modal information of {name}')
-        ncol = math.ceil((len(modes) + 2) / 2)
         legend_above(ax, [Line2D([], [], color=mode_col[j], lw=1.5, label=mode_label('\\tilde{' + sym + '}', m))
                           for j, m in enumerate(modes)]
-                     + side_handles('slave', 'master', slave_style=':'), ncol=ncol)
+                     + side_handles('slave', 'master', slave_style=':'), max_per_row=4)
     ax_a.set_xlim(float(np.nanmin(t)), float(np.nanmax(t)))
     fig.savefig(out_path, dpi=DPI)
     plt.close(fig)

@@ -1,1 +1,34 @@
-# placeholder until tests are added
+find_package(GTest REQUIRED)
+include(GoogleTest)
+
+# Counts heap allocations, for tests that prove a path does not allocate.
+add_library(hapnet_alloc_counter STATIC support/alloc_counter.cpp)
+target_include_directories(hapnet_alloc_counter PUBLIC support)
+
+function(hapnet_test name)
+  cmake_parse_arguments(ARG "" "" "DEPS;LABELS" ${ARGN})
+  add_executable(${name} ${name}.cpp)
+  target_link_libraries(${name} PRIVATE ${ARG_DEPS} GTest::gtest GTest::gtest_main hapnet_warnings)
+  target_include_directories(${name} PRIVATE support)
+  target_compile_definitions(${name} PRIVATE
+    HAPNET_SCENARIO_DIR="${PROJECT_SOURCE_DIR}/deploy/scenarios"
+    HAPNET_TEST_DATA_DIR="${CMAKE_CURRENT_SOURCE_DIR}/data")
+  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 30 PROPERTIES LABELS "${ARG_LABELS}")
+endfunction()
+
+hapnet_test(test_dfs DEPS hapnet::modal LABELS unit)
+hapnet_test(test_indices DEPS hapnet::modal hapnet_alloc_counter LABELS unit)
+hapnet_test(test_observers DEPS hapnet::control hapnet::sim LABELS physics)
+hapnet_test(test_bilateral DEPS hapnet::control hapnet::sim hapnet::analysis hapnet_alloc_counter
+            LABELS physics)
+hapnet_test(test_paper_findings DEPS hapnet::sim hapnet::analysis LABELS physics)
+hapnet_test(test_config DEPS hapnet::config hapnet::sim LABELS unit)
+hapnet_test(test_recording DEPS hapnet::record hapnet::analysis LABELS unit)
+hapnet_test(test_analyzer_cli DEPS hapnet::record LABELS cli)
+target_compile_definitions(test_analyzer_cli PRIVATE
+  HAPNET_ANALYZER="$<TARGET_FILE:hapnet-analyzer>" HAPNET_SIM="$<TARGET_FILE:hapnet-sim>")
+add_dependencies(test_analyzer_cli hapnet-analyzer hapnet-sim)
+
+if(HAPNET_BUILD_BENCHMARKS)
+  add_subdirectory(bench)
+endif()

@@ -116,6 +116,8 @@ Scenario Parse(MapReader& root, const std::string& path) {
   s.hand.stiffness_N_per_m = hand.NumberOrList("stiffness_N_per_m", 300.0, n, kPositive);
   s.hand.damping_N_s_per_m = hand.NumberOrList("damping_N_s_per_m", 4.0, n, kNonNegative);
   s.finger_scale = hand.NumberOrList("finger_scale", 1.0, n, Range{0.0, 2.0, true});
+  s.squeeze_weight = hand.NumberOrList("squeeze_weight", 1.0, n, Range{0.0, 5.0, false});
+  s.squeeze_onset_m = hand.Number("squeeze_onset_m", 0.0, Range{-0.1, 0.1, false});
   hand.Finish();
   ReadBall(root.Map("ball"), s.ball);
   ReadLink(root.Map("link"), s.link);
@@ -211,14 +213,17 @@ Scenario LoadScenario(const std::string& path) {
   return Parse(root, path);
 }
 
-ScenarioIntent::ScenarioIntent(const Scenario& scenario) : phases_(scenario.phases) {
+ScenarioIntent::ScenarioIntent(const Scenario& scenario)
+    : phases_(scenario.phases), onset_m_(scenario.squeeze_onset_m) {
   const int n = scenario.axes();
   scale_.resize(n);
+  squeeze_.resize(n);
   cos_.resize(n);
   sin_.resize(n);
   const std::vector<double> rad = scenario.angles_rad();
   for (int i = 0; i < n; ++i) {
     scale_(i) = scenario.finger_scale[i];
+    squeeze_(i) = scenario.squeeze_weight[i] - 1.0;
     cos_(i) = std::cos(rad[i]);
     sin_(i) = std::sin(rad[i]);
   }
@@ -251,8 +256,10 @@ void ScenarioIntent::Evaluate(double t_s, AxisVector& position_m,
   double g[3];
   double r[3];
   Modal(t_s, g, r);
-  position_m = g[0] * scale_ - g[1] * cos_ - g[2] * sin_;
-  velocity_m_per_s = r[0] * scale_ - r[1] * cos_ - r[2] * sin_;
+  const double beyond = g[0] > onset_m_ ? g[0] - onset_m_ : 0.0;
+  const double beyond_rate = g[0] > onset_m_ ? r[0] : 0.0;
+  position_m = g[0] * scale_ + beyond * squeeze_ - g[1] * cos_ - g[2] * sin_;
+  velocity_m_per_s = r[0] * scale_ + beyond_rate * squeeze_ - r[1] * cos_ - r[2] * sin_;
 }
 
 }  // namespace hapnet::sim

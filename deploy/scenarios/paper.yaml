@@ -35,13 +35,17 @@ motor:                  # the true plant: mass and force constant differ from no
   encoder_resolution_m: 1.0e-8
 
 hand:                   # operator's fingertips: spring-damper to the intent
-  stiffness_N_per_m: [450, 300, 300, 280, 250]   # thumb stiffest
+  stiffness_N_per_m: 300.0
   damping_N_s_per_m: 4.0
-  finger_scale: [1.0, 1.01, 0.995, 1.0, 1.005]   # small natural differences between fingers
+  finger_scale: [1.0, 1.003, 0.998, 1.0, 1.002]  # small natural differences between fingers
+  # Once the grasp passes the onset, the fingers press unequally: thumb and middle finger hard,
+  # ring and little finger lightly.
+  squeeze_onset_m: 0.013
+  squeeze_weight: [1.4, 1.0, 1.2, 0.8, 0.7]
 
 ball:                   # rubber ball on a compliant stand
   gap_m: 0.015          # fingertip travel from fully open to the ball surface
-  contact_stiffness: 14000.0      # Hertz-like: 1.2 N at 2 mm indentation
+  contact_stiffness: 6000.0       # Hertz-like: 1.2 N at 3.4 mm indentation
   contact_exponent: 1.5
   contact_damping_s_per_m: 0.5
   mass_kg: 0.05

@@ -18,7 +18,9 @@ inline const std::vector<std::string> kPhaseLabels = {"free", "grasp", "horizont
                                                       "release"};
 
 /// One phase of the operator's intent. The intent per finger k is
-///   x_k = s_k g(t) - h(t) cos(theta_k) - v(t) sin(theta_k)
+///   x_k = s_k g(t) + (w_k - 1) max(0, g(t) - g_c) - h(t) cos(theta_k) - v(t) sin(theta_k)
+/// where s_k is the finger's kinematic scale, and w_k its squeeze weight, which only acts once
+/// the grasp passes the onset g_c (fingers move alike in the air but press unequally on an object).
 /// with grasp g moving smoothly (minimum jerk) from the previous phase's value to grasp_to_m
 /// over transition_s, plus (1 - cos(2 pi n tau)) / 2 grasp_amplitude_m, and horizontal and
 /// vertical displacements h, v = amplitude sin(2 pi n tau), tau = (t - start) / duration.
@@ -55,6 +57,8 @@ struct Scenario {
   MotorParameters motor;           ///< True motor parameters, both sides.
   HandParameters hand;
   std::vector<double> finger_scale;  ///< s_k, the operator's per-finger grasp scale.
+  std::vector<double> squeeze_weight;  ///< w_k, per-finger squeeze beyond the onset.
+  double squeeze_onset_m = 0.0;        ///< g_c. Unit: [m].
   double initial_grasp_m = 0.003;    ///< Grasp intent at t = 0. Unit: [m].
   BallParameters ball;
   LinkParameters link;
@@ -87,7 +91,8 @@ class ScenarioIntent final : public IntentSource {
 
  private:
   std::vector<Phase> phases_;
-  AxisVector scale_, cos_, sin_;
+  AxisVector scale_, squeeze_, cos_, sin_;
+  double onset_m_;
 };
 
 }  // namespace hapnet::sim

@@ -1,0 +1,129 @@
+// hapnet-analyzer and hapnet-sim as a user runs them: outputs, and error paths with a clear
+// message and a non-zero exit.
+#include <gtest/gtest.h>
+#include <sys/wait.h>
+
+#include <array>
+#include <cstdio>
+#include <filesystem>
+#include <fstream>
+
+#include "temp_dir.hpp"
+
+namespace {
+
+struct Result {
+  int exit_code;
+  std::string output;  // stdout and stderr
+};
+
+Result RunCommand(const std::string& command) {
+  Result r{-1, ""};
+  FILE* p = popen((command + " 2>&1").c_str(), "r");
+  if (!p) return r;
+  std::array<char, 4096> buf{};
+  while (std::fgets(buf.data(), buf.size(), p)) r.output += buf.data();
+  const int status = pclose(p);
+  r.exit_code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+  return r;
+}
+
+const std::string kAnalyzer = HAPNET_ANALYZER;
+const std::string kHeader = "t,m_x1,m_x2,s_x1,s_x2,m_f1,m_f2,s_f1,s_f2\n";
+
+void ExpectError(const std::string& args, std::initializer_list<std::string> parts) {
+  const Result r = RunCommand(kAnalyzer + " offline " + args);
+  EXPECT_NE(r.exit_code, 0) << r.output;
+  EXPECT_NE(r.exit_code, -1) << "crashed: " << r.output;
+  for (const auto& p : parts) EXPECT_NE(r.output.find(p), std::string::npos) << r.output << "\nmissing " << p;
+}
+
+}  // namespace
+
+TEST(AnalyzerCli, SimThenOfflineWithSummary) {
+  hapnet::test::TempDir dir;
+  const std::string rec = dir.Path("rec.csv"), modes = dir.Path("modes.csv");
+  Result sim = RunCommand(std::string(HAPNET_SIM) + " -q -s " + HAPNET_SCENARIO_DIR +
+                   "/paper.yaml --duration 4 --record-rate 500 -o " + rec);
+  ASSERT_EQ(sim.exit_code, 0) << sim.output;
+  EXPECT_NE(sim.output.find("real-time factor"), std::string::npos);
+  Result a = RunCommand(kAnalyzer + " offline -i " + rec + " -o " + modes + " --summary");
+  ASSERT_EQ(a.exit_code, 0) << a.output;
+  EXPECT_NE(a.output.find("| 1 | free | 0.00-3.00"), std::string::npos) << a.output;
+  EXPECT_NE(a.output.find("| 2 | grasp |"), std::string::npos) << a.output;
+  EXPECT_TRUE(std::filesystem::exists(dir.Path("modes.summary.md")));
+  std::ifstream in(modes);
+  std::string line;
+  int rows = -1;
+  while (std::getline(in, line)) ++rows;
+  EXPECT_EQ(rows, 2000);
+}
+
+TEST(AnalyzerCli, UnreadableInput) {
+  ExpectError("-i /nonexistent/rec.csv -o /tmp/x.csv", {"error", "/nonexistent/rec.csv", "cannot open"});
+}
+
+TEST(AnalyzerCli, EmptyFile) {
+  hapnet::test::TempDir dir;
+  ExpectError("-i " + dir.Write("e.csv", "") + " -o " + dir.Path("m.csv"), {"e.csv:1", "empty"});
+}
+
+TEST(AnalyzerCli, MissingColumn) {
+  hapnet::test::TempDir dir;
+  const std::string f = dir.Write("r.csv", "t,m_x1,s_x1,m_f1\n0,1,1,1\n");
+  ExpectError("-i " + f + " --angles-deg 0 -o " + dir.Path("m.csv"),
+              {"r.csv:1", "missing column 's_f1'"});
+}
+
+TEST(AnalyzerCli, NonNumericCell) {
+  hapnet::test::TempDir dir;
+  const std::string f = dir.Write("r.csv", kHeader + "0,1,1,1,1,1,1,1,1\n0.1,1,1,1,1,1,x1,1,1\n");
+  ExpectError("-i " + f + " --angles-deg 0,180 -o " + dir.Path("m.csv"),
+              {"r.csv:3:7 (column 'm_f2')", "not a number: 'x1'"});
+}
+
+TEST(AnalyzerCli, AnglesNotMatchingN) {
+  hapnet::test::TempDir dir;
+  const std::string f = dir.Write("r.csv", kHeader + "0,1,1,1,1,1,1,1,1\n");
+  ExpectError("-i " + f + " --angles-deg 0,90,180 -o " + dir.Path("m.csv"),
+              {"N = 2 actuators", "3 angles were given with --angles-deg"});
+  ExpectError("-i " + f + " -o " + dir.Path("m.csv"), {"no actuator angles", "--angles-deg"});
+  ExpectError("-i " + f + " --angles-deg 0,abc -o " + dir.Path("m.csv"), {"angle 2", "abc"});
+}
+
+TEST(AnalyzerCli, SingularAngles) {
+  hapnet::test::TempDir dir;
+  const std::string f = dir.Write("r.csv", kHeader + "0,1,1,1,1,1,1,1,1\n");
+  ExpectError("-i " + f + " --angles-deg 10,370 -o " + dir.Path("m.csv"),
+              {"actuators 1 and 2 are at the same angle"});
+}
+
+TEST(AnalyzerCli, HeaderWithoutRows) {
+  hapnet::test::TempDir dir;
+  const std::string f = dir.Write("r.csv", "# angles_deg: 0,180\n" + kHeader);
+  ExpectError("-i " + f + " -o " + dir.Path("m.csv"), {"r.csv:3", "no data rows"});
+}
+
+TEST(AnalyzerCli, UnwritableOutput) {
+  hapnet::test::TempDir dir;
+  const std::string f = dir.Write("r.csv", "# angles_deg: 0,180\n" + kHeader + "0,1,1,1,1,1,1,1,1\n");
+  ExpectError("-i " + f + " -o /nonexistent/dir/m.csv", {"/nonexistent/dir/m.csv", "cannot create"});
+}
+
+TEST(AnalyzerCli, UsageErrors) {
+  const Result r = RunCommand(kAnalyzer);
+  EXPECT_NE(r.exit_code, 0);
+  const Result s = RunCommand(std::string(HAPNET_SIM) + " -s /nonexistent.yaml -o /tmp/x.csv");
+  EXPECT_NE(s.exit_code, 0);
+  EXPECT_NE(s.output.find("/nonexistent.yaml"), std::string::npos) << s.output;
+}
+
+TEST(SimCli, BadScenarioIsRefusedNamingFileAndKey) {
+  hapnet::test::TempDir dir;
+  const std::string f = dir.Write("s.yaml", "angles_deg: [0, 120, 240]\nrate_hz: 0\n"
+                                            "phases: [{label: free, duration_s: 1}]\n");
+  const Result r = RunCommand(std::string(HAPNET_SIM) + " -s " + f + " -o " + dir.Path("r.csv"));
+  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_NE(r.output.find("s.yaml:2:10: key 'rate_hz': value 0 is out of range"), std::string::npos)
+      << r.output;
+}

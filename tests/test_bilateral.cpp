@@ -1,0 +1,140 @@
+// The bilateral law's signs, and the closed loop in the lockstep simulation: tracking bounds in
+// free motion and steady contact, stability with link delay, and no allocation per cycle.
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <cmath>
+
+#include "alloc_counter.hpp"
+#include "hapnet/control/bilateral.hpp"
+#include "hapnet/sim/lockstep.hpp"
+
+using namespace hapnet;
+using namespace hapnet::control;
+
+namespace {
+
+const std::string kPaper = std::string(HAPNET_SCENARIO_DIR) + "/paper.yaml";
+
+struct Bounds {
+  double free_max_x_error_m = 0;      // max |x_m - x_s| in free motion
+  double contact_max_x_error_m = 0;   // max |x_m - x_s| in steady contact
+  double contact_max_f_sum_N = 0;     // max |f_m + f_s| in steady contact
+  double contact_min_force_N = 1e9;   // smallest slave force in steady contact (is it grasping?)
+  double max_abs_position_m = 0;      // anywhere
+  std::uint64_t non_finite = 0;
+};
+
+// Runs a scenario and measures the transparency errors per kind of phase. Steady contact is the
+// second half of each `grasp` phase after its transition.
+Bounds Measure(const sim::Scenario& scenario, std::optional<sim::LinkParameters> link = {}) {
+  sim::LockstepSimulation s(scenario, link);
+  Bounds b;
+  const auto cycles = static_cast<std::uint64_t>(scenario.duration_s() * scenario.rate_hz);
+  for (std::uint64_t k = 0; k < cycles; ++k) {
+    s.Step();
+    const sim::Phase& p = scenario.phases[s.phase_index()];
+    const double local = s.sample_time_s() - p.start_s;
+    const auto& m = s.master_state();
+    const auto& sl = s.slave_state();
+    const double ex = (m.position_m - sl.position_m).cwiseAbs().maxCoeff();
+    const double ef = (m.force_N + sl.force_N).cwiseAbs().maxCoeff();
+    b.max_abs_position_m = std::max(b.max_abs_position_m, m.position_m.cwiseAbs().maxCoeff());
+    if (p.label == "free" && local > p.transition_s) {
+      b.free_max_x_error_m = std::max(b.free_max_x_error_m, ex);
+    }
+    if (p.label == "grasp" && local > p.transition_s + 0.5 * (p.duration_s - p.transition_s)) {
+      b.contact_max_x_error_m = std::max(b.contact_max_x_error_m, ex);
+      b.contact_max_f_sum_N = std::max(b.contact_max_f_sum_N, ef);
+      b.contact_min_force_N = std::min(b.contact_min_force_N, sl.force_N.minCoeff());
+    }
+  }
+  b.non_finite = s.stats().non_finite_cycles;
+  return b;
+}
+
+}  // namespace
+
+TEST(BilateralLaw, PositionErrorPullsTheSidesTogether) {
+  const BilateralGains g;  // Table 1
+  const AxisSample ahead{0.011, 0.0, 0.0}, behind{0.010, 0.0, 0.0};
+  // Master 1 mm ahead: master decelerates, slave accelerates, each by Kp e / 2.
+  EXPECT_NEAR(SideAccelerationReference(Side::kMaster, ahead, behind, g), -5.0, 1e-12);
+  EXPECT_NEAR(SideAccelerationReference(Side::kSlave, behind, ahead, g), 5.0, 1e-12);
+  const ModalAcceleration a = BilateralModalReference(ahead, behind, g);
+  EXPECT_NEAR(a.differential_m_per_s2, -10.0, 1e-12);
+  EXPECT_NEAR(a.common_m_per_s2, 0.0, 1e-12);
+}
+
+TEST(BilateralLaw, ForceImbalanceMovesBothSidesTogether) {
+  const BilateralGains g;
+  // The object pushes back 2 N, the operator pushes in only 1.5 N: f_m + f_s = 0.5 N > 0, so
+  // both sides yield (move outward) at Kf (f_m + f_s) / 2.
+  const AxisSample master{0.02, 0.0, -1.5}, slave{0.02, 0.0, 2.0};
+  EXPECT_NEAR(SideAccelerationReference(Side::kMaster, master, slave, g), -0.25, 1e-12);
+  EXPECT_NEAR(SideAccelerationReference(Side::kSlave, slave, master, g), -0.25, 1e-12);
+  // Uncoupled (no peer), a side only follows its own force.
+  EXPECT_NEAR(SideAccelerationReference(Side::kMaster, master, slave, g, 0.0), 0.75, 1e-12);
+}
+
+TEST(BilateralLaw, VelocityErrorIsDamped) {
+  const BilateralGains g;
+  const AxisSample fast{0.0, 0.01, 0.0}, still{0.0, 0.0, 0.0};
+  EXPECT_NEAR(SideAccelerationReference(Side::kMaster, fast, still, g), -1.0, 1e-12);
+  EXPECT_NEAR(SideAccelerationReference(Side::kSlave, still, fast, g), 1.0, 1e-12);
+}
+
+// Stated bounds (docs/control.md): free motion |x_m - x_s| < 20 um; steady contact
+// |x_m - x_s| < 20 um and |f_m + f_s| < 0.1 N (grasp forces are 1-3 N), paper scenario, 10 kHz.
+TEST(BilateralLoop, TracksInFreeMotionAndSteadyContact) {
+  const Bounds b = Measure(sim::LoadScenario(kPaper));
+  EXPECT_EQ(b.non_finite, 0u);
+  EXPECT_LT(b.free_max_x_error_m, 20e-6);
+  EXPECT_LT(b.contact_max_x_error_m, 20e-6);
+  EXPECT_LT(b.contact_max_f_sum_N, 0.1);
+  EXPECT_GT(b.contact_min_force_N, 0.2) << "the slave must actually be grasping the ball";
+}
+
+TEST(BilateralLoop, StiffBallContactStaysTransparent) {
+  const Bounds b =
+      Measure(sim::LoadScenario(std::string(HAPNET_SCENARIO_DIR) + "/paper-stiff-ball.yaml"));
+  EXPECT_EQ(b.non_finite, 0u);
+  EXPECT_LT(b.contact_max_x_error_m, 20e-6);
+  EXPECT_LT(b.contact_max_f_sum_N, 0.1);
+}
+
+// With 1 ms one-way delay each way the loop stays stable: bounded, and still tracking to within
+// a stated 0.5 mm in free motion and 0.3 N in steady contact.
+TEST(BilateralLoop, StaysStableWithOneMillisecondOfDelay) {
+  sim::LinkParameters link;
+  link.delay_s = 1e-3;
+  const Bounds b = Measure(sim::LoadScenario(kPaper), link);
+  EXPECT_EQ(b.non_finite, 0u);
+  EXPECT_LT(b.max_abs_position_m, 0.05);
+  EXPECT_LT(b.free_max_x_error_m, 0.5e-3);
+  EXPECT_LT(b.contact_max_x_error_m, 0.5e-3);
+  EXPECT_LT(b.contact_max_f_sum_N, 0.3);
+}
+
+TEST(BilateralLoop, StaysStableWithJitterAndLoss) {
+  sim::LinkParameters link;
+  link.delay_s = 1e-3;
+  link.jitter_s = 0.5e-3;
+  link.loss_rate = 0.05;
+  const Bounds b = Measure(sim::LoadScenario(kPaper), link);
+  EXPECT_EQ(b.non_finite, 0u);
+  EXPECT_LT(b.max_abs_position_m, 0.05);
+  EXPECT_LT(b.contact_max_f_sum_N, 0.5);
+}
+
+TEST(BilateralLoop, AControlCycleDoesNotAllocate) {
+  sim::LinkParameters link;
+  link.delay_s = 2e-3;
+  link.jitter_s = 1e-3;
+  link.loss_rate = 0.1;
+  sim::LockstepSimulation s(sim::LoadScenario(kPaper), link);
+  for (int k = 0; k < 100; ++k) s.Step();
+  const auto before = test::AllocationCount();
+  for (int k = 0; k < 20000; ++k) s.Step();
+  EXPECT_EQ(test::AllocationCount(), before);
+}

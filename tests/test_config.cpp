@@ -1,0 +1,131 @@
+// Strict YAML configuration: every bad value is refused with file, line, key and value.
+#include <gtest/gtest.h>
+
+#include "hapnet/config/yaml_reader.hpp"
+#include "hapnet/sim/scenario.hpp"
+#include "temp_dir.hpp"
+
+using hapnet::config::ConfigError;
+using hapnet::config::MapReader;
+
+namespace {
+
+const std::string kPaper = std::string(HAPNET_SCENARIO_DIR) + "/paper.yaml";
+
+// Expects LoadScenario on @p text to fail with a message containing every one of @p parts.
+void ExpectRefused(const std::string& text, std::initializer_list<std::string> parts) {
+  hapnet::test::TempDir dir;
+  const std::string file = dir.Write("bad.yaml", text);
+  try {
+    hapnet::sim::LoadScenario(file);
+    ADD_FAILURE() << "accepted:\n" << text;
+  } catch (const ConfigError& e) {
+    const std::string what = e.what();
+    EXPECT_NE(what.find(file), std::string::npos) << what;
+    for (const auto& p : parts) EXPECT_NE(what.find(p), std::string::npos) << what << "\nmissing: " << p;
+  }
+}
+
+const std::string kMinimal =
+    "angles_deg: [0, 120, 240]\n"
+    "phases:\n"
+    "  - {label: free, duration_s: 1.0}\n";
+
+}  // namespace
+
+TEST(Scenario, LoadsThePaperScenario) {
+  const auto s = hapnet::sim::LoadScenario(kPaper);
+  EXPECT_EQ(s.name, "paper");
+  EXPECT_EQ(s.axes(), 5);
+  EXPECT_DOUBLE_EQ(s.rate_hz, 10000.0);
+  EXPECT_DOUBLE_EQ(s.control.gains.kp_per_s2, 1e4);
+  EXPECT_DOUBLE_EQ(s.control.period_s, 1e-4);
+  ASSERT_EQ(s.phases.size(), 7u);
+  EXPECT_EQ(s.phases[4].label, "horizontal");
+  EXPECT_DOUBLE_EQ(s.phases[4].start_s, 12.0);
+  EXPECT_DOUBLE_EQ(s.duration_s(), 23.0);
+}
+
+TEST(Scenario, ABaseFileIsOverriddenKeyByKey) {
+  const auto soft = hapnet::sim::LoadScenario(kPaper);
+  const auto stiff =
+      hapnet::sim::LoadScenario(std::string(HAPNET_SCENARIO_DIR) + "/paper-stiff-ball.yaml");
+  EXPECT_EQ(stiff.name, "paper-stiff-ball");
+  EXPECT_GT(stiff.ball.contact_stiffness, 10 * soft.ball.contact_stiffness);
+  EXPECT_DOUBLE_EQ(stiff.ball.gap_m, soft.ball.gap_m);  // merged, not replaced
+  EXPECT_EQ(stiff.phases.size(), soft.phases.size());
+  EXPECT_EQ(stiff.angles_deg, soft.angles_deg);
+}
+
+TEST(Scenario, MinimalFileUsesDefaults) {
+  hapnet::test::TempDir dir;
+  const auto s = hapnet::sim::LoadScenario(dir.Write("min.yaml", kMinimal));
+  EXPECT_EQ(s.axes(), 3);
+  EXPECT_EQ(s.hand.stiffness_N_per_m.size(), 3u);
+  EXPECT_DOUBLE_EQ(s.control.nominal_mass_kg, 0.5);
+}
+
+TEST(Scenario, RefusesAnUnknownKey) {
+  ExpectRefused(kMinimal + "contrl:\n  kp_per_s2: 1\n", {":4:1", "unknown key 'contrl'"});
+  ExpectRefused(kMinimal + "control:\n  kp: 1\n", {":5:3", "unknown key 'control.kp'"});
+}
+
+TEST(Scenario, RefusesAWrongType) {
+  ExpectRefused(kMinimal + "rate_hz: fast\n", {":4:10", "key 'rate_hz'", "expected a number, got 'fast'"});
+  ExpectRefused(kMinimal + "control: 3\n", {"key 'control'", "expected a mapping"});
+  ExpectRefused("angles_deg: 5\nphases: [{label: free, duration_s: 1}]\n",
+                {"key 'angles_deg'", "expected a list of numbers"});
+}
+
+TEST(Scenario, RefusesOutOfRangeValues) {
+  ExpectRefused(kMinimal + "control:\n  current_limit_A: -1\n",
+                {"key 'control.current_limit_A'", "-1", "out of range"});
+  ExpectRefused(kMinimal + "link:\n  loss_rate: 1.5\n", {"key 'link.loss_rate'", "1.5"});
+  ExpectRefused(kMinimal + "hand:\n  stiffness_N_per_m: [1, 2]\n",
+                {"key 'hand.stiffness_N_per_m'", "expected 3 numbers, got 2"});
+}
+
+TEST(Scenario, RefusesBadPhases) {
+  ExpectRefused("angles_deg: [0, 120, 240]\nphases:\n  - {label: jump, duration_s: 1}\n",
+                {"key 'phases[0].label'", "'jump' is not one of: free, grasp"});
+  ExpectRefused("angles_deg: [0, 120, 240]\nphases:\n  - {label: free}\n",
+                {"phases[0]", "missing required key 'duration_s'"});
+  ExpectRefused("angles_deg: [0, 120, 240]\n", {"missing required key 'phases'"});
+  ExpectRefused("angles_deg: [0, 120, 240]\nphases:\n  - {label: free, duration_s: 1, "
+                "transition_s: 2}\n",
+                {"phases[0].transition_s", "longer than the phase"});
+}
+
+TEST(Scenario, RefusesASingularLayout) {
+  ExpectRefused("angles_deg: [45, 135, 225, 315]\nphases: [{label: free, duration_s: 1}]\n",
+                {"key 'angles_deg'", "cannot be observed"});
+  ExpectRefused("angles_deg: [0, 90, 90]\nphases: [{label: free, duration_s: 1}]\n",
+                {"key 'angles_deg'", "actuators 2 and 3 are at the same angle"});
+}
+
+TEST(Scenario, RefusesBrokenYamlAndMissingFiles) {
+  ExpectRefused("angles_deg: [0, 120\nphases: x\n", {"not valid YAML"});
+  ExpectRefused("- a\n- b\n", {"expected a YAML mapping"});
+  EXPECT_THROW(hapnet::sim::LoadScenario("/nonexistent/scenario.yaml"), ConfigError);
+  ExpectRefused("base: nothere.yaml\n", {"key 'base'", "does not exist"});
+}
+
+TEST(Scenario, AnErrorInABaseNamesTheBaseFile) {
+  hapnet::test::TempDir dir;
+  const std::string base = dir.Write("base.yaml", kMinimal + "rate_hz: -5\n");
+  const std::string derived = dir.Write("derived.yaml", "base: base.yaml\nname: d\n");
+  try {
+    hapnet::sim::LoadScenario(derived);
+    FAIL();
+  } catch (const ConfigError& e) {
+    EXPECT_NE(std::string(e.what()).find(base + ":4:10"), std::string::npos) << e.what();
+  }
+}
+
+TEST(MapReader, IntegersAndBooleans) {
+  MapReader r = MapReader::LoadString("n: 3\nb: yes\nx: 2.5\n", "t.yaml");
+  EXPECT_EQ(r.Integer("n", 0, 0, 10), 3);
+  EXPECT_TRUE(r.Boolean("b", false));
+  EXPECT_THROW(r.Integer("x", 0, 0, 10), ConfigError);
+  EXPECT_NO_THROW(r.Finish());
+}

@@ -1,0 +1,147 @@
+// The recording CSV: round trip, metadata, and errors that name file, line and column.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <fstream>
+#include <sstream>
+
+#include "hapnet/analysis/offline.hpp"
+#include "hapnet/record/recording_csv.hpp"
+#include "temp_dir.hpp"
+
+using namespace hapnet;
+using record::RecordingError;
+using record::RecordingReader;
+
+namespace {
+
+const std::string kHeader = "t,m_x1,m_x2,s_x1,s_x2,m_f1,m_f2,s_f1,s_f2,phase\n";
+
+void ExpectReadError(const std::string& text, std::initializer_list<std::string> parts) {
+  test::TempDir dir;
+  const std::string file = dir.Write("rec.csv", text);
+  try {
+    RecordingReader r(file);
+    record::RecordingRow row;
+    while (r.Next(row)) {
+    }
+    ADD_FAILURE() << "accepted:\n" << text;
+  } catch (const RecordingError& e) {
+    const std::string what = e.what();
+    EXPECT_NE(what.find(file), std::string::npos) << what;
+    for (const auto& p : parts) EXPECT_NE(what.find(p), std::string::npos) << what << "\nmissing " << p;
+  }
+}
+
+}  // namespace
+
+TEST(Recording, WriteThenReadRoundTrips) {
+  test::TempDir dir;
+  const std::string file = dir.Path("rec.csv");
+  {
+    record::RecordingWriter w(file, {{"angles_deg", "0,180"}, {"rate_hz", "1000"}}, 2, true,
+                              {"extra"});
+    record::RecordingRow row;
+    row.master_position_m.resize(2);
+    row.slave_position_m.resize(2);
+    row.master_force_N.resize(2);
+    row.slave_force_N.resize(2);
+    for (int k = 0; k < 3; ++k) {
+      row.t_s = 0.001 * k;
+      row.master_position_m << 0.01 + k * 1e-6, -0.002;
+      row.slave_position_m << 0.0099, 0.0;
+      row.master_force_N << -1.25, 0.5;
+      row.slave_force_N << 1.2, -0.5;
+      const double extra = 42.0;
+      w.Write(row, k < 2 ? "free" : "grasp", &extra);
+    }
+    w.Close();
+  }
+  RecordingReader r(file);
+  EXPECT_EQ(r.axes(), 2);
+  EXPECT_EQ(r.Meta("angles_deg").value(), "0,180");
+  EXPECT_EQ(r.Meta("rate_hz").value(), "1000");
+  record::RecordingRow row;
+  int n = 0;
+  while (r.Next(row)) {
+    EXPECT_NEAR(row.master_position_m(0), 0.01 + n * 1e-6, 1e-12);
+    EXPECT_DOUBLE_EQ(row.master_force_N(0), -1.25);
+    EXPECT_EQ(r.phase_labels()[row.phase], n < 2 ? "free" : "grasp");
+    ++n;
+  }
+  EXPECT_EQ(n, 3);
+}
+
+TEST(Recording, ColumnsMayComeInAnyOrder) {
+  test::TempDir dir;
+  const std::string file =
+      dir.Write("rec.csv", "s_f1,s_x1,m_f1,t,m_x1,note\n0.5,0.2,-0.5,0.0,0.21,x\n");
+  RecordingReader r(file);
+  record::RecordingRow row;
+  ASSERT_TRUE(r.Next(row));
+  EXPECT_DOUBLE_EQ(row.master_position_m(0), 0.21);
+  EXPECT_DOUBLE_EQ(row.slave_force_N(0), 0.5);
+  EXPECT_FALSE(r.has_phase());
+}
+
+TEST(Recording, RefusesAMissingColumn) {
+  ExpectReadError("t,m_x1,m_x2,s_x1,m_f1,m_f2,s_f1,s_f2\n0,1,1,1,1,1,1,1\n",
+                  {":1", "missing column 's_x2'"});
+  ExpectReadError("m_x1,s_x1,m_f1,s_f1\n0,0,0,0\n", {"missing column 't'"});
+  ExpectReadError("t,a,b\n0,1,2\n", {"missing column 'm_x1'"});
+}
+
+TEST(Recording, RefusesANonNumericCellNamingLineAndColumn) {
+  ExpectReadError("# angles_deg: 0,180\n" + kHeader + "0,1,1,1,1,1,1,1,1,free\n" +
+                      "0.1,1,1,1,abc,1,1,1,1,free\n",
+                  {":4:5 (column 's_x2')", "not a number: 'abc'"});
+  ExpectReadError(kHeader + "0,1,1,1,1,1,1,inf,1,free\n", {":2:8 (column 's_f1')", "finite"});
+}
+
+TEST(Recording, RefusesShortRowsEmptyFilesAndUnreadablePaths) {
+  ExpectReadError(kHeader + "0,1,1,1\n", {":2", "row has 4 cells, the header has 10"});
+  ExpectReadError("", {"empty"});
+  ExpectReadError("# only: metadata\n", {"empty"});
+  EXPECT_THROW(RecordingReader("/nonexistent/rec.csv"), RecordingError);
+}
+
+TEST(Recording, RefusesTimeGoingBackwards) {
+  ExpectReadError(kHeader + "0.2,1,1,1,1,1,1,1,1,free\n0.1,1,1,1,1,1,1,1,1,free\n",
+                  {":3:1 (column 't')", "time goes backwards"});
+}
+
+TEST(Offline, RefusesAnglesThatDoNotMatchN) {
+  test::TempDir dir;
+  analysis::OfflineOptions o;
+  o.input = dir.Write("rec.csv", "# angles_deg: 0,120,240\n" + kHeader + "0,1,1,1,1,1,1,1,1,free\n");
+  o.output = dir.Path("modes.csv");
+  try {
+    analysis::RunOffline(o);
+    FAIL();
+  } catch (const std::invalid_argument& e) {
+    EXPECT_NE(std::string(e.what()).find("N = 2 actuators (m_x1..m_x2) but 3 angles"),
+              std::string::npos)
+        << e.what();
+  }
+}
+
+TEST(Offline, WritesEveryModeColumnAndNanWhereUndefined) {
+  test::TempDir dir;
+  analysis::OfflineOptions o;
+  // Two actuators at 0 and pi: a0 = mean, a1 = half difference; forces 0: indices undefined.
+  o.input = dir.Write("rec.csv", "# angles_deg: 0,180\n" + kHeader +
+                                     "0,0.012,0.008,0.012,0.008,0,0,0,0,free\n");
+  o.output = dir.Path("modes.csv");
+  const auto result = analysis::RunOffline(o);
+  EXPECT_EQ(result.rows, 1);
+  std::ifstream in(o.output);
+  std::string header, line;
+  std::getline(in, header);
+  std::getline(in, line);
+  EXPECT_EQ(header,
+            "t,phase,m_X_a0,m_X_a1,m_F_a0,m_F_a1,m_thd_x,m_thd_f,m_cr_x_a0,m_cr_x_a1,m_cr_f_a0,"
+            "m_cr_f_a1,s_X_a0,s_X_a1,s_F_a0,s_F_a1,s_thd_x,s_thd_f,s_cr_x_a0,s_cr_x_a1,"
+            "s_cr_f_a0,s_cr_f_a1");
+  EXPECT_EQ(line, "0,free,0.01,0.002,0,0,0,nan,0.8333333333,0.1666666667,nan,nan,"
+                  "0.01,0.002,0,0,0,nan,0.8333333333,0.1666666667,nan,nan");
+}
