@@ -4,6 +4,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
 
 #include "alloc_counter.hpp"
 #include "hapnet/control/bilateral.hpp"
@@ -50,6 +51,10 @@ Bounds Measure(const sim::Scenario& scenario, std::optional<sim::LinkParameters>
     }
   }
   b.non_finite = s.stats().non_finite_cycles;
+  std::printf("measured: free max|x_m-x_s| %.2f um, contact max|x_m-x_s| %.2f um, "
+              "contact max|f_m+f_s| %.4f N, contact min f_s %.3f N\n",
+              b.free_max_x_error_m * 1e6, b.contact_max_x_error_m * 1e6, b.contact_max_f_sum_N,
+              b.contact_min_force_N);
   return b;
 }
 
@@ -103,17 +108,17 @@ TEST(BilateralLoop, StiffBallContactStaysTransparent) {
   EXPECT_LT(b.contact_max_f_sum_N, 0.1);
 }
 
-// With 1 ms one-way delay each way the loop stays stable: bounded, and still tracking to within
-// a stated 0.5 mm in free motion and 0.3 N in steady contact.
+// With 1 ms one-way delay each way the loop stays stable, bounded, and within the same tracking
+// bounds as without delay (the delay acts as a drag on the common mode, docs/control.md).
 TEST(BilateralLoop, StaysStableWithOneMillisecondOfDelay) {
   sim::LinkParameters link;
   link.delay_s = 1e-3;
   const Bounds b = Measure(sim::LoadScenario(kPaper), link);
   EXPECT_EQ(b.non_finite, 0u);
   EXPECT_LT(b.max_abs_position_m, 0.05);
-  EXPECT_LT(b.free_max_x_error_m, 0.5e-3);
-  EXPECT_LT(b.contact_max_x_error_m, 0.5e-3);
-  EXPECT_LT(b.contact_max_f_sum_N, 0.3);
+  EXPECT_LT(b.free_max_x_error_m, 20e-6);
+  EXPECT_LT(b.contact_max_x_error_m, 20e-6);
+  EXPECT_LT(b.contact_max_f_sum_N, 0.1);
 }
 
 TEST(BilateralLoop, StaysStableWithJitterAndLoss) {
@@ -124,7 +129,8 @@ TEST(BilateralLoop, StaysStableWithJitterAndLoss) {
   const Bounds b = Measure(sim::LoadScenario(kPaper), link);
   EXPECT_EQ(b.non_finite, 0u);
   EXPECT_LT(b.max_abs_position_m, 0.05);
-  EXPECT_LT(b.contact_max_f_sum_N, 0.5);
+  EXPECT_LT(b.free_max_x_error_m, 20e-6);
+  EXPECT_LT(b.contact_max_f_sum_N, 0.1);
 }
 
 TEST(BilateralLoop, AControlCycleDoesNotAllocate) {
