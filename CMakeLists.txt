@@ -33,9 +33,6 @@ if(HAPNET_SANITIZE)
   target_link_options(hapnet_warnings INTERFACE -fsanitize=address,undefined)
 endif()
 
-# Where the installed tree keeps data; the build tree uses the source paths directly.
-set(HAPNET_INSTALL_DATADIR ${CMAKE_INSTALL_FULL_DATADIR}/hapnet)
-
 add_subdirectory(common)
 add_subdirectory(analyzer)
 
@@ -44,5 +41,7 @@ if(HAPNET_BUILD_TESTS)
   add_subdirectory(tests)
 endif()
 
+# Data beside the binaries: <prefix>/share/hapnet/{scenarios,plot_modes.py}, docs in share/doc.
 install(DIRECTORY deploy/scenarios DESTINATION ${CMAKE_INSTALL_DATADIR}/hapnet)
+install(FILES README.md docs/control.md docs/scenarios.md DESTINATION ${CMAKE_INSTALL_DOCDIR})
 install(PROGRAMS analyzer/plot_modes.py DESTINATION ${CMAKE_INSTALL_DATADIR}/hapnet)

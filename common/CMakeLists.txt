@@ -18,8 +18,7 @@ hapnet_library(analysis SOURCES analysis/offline.cpp analysis/summary.cpp
 hapnet_library(sim SOURCES sim/plant.cpp sim/scenario.cpp sim/link.cpp sim/lockstep.cpp
                DEPS hapnet::control hapnet::config hapnet::record)
 target_compile_definitions(hapnet_analysis PRIVATE
-  HAPNET_SOURCE_PLOT_SCRIPT="${PROJECT_SOURCE_DIR}/analyzer/plot_modes.py"
-  HAPNET_INSTALLED_PLOT_SCRIPT="${HAPNET_INSTALL_DATADIR}/plot_modes.py")
+  HAPNET_SOURCE_PLOT_SCRIPT="${PROJECT_SOURCE_DIR}/analyzer/plot_modes.py")
 
 add_executable(hapnet-sim sim/tool/hapnet_sim_main.cpp)
 target_link_libraries(hapnet-sim PRIVATE hapnet::sim hapnet::analysis CLI11::CLI11 hapnet_warnings)

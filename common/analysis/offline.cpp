@@ -141,12 +141,17 @@ OfflineResult RunOffline(const OfflineOptions& options) {
 void RunPlotScript(const std::string& recording, const std::string& modes,
                    const std::string& out_dir, const std::string& title) {
   std::string script;
+  std::error_code ec;
+  // An installed tree keeps the script in <prefix>/share/hapnet beside <prefix>/bin.
+  const std::filesystem::path installed =
+      std::filesystem::read_symlink("/proc/self/exe", ec).parent_path() /
+      "../share/hapnet/plot_modes.py";
   if (const char* env = std::getenv("HAPNET_PLOT_SCRIPT")) {
     script = env;
-  } else if (std::filesystem::exists(HAPNET_SOURCE_PLOT_SCRIPT)) {
-    script = HAPNET_SOURCE_PLOT_SCRIPT;
+  } else if (!ec && std::filesystem::exists(installed)) {
+    script = installed.lexically_normal().string();
   } else {
-    script = HAPNET_INSTALLED_PLOT_SCRIPT;
+    script = HAPNET_SOURCE_PLOT_SCRIPT;
   }
   if (!std::filesystem::exists(script)) {
     throw std::runtime_error("plot script not found at " + script + " (set HAPNET_PLOT_SCRIPT)");

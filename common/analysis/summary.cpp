@@ -181,9 +181,9 @@ std::string PhaseSummary::Markdown() const {
        << Fmt("%.2f", p.rms_position_error_m * 1e6) << " | " << Fmt("%.4f", p.rms_force_sum_N)
        << " |\n";
   }
-  md << "\nTHD: eq. (17), mean over the samples where it is defined. Force THD and content rates "
-        "are undefined (nan) while the force modes are below the floor (free motion). Content "
-        "rates: |R_j| / sum |R_i|, top two modes by mean.\n";
+  md << "\nTHD: eq. (17), mean over the samples where it is defined; an index is undefined "
+        "(nan) while its modes' norm is below the floor (--floor-x-m, --floor-f-n). Content "
+        "rates: |R_j| / sum |R_i|, the two modes with the highest mean. m = master, s = slave.\n";
   return md.str();
 }
 

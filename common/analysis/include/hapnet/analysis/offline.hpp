@@ -86,7 +86,8 @@ OfflineResult RunOffline(const OfflineOptions& options);
 
 /// Runs the plotting script (analyzer/plot_modes.py) with Debian's python3 on a recording and
 /// its modes CSV, writing PNGs into @p out_dir. The script is found through $HAPNET_PLOT_SCRIPT,
-/// the source tree, then the install prefix; the interpreter is $HAPNET_PYTHON or
+/// then <exe>/../share/hapnet (an installed tree), then the source tree; the interpreter is
+/// $HAPNET_PYTHON or
 /// /usr/bin/python3. @throws std::runtime_error if it cannot run or fails.
 void RunPlotScript(const std::string& recording, const std::string& modes,
                    const std::string& out_dir, const std::string& title);
