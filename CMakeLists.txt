@@ -22,6 +22,8 @@ find_package(Eigen3 3.3 REQUIRED NO_MODULE)
 find_package(yaml-cpp REQUIRED)
 find_package(CLI11 REQUIRED)
 find_package(spdlog REQUIRED)
+find_package(CycloneDDS REQUIRED)
+find_package(Threads REQUIRED)
 
 # Warnings for every hapnet target, errors under HAPNET_STRICT.
 add_library(hapnet_warnings INTERFACE)
@@ -33,8 +35,11 @@ if(HAPNET_SANITIZE)
   target_link_options(hapnet_warnings INTERFACE -fsanitize=address,undefined)
 endif()
 
+add_subdirectory(idl)
 add_subdirectory(common)
 add_subdirectory(analyzer)
+add_subdirectory(master)
+add_subdirectory(slave)
 
 if(HAPNET_BUILD_TESTS)
   enable_testing()

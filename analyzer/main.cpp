@@ -6,9 +6,25 @@
 #include <fstream>
 #include <iostream>
 
+#include <csignal>
+
+#include "hapnet/analysis/live.hpp"
 #include "hapnet/analysis/offline.hpp"
 
 namespace {
+
+std::atomic<bool> g_stop{false};
+void OnSignal(int) { g_stop.store(true); }
+
+void WriteSummary(const hapnet::analysis::PhaseSummary& summary, const std::string& path,
+                  const std::string& source) {
+  const std::string md = summary.Markdown();
+  std::cout << md;
+  std::ofstream out(path);
+  out << "# Summary of " << source << "\n\n" << md;
+  if (!out) throw std::runtime_error(path + ": cannot write the summary");
+  std::cerr << "hapnet-analyzer: summary written to " << path << "\n";
+}
 
 int Offline(const hapnet::analysis::OfflineOptions& options, bool summary,
             const std::string& summary_path, const std::string& plot_dir) {
@@ -17,16 +33,12 @@ int Offline(const hapnet::analysis::OfflineOptions& options, bool summary,
             << result.seconds << " s (" << static_cast<double>(result.rows) / result.seconds
             << " rows/s) -> " << options.output << "\n";
   if (summary) {
-    const std::string md = result.summary.Markdown();
-    std::cout << md;
-    const std::string path = summary_path.empty()
-                                 ? std::filesystem::path(options.output).replace_extension(
-                                       ".summary.md").string()
-                                 : summary_path;
-    std::ofstream out(path);
-    out << "# Summary of " << options.input << "\n\n" << md;
-    if (!out) throw std::runtime_error(path + ": cannot write the summary");
-    std::cerr << "hapnet-analyzer: summary written to " << path << "\n";
+    WriteSummary(result.summary,
+                 summary_path.empty() ? std::filesystem::path(options.output)
+                                            .replace_extension(".summary.md")
+                                            .string()
+                                      : summary_path,
+                 options.input);
   }
   if (!plot_dir.empty()) {
     hapnet::analysis::RunPlotScript(options.input, options.output, plot_dir,
@@ -71,8 +83,64 @@ int main(int argc, char** argv) {
                       "where to write the markdown summary (default: OUTPUT with .summary.md)");
   offline->add_option("--plot", plot_dir, "write Fig. 6 and Fig. 7 style PNGs into this folder");
 
+  std::string live_config, live_prefix, live_dds, live_recording, live_modes, live_plot;
+  int live_domain = -1;
+  double live_duration = -1, live_idle = -1;
+  bool live_summary = false, live_quiet = false;
+  CLI::App* live = app.add_subcommand("live", "subscribe to a running master and slave");
+  live->add_option("--config,-c", live_config, "analyzer YAML (deploy/config/analyzer.yaml)")
+      ->required();
+  live->add_option("--domain", live_domain, "override dds.domain")->check(CLI::Range(0, 230));
+  live->add_option("--topic-prefix", live_prefix, "override dds.topic_prefix");
+  live->add_option("--dds-config", live_dds, "override dds.config_file");
+  live->add_option("--recording", live_recording, "recording CSV to write (override)");
+  live->add_option("--output,-o", live_modes, "modes CSV to write (override)");
+  live->add_option("--duration", live_duration, "stop after this long [s]");
+  live->add_option("--idle-stop", live_idle, "stop this long after the master goes quiet [s]");
+  live->add_flag("--summary", live_summary, "print and write the per-phase summary at the end");
+  live->add_option("--plot", live_plot, "write the figures into this folder at the end");
+  live->add_flag("--quiet,-q", live_quiet, "no status lines");
+
   CLI11_PARSE(app, argc, argv);
   try {
+    if (live->parsed()) {
+      hapnet::analysis::LiveOptions o = hapnet::analysis::LoadLiveConfig(live_config);
+      if (live_domain >= 0) o.dds.domain = live_domain;
+      if (!live_prefix.empty()) o.dds.topic_prefix = live_prefix;
+      if (!live_dds.empty()) o.dds.config_file = live_dds;
+      if (!live_recording.empty()) o.recording = live_recording;
+      if (!live_modes.empty()) o.modes = live_modes;
+      if (live_duration >= 0) o.duration_s = live_duration;
+      if (live_idle >= 0) o.idle_stop_s = live_idle;
+      if (live_quiet) o.status_interval_s = 0;
+      if ((live_summary || !live_plot.empty()) && (o.recording.empty() || o.modes.empty())) {
+        throw std::invalid_argument("--summary and --plot need both the recording and the modes "
+                                    "output (output.recording, output.modes)");
+      }
+      std::signal(SIGINT, OnSignal);
+      std::signal(SIGTERM, OnSignal);
+      hapnet::analysis::PhaseSummary summary_acc;
+      std::cerr << "hapnet-analyzer: live on DDS domain " << o.dds.domain << ", prefix '"
+                << o.dds.topic_prefix << "', N = " << o.angles_deg.size() << "\n";
+      const auto st = hapnet::analysis::RunLive(o, g_stop, &summary_acc);
+      std::cerr << "hapnet-analyzer: live run " << st.seconds << " s: " << st.rows
+                << " paired rows; master samples " << st.master_samples << " (lost "
+                << st.master_lost << "), slave samples " << st.slave_samples << " (lost "
+                << st.slave_lost << "), invalid " << st.invalid << ", mean pairing skew "
+                << st.mean_pair_skew_ms << " ms\n";
+      if (!o.recording.empty()) std::cerr << "hapnet-analyzer: recording " << o.recording << "\n";
+      if (!o.modes.empty()) std::cerr << "hapnet-analyzer: modes " << o.modes << "\n";
+      if (live_summary && st.rows > 0) {
+        WriteSummary(summary_acc,
+                     std::filesystem::path(o.modes).replace_extension(".summary.md").string(),
+                     o.recording);
+      }
+      if (!live_plot.empty() && st.rows > 0) {
+        hapnet::analysis::RunPlotScript(o.recording, o.modes, live_plot, "live run");
+        std::cerr << "hapnet-analyzer: figures written to " << live_plot << "/\n";
+      }
+      return st.rows > 0 ? 0 : 3;
+    }
     if (!angles.empty()) options.angles_deg = hapnet::modal::ParseAnglesDeg(angles);
     return Offline(options, summary, summary_path, plot_dir);
   } catch (const std::exception& e) {

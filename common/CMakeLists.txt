@@ -23,3 +23,14 @@ target_compile_definitions(hapnet_analysis PRIVATE
 add_executable(hapnet-sim sim/tool/hapnet_sim_main.cpp)
 target_link_libraries(hapnet-sim PRIVATE hapnet::sim hapnet::analysis CLI11::CLI11 hapnet_warnings)
 install(TARGETS hapnet-sim RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
+
+hapnet_library(dds SOURCES dds/dds.cpp DEPS hapnet::msg)
+hapnet_library(node SOURCES node/supervisor.cpp node/drive.cpp node/realtime.cpp
+               node/node_config.cpp node/bilateral_node.cpp node/node_main.cpp
+               DEPS hapnet::control hapnet::sim hapnet::dds hapnet::config spdlog::spdlog CLI11::CLI11
+                    Threads::Threads)
+# Live analysis over DDS (its header sits with the analysis headers).
+add_library(hapnet_live STATIC analysis/live.cpp)
+add_library(hapnet::live ALIAS hapnet_live)
+target_link_libraries(hapnet_live PUBLIC hapnet::analysis hapnet::dds hapnet::node hapnet::sim
+                      PRIVATE hapnet_warnings)

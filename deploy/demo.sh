@@ -1,26 +1,10 @@
 #!/usr/bin/env bash
-# The main job: simulate the paper's experiment (Section 5) on simulated drives, then analyse it:
-# per-phase summary table, modes CSV, and Fig. 6 / Fig. 7 style figures.
-# Usage: deploy/demo.sh [scenario.yaml] [output dir]
+# The main job: install what is missing, build, then run hapnet-master, hapnet-slave and
+# hapnet-analyzer as three processes over Cyclone DDS on this machine (loopback), with simulated
+# drives, through the paper scenario; stop them cleanly; print the summary and write the figures.
+# Usage: deploy/demo.sh [output dir]   (default out/demo)
 set -euo pipefail
 root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 cd "$root"
-scenario="${1:-deploy/scenarios/paper.yaml}"
-out="${2:-out/demo}"
 bash deploy/build.sh
-mkdir -p "$out"
-name="$(basename "$scenario" .yaml)"
-echo "== hapnet-sim: $scenario"
-build/bin/hapnet-sim --scenario "$scenario" --output "$out/$name.csv" --record-rate 1000
-echo "== hapnet-analyzer offline"
-build/bin/hapnet-analyzer offline --input "$out/$name.csv" --output "$out/$name-modes.csv" \
-  --summary --plot "$out/figures"
-cat <<TXT
-
-Done. Files:
-  recording (1 kHz):     $out/$name.csv
-  modes, THD, content:   $out/$name-modes.csv
-  summary (markdown):    $out/$name-modes.summary.md
-  figures:               $out/figures/fig6_bilateral.png
-                         $out/figures/fig7_indices.png
-TXT
+bash deploy/loopback.sh "${1:-out/demo}"

@@ -37,7 +37,9 @@ YAML::Node Merge(const YAML::Node& base, const YAML::Node& overlay) {
 // error in a base names the base file.
 YAML::Node ResolvedNode(const std::string& path, int depth);
 
-void ReadControl(MapReader m, control::ControlConfig& c) {
+}  // namespace
+
+void ReadControlConfig(MapReader m, control::ControlConfig& c) {
   c.nominal_mass_kg = m.Number("nominal_mass_kg", c.nominal_mass_kg, kPositive);
   c.nominal_force_constant_N_per_A =
       m.Number("nominal_force_constant_N_per_A", c.nominal_force_constant_N_per_A, kPositive);
@@ -57,6 +59,8 @@ void ReadControl(MapReader m, control::ControlConfig& c) {
   f.Finish();
   m.Finish();
 }
+
+namespace {
 
 void ReadMotor(MapReader m, MotorParameters& p) {
   p.mass_kg = m.Number("mass_kg", p.mass_kg, kPositive);
@@ -110,7 +114,7 @@ Scenario Parse(MapReader& root, const std::string& path) {
   }
   const std::size_t n = s.angles_deg.size();
   s.control.period_s = 1.0 / s.rate_hz;
-  ReadControl(root.Map("control"), s.control);
+  ReadControlConfig(root.Map("control"), s.control);
   ReadMotor(root.Map("motor"), s.motor);
   MapReader hand = root.Map("hand");
   s.hand.stiffness_N_per_m = hand.NumberOrList("stiffness_N_per_m", 300.0, n, kPositive);

@@ -65,6 +65,10 @@ class SideController {
   /// @return ControlStatus bits.
   std::uint32_t Command(const SideState& peer, double coupling, AxisVector& current_A) noexcept;
 
+  /// Tells the observers which current was actually applied this period, when the caller
+  /// blended or replaced the Command() output (safe state, soft coupling). Unit: [A].
+  void SetAppliedCurrent(const AxisVector& current_A) noexcept { state_.current_A = current_A; }
+
   /// Acceleration references of the last Command(). Unit: [m/s^2].
   const AxisVector& acceleration_reference() const noexcept { return acceleration_ref_; }
   /// DOB estimates of the last Observe(). Unit: [N].

@@ -8,6 +8,7 @@
 #include <string>
 #include <vector>
 
+#include "hapnet/config/yaml_reader.hpp"
 #include "hapnet/control/side_controller.hpp"
 #include "hapnet/sim/plant.hpp"
 
@@ -79,6 +80,9 @@ struct Scenario {
 /// lists and scalars replace).
 /// @throws config::ConfigError naming file, line, key and value.
 Scenario LoadScenario(const std::string& path);
+
+/// Reads the `control:` mapping (keys as in docs/scenarios.md) over the values in @p c.
+void ReadControlConfig(config::MapReader m, control::ControlConfig& c);
 
 /// The operator's intent of a scenario.
 class ScenarioIntent final : public IntentSource {

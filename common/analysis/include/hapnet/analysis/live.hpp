@@ -1,0 +1,54 @@
+#pragma once
+/// @file
+/// `hapnet-analyzer live`: subscribes to both sides' state topics, pairs master and slave
+/// samples by time, and runs the same per-sample analysis as the offline path. It writes the
+/// same recording and modes CSVs, publishes the results on "<prefix>modes", and prints a status
+/// line each second.
+
+#include <atomic>
+#include <string>
+#include <vector>
+
+#include "hapnet/analysis/offline.hpp"
+#include "hapnet/dds/dds.hpp"
+
+namespace hapnet::analysis {
+
+/// Settings of a live run (from the analyzer YAML and the command line).
+struct LiveOptions {
+  dds::DdsSettings dds;
+  std::vector<double> angles_deg;            ///< Actuator angles. Unit: [deg].
+  std::vector<std::string> phase_labels;     ///< Labels of the master's phase indices.
+  modal::IndexFloors floors;
+  std::string recording;                     ///< Recording CSV to write ("" = none).
+  std::string modes;                         ///< Modes CSV to write ("" = none).
+  double duration_s = 0.0;                   ///< Stop after this long (0 = until signalled).
+  /// Stop this long after the master's samples stop (0 = never). Unit: [s].
+  double idle_stop_s = 0.0;
+  double status_interval_s = 1.0;            ///< Unit: [s]; 0 = no status lines.
+  /// Pair a master sample with the slave sample nearest in time, waiting at most this long
+  /// for a later slave sample. Unit: [s].
+  double pairing_wait_s = 0.02;
+};
+
+/// Counters of a live run.
+struct LiveStats {
+  long rows = 0;
+  std::uint64_t master_samples = 0, slave_samples = 0;
+  std::uint64_t master_lost = 0, slave_lost = 0;
+  std::uint64_t invalid = 0;
+  double seconds = 0.0;
+  double mean_pair_skew_ms = 0.0;  ///< Mean |t_master - t_slave| of the pairs. Unit: [ms].
+  double last_round_trip_us = 0.0;
+};
+
+/// Loads the analyzer YAML (dds, angles or scenario, floors, outputs). Relative paths are taken
+/// relative to the file. @throws config::ConfigError naming file, line, key and value.
+LiveOptions LoadLiveConfig(const std::string& path);
+
+/// Runs until @p stop, the duration, or the idle stop. @return the statistics and the summary.
+/// @throws dds::DdsError or record::RecordingError during set-up.
+LiveStats RunLive(const LiveOptions& options, const std::atomic<bool>& stop,
+                  PhaseSummary* summary);
+
+}  // namespace hapnet::analysis

@@ -1,0 +1,274 @@
+#include "hapnet/analysis/live.hpp"
+
+#include <time.h>
+
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <deque>
+#include <filesystem>
+#include <optional>
+#include <sstream>
+#include <thread>
+
+#include "hapnet.h"
+#include "hapnet/config/yaml_reader.hpp"
+#include "hapnet/node/supervisor.hpp"
+#include "hapnet/sim/scenario.hpp"
+
+namespace hapnet::analysis {
+namespace {
+
+using config::MapReader;
+
+std::string Join(const std::vector<double>& v) {
+  std::ostringstream s;
+  for (std::size_t i = 0; i < v.size(); ++i) s << (i ? "," : "") << v[i];
+  return s.str();
+}
+
+std::string Relative(const std::string& file, const std::string& p) {
+  if (p.empty() || std::filesystem::path(p).is_absolute()) return p;
+  return (std::filesystem::path(file).parent_path() / p).lexically_normal().string();
+}
+
+bool Valid(const hapnet_msg_StateSample& s, std::uint8_t side, int axes) {
+  if (s.side != side || s.axes != axes) return false;
+  for (int i = 0; i < axes; ++i) {
+    if (!std::isfinite(s.position_m[i]) || !std::isfinite(s.force_N[i])) return false;
+  }
+  return true;
+}
+
+void Fill(const analysis::PairModes& pm, int n, const hapnet_msg_StateSample& m,
+          const hapnet_msg_StateSample& s, hapnet_msg_ModesSample& out) {
+  out.axes = static_cast<std::uint8_t>(n);
+  out.phase = m.phase;
+  out.master_sequence = m.sequence_number;
+  out.slave_sequence = s.sequence_number;
+  out.sample_time_ns = m.sample_time_ns;
+  for (int i = 0; i < kMaxAxes; ++i) {
+    const bool u = i < n;
+    out.master_position_modes_m[i] = u ? pm.master.position_modes_m(i) : 0.0;
+    out.master_force_modes_N[i] = u ? pm.master.force_modes_N(i) : 0.0;
+    out.slave_position_modes_m[i] = u ? pm.slave.position_modes_m(i) : 0.0;
+    out.slave_force_modes_N[i] = u ? pm.slave.force_modes_N(i) : 0.0;
+    out.master_content_x[i] = u ? pm.master.content_position(i) : 0.0;
+    out.master_content_f[i] = u ? pm.master.content_force(i) : 0.0;
+    out.slave_content_x[i] = u ? pm.slave.content_position(i) : 0.0;
+    out.slave_content_f[i] = u ? pm.slave.content_force(i) : 0.0;
+  }
+  out.master_thd_x = pm.master.thd_position;
+  out.master_thd_f = pm.master.thd_force;
+  out.slave_thd_x = pm.slave.thd_position;
+  out.slave_thd_f = pm.slave.thd_force;
+}
+
+}  // namespace
+
+LiveOptions LoadLiveConfig(const std::string& path) {
+  MapReader root = MapReader::LoadFile(path);
+  LiveOptions o;
+  MapReader d = root.Map("dds");
+  o.dds.domain = static_cast<int>(d.Integer("domain", 0, 0, 230));
+  o.dds.topic_prefix = d.String("topic_prefix", o.dds.topic_prefix);
+  o.dds.config_file = Relative(path, d.String("config_file", ""));
+  if (!o.dds.config_file.empty() && !std::filesystem::exists(o.dds.config_file)) {
+    d.Fail("config_file", "Cyclone DDS config '" + o.dds.config_file + "' does not exist");
+  }
+  d.Finish();
+  const std::string scenario = Relative(path, root.String("scenario", ""));
+  std::vector<double> scenario_angles;
+  if (!scenario.empty()) {
+    if (!std::filesystem::exists(scenario)) {
+      root.Fail("scenario", "scenario file '" + scenario + "' does not exist");
+    }
+    const sim::Scenario s = sim::LoadScenario(scenario);
+    scenario_angles = s.angles_deg;
+    for (const auto& p : s.phases) o.phase_labels.push_back(p.label);
+  }
+  o.angles_deg = root.NumberList("angles_deg", scenario_angles, 1, kMaxAxes,
+                                 config::Range{-720, 720, false});
+  if (o.angles_deg.empty()) root.Fail("", "give 'angles_deg' or a 'scenario' to take them from");
+  try {
+    (void)modal::DfsTransform::FromDegrees(o.angles_deg);
+  } catch (const std::invalid_argument& e) {
+    root.Fail("angles_deg", e.what());
+  }
+  MapReader f = root.Map("floors");
+  o.floors.position_m = f.Number("position_m", o.floors.position_m, config::kPositive);
+  o.floors.force_N = f.Number("force_N", o.floors.force_N, config::kPositive);
+  f.Finish();
+  MapReader out = root.Map("output");
+  o.recording = Relative(path, out.String("recording", ""));
+  o.modes = Relative(path, out.String("modes", ""));
+  out.Finish();
+  o.duration_s = root.Number("duration_s", 0.0, config::kNonNegative);
+  o.idle_stop_s = root.Number("idle_stop_s", 0.0, config::kNonNegative);
+  o.status_interval_s = root.Number("status_interval_s", 1.0, config::kNonNegative);
+  o.pairing_wait_s = root.Number("pairing_wait_s", o.pairing_wait_s, config::Range{0, 1, false});
+  root.Finish();
+  return o;
+}
+
+LiveStats RunLive(const LiveOptions& o, const std::atomic<bool>& stop, PhaseSummary* summary) {
+  const int n = static_cast<int>(o.angles_deg.size());
+  PairAnalyzer analyzer(modal::DfsTransform::FromDegrees(o.angles_deg), o.floors);
+  dds::Participant participant(o.dds);
+  dds::Reader<hapnet_msg_StateSample> master_reader(participant, &hapnet_msg_StateSample_desc,
+                                                    "master_state", 256);
+  dds::Reader<hapnet_msg_StateSample> slave_reader(participant, &hapnet_msg_StateSample_desc,
+                                                   "slave_state", 256);
+  dds::Writer<hapnet_msg_ModesSample> modes_writer(participant, &hapnet_msg_ModesSample_desc,
+                                                   "modes");
+  const bool with_phase = !o.phase_labels.empty();
+  std::optional<record::RecordingWriter> rec;
+  if (!o.recording.empty()) {
+    rec.emplace(o.recording,
+                record::Metadata{{"angles_deg", Join(o.angles_deg)},
+                                 {"generator", "hapnet-analyzer live"},
+                                 {"dds_domain", std::to_string(o.dds.domain)},
+                                 {"topic_prefix", o.dds.topic_prefix}},
+                n, with_phase, std::vector<std::string>{"m_seq", "s_seq", "pair_skew_s"});
+  }
+  std::optional<ModesCsvWriter> modes;
+  if (!o.modes.empty()) modes.emplace(o.modes, analyzer.transform().mode_names(), with_phase);
+  if (summary) *summary = PhaseSummary(analyzer.transform().mode_names());
+
+  LiveStats st;
+  node::PeerSequenceTracker mtrack, strack;
+  std::deque<hapnet_msg_StateSample> pending_master;
+  std::deque<hapnet_msg_StateSample> recent_slave;
+  hapnet_msg_StateSample buf[32];
+  dds_sample_info_t info[32];
+  record::RecordingRow row;
+  PairModes pm;
+  hapnet_msg_ModesSample out{};
+  std::int64_t t0_ns = 0;
+  double skew_sum = 0.0;
+  const auto start = std::chrono::steady_clock::now();
+  auto last_master = start;
+  bool seen_master = false;
+  auto next_status = start + std::chrono::milliseconds(
+                                 static_cast<long>(std::max(o.status_interval_s, 0.1) * 1000));
+  std::uint64_t status_m = 0, status_s = 0;
+  static const std::string kNoPhase;
+
+  auto emit = [&](const hapnet_msg_StateSample& m, const hapnet_msg_StateSample& s) {
+    if (t0_ns == 0) t0_ns = m.sample_time_ns;
+    row.t_s = static_cast<double>(m.sample_time_ns - t0_ns) * 1e-9;
+    row.master_position_m.resize(n);
+    row.slave_position_m.resize(n);
+    row.master_force_N.resize(n);
+    row.slave_force_N.resize(n);
+    for (int i = 0; i < n; ++i) {
+      row.master_position_m(i) = m.position_m[i];
+      row.slave_position_m(i) = s.position_m[i];
+      row.master_force_N(i) = m.force_N[i];
+      row.slave_force_N(i) = s.force_N[i];
+    }
+    analyzer.Analyze(row, pm);
+    const std::string& label =
+        m.phase < o.phase_labels.size() ? o.phase_labels[m.phase] : kNoPhase;
+    const double skew = static_cast<double>(m.sample_time_ns - s.sample_time_ns) * 1e-9;
+    skew_sum += std::abs(skew);
+    if (rec) {
+      const double extras[3] = {static_cast<double>(m.sequence_number),
+                                static_cast<double>(s.sequence_number), skew};
+      rec->Write(row, with_phase ? std::string_view(label.empty() ? "none" : label) : "", extras);
+    }
+    if (modes) modes->Write(row.t_s, label.empty() ? "none" : label, pm);
+    if (summary) summary->Add(row, label, pm);
+    Fill(pm, n, m, s, out);
+    modes_writer.Write(out, m.sample_time_ns);
+    st.last_round_trip_us = static_cast<double>(m.last_round_trip_ns) / 1000.0;
+    ++st.rows;
+  };
+
+  auto pair_ready = [&](bool flush) {
+    while (!pending_master.empty() && !recent_slave.empty()) {
+      const hapnet_msg_StateSample& m = pending_master.front();
+      const bool later_slave = recent_slave.back().sample_time_ns >= m.sample_time_ns;
+      const timespec now_ts = [] {
+        timespec t{};
+        clock_gettime(CLOCK_REALTIME, &t);
+        return t;
+      }();
+      const std::int64_t now =
+          static_cast<std::int64_t>(now_ts.tv_sec) * 1000000000LL + now_ts.tv_nsec;
+      const bool waited = static_cast<double>(now - m.sample_time_ns) * 1e-9 > o.pairing_wait_s;
+      if (!later_slave && !waited && !flush) return;
+      const hapnet_msg_StateSample* best = &recent_slave.front();
+      for (const auto& s : recent_slave) {
+        if (std::llabs(s.sample_time_ns - m.sample_time_ns) <
+            std::llabs(best->sample_time_ns - m.sample_time_ns)) {
+          best = &s;
+        }
+      }
+      emit(m, *best);
+      pending_master.pop_front();
+    }
+  };
+
+  while (!stop.load()) {
+    const auto now = std::chrono::steady_clock::now();
+    const double elapsed = std::chrono::duration<double>(now - start).count();
+    if (o.duration_s > 0 && elapsed >= o.duration_s) break;
+    if (o.idle_stop_s > 0 && seen_master &&
+        std::chrono::duration<double>(now - last_master).count() > o.idle_stop_s) {
+      break;
+    }
+    master_reader.Wait(DDS_MSECS(2));
+    for (auto* reader : {&master_reader, &slave_reader}) {
+      const bool is_master = reader == &master_reader;
+      const dds_return_t k = reader->Take(buf, info, 32);
+      for (int i = 0; i < k; ++i) {
+        if (!info[i].valid_data) continue;
+        if (!Valid(buf[i], is_master ? 0 : 1, n)) {
+          ++st.invalid;
+          continue;
+        }
+        auto& tracker = is_master ? mtrack : strack;
+        if (tracker.Offer(buf[i].session_id, buf[i].sequence_number) !=
+            node::PeerSequenceTracker::Verdict::kAccepted) {
+          continue;
+        }
+        if (is_master) {
+          ++st.master_samples;
+          seen_master = true;
+          last_master = now;
+          pending_master.push_back(buf[i]);
+          if (pending_master.size() > 10000) pending_master.pop_front();
+        } else {
+          ++st.slave_samples;
+          recent_slave.push_back(buf[i]);
+          if (recent_slave.size() > 64) recent_slave.pop_front();
+        }
+      }
+    }
+    pair_ready(false);
+    if (o.status_interval_s > 0 && now >= next_status) {
+      next_status += std::chrono::milliseconds(static_cast<long>(o.status_interval_s * 1000));
+      std::fprintf(stderr,
+                   "hapnet-analyzer: %6.1f s  master %5.0f Hz  slave %5.0f Hz  loss m %llu s %llu"
+                   "  rtt %7.1f us  THD x_s %.4f  rows %ld\n",
+                   elapsed, static_cast<double>(st.master_samples - status_m) / o.status_interval_s,
+                   static_cast<double>(st.slave_samples - status_s) / o.status_interval_s,
+                   static_cast<unsigned long long>(mtrack.lost()),
+                   static_cast<unsigned long long>(strack.lost()), st.last_round_trip_us,
+                   pm.slave.thd_position, st.rows);
+      status_m = st.master_samples;
+      status_s = st.slave_samples;
+    }
+  }
+  pair_ready(true);
+  if (rec) rec->Close();
+  if (modes) modes->Close();
+  st.master_lost = mtrack.lost();
+  st.slave_lost = strack.lost();
+  st.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  st.mean_pair_skew_ms = st.rows ? skew_sum / static_cast<double>(st.rows) * 1e3 : 0.0;
+  return st;
+}
+
+}  // namespace hapnet::analysis

@@ -1,0 +1,116 @@
+#include "hapnet/dds/dds.hpp"
+
+#include <filesystem>
+#include <vector>
+
+#include "hapnet.h"
+
+namespace hapnet::dds {
+
+dds_return_t Check(dds_return_t rc, const std::string& what) {
+  if (rc < 0) throw DdsError(what + ": " + dds_strretcode(rc));
+  return rc;
+}
+
+Entity& Entity::operator=(Entity&& other) noexcept {
+  if (this != &other) {
+    if (handle_ > 0) dds_delete(handle_);
+    handle_ = other.handle_;
+    other.handle_ = 0;
+  }
+  return *this;
+}
+
+Entity::~Entity() {
+  if (handle_ > 0) dds_delete(handle_);
+}
+
+dds_qos_t* CreateRealtimeQos(int depth) {
+  dds_qos_t* qos = dds_create_qos();
+  dds_qset_reliability(qos, DDS_RELIABILITY_BEST_EFFORT, 0);
+  dds_qset_history(qos, DDS_HISTORY_KEEP_LAST, depth);
+  dds_qset_destination_order(qos, DDS_DESTINATIONORDER_BY_SOURCE_TIMESTAMP);
+  return qos;
+}
+
+Participant::Participant(const DdsSettings& settings) : settings_(settings) {
+  if (settings.domain < 0 || settings.domain > 230) {
+    throw DdsError("DDS domain " + std::to_string(settings.domain) + " is outside 0..230");
+  }
+  if (!settings.config_file.empty()) {
+    if (!std::filesystem::exists(settings.config_file)) {
+      throw DdsError("Cyclone DDS config file " + settings.config_file + " does not exist");
+    }
+    const std::string uri =
+        "file://" + std::filesystem::absolute(settings.config_file).string();
+    const dds_entity_t d = dds_create_domain(static_cast<dds_domainid_t>(settings.domain), uri.c_str());
+    // A domain already created in this process (several participants in one test) is fine.
+    if (d < 0 && d != DDS_RETCODE_PRECONDITION_NOT_MET) {
+      Check(d, "creating DDS domain " + std::to_string(settings.domain) + " from " + uri);
+    }
+    if (d > 0) domain_ = Entity(d);
+  }
+  participant_ = Entity(Check(
+      dds_create_participant(static_cast<dds_domainid_t>(settings.domain), nullptr, nullptr),
+      "creating DDS participant on domain " + std::to_string(settings.domain)));
+}
+
+Entity CreateTopic(const Participant& p, const dds_topic_descriptor_t* descriptor,
+                   const std::string& name) {
+  const std::string full = p.settings().topic_prefix + name;
+  dds_qos_t* qos = CreateRealtimeQos();
+  const dds_entity_t t = dds_create_topic(p.get(), descriptor, full.c_str(), qos, nullptr);
+  dds_delete_qos(qos);
+  return Entity(Check(t, "creating DDS topic " + full));
+}
+
+template <class T>
+Writer<T>::Writer(const Participant& p, const dds_topic_descriptor_t* descriptor,
+                  const std::string& name)
+    : topic_(CreateTopic(p, descriptor, name)) {
+  dds_qos_t* qos = CreateRealtimeQos();
+  const dds_entity_t w = dds_create_writer(p.get(), topic_.get(), qos, nullptr);
+  dds_delete_qos(qos);
+  writer_ = Entity(Check(w, "creating DDS writer on " + p.settings().topic_prefix + name));
+}
+
+template <class T>
+int Writer<T>::MatchedReaders() const noexcept {
+  dds_publication_matched_status_t st;
+  const dds_return_t rc = dds_get_publication_matched_status(writer_.get(), &st);
+  return rc < 0 ? rc : static_cast<int>(st.current_count);
+}
+
+template <class T>
+Reader<T>::Reader(const Participant& p, const dds_topic_descriptor_t* descriptor,
+                  const std::string& name, int history_depth)
+    : topic_(CreateTopic(p, descriptor, name)) {
+  dds_qos_t* qos = CreateRealtimeQos(history_depth);
+  const dds_entity_t r = dds_create_reader(p.get(), topic_.get(), qos, nullptr);
+  dds_delete_qos(qos);
+  reader_ = Entity(Check(r, "creating DDS reader on " + p.settings().topic_prefix + name));
+  readcond_ = Entity(Check(dds_create_readcondition(reader_.get(), DDS_ANY_STATE),
+                           "creating DDS read condition"));
+  waitset_ = Entity(Check(dds_create_waitset(p.get()), "creating DDS waitset"));
+  Check(dds_waitset_attach(waitset_.get(), readcond_.get(), 0), "attaching DDS read condition");
+}
+
+template <class T>
+dds_return_t Reader<T>::Wait(dds_duration_t timeout_ns) noexcept {
+  return dds_waitset_wait(waitset_.get(), nullptr, 0, timeout_ns);
+}
+
+template <class T>
+dds_return_t Reader<T>::Take(T* samples, dds_sample_info_t* infos, int max) noexcept {
+  void* ptrs[64];
+  const int n = max < 64 ? max : 64;
+  for (int i = 0; i < n; ++i) ptrs[i] = &samples[i];
+  return dds_take(reader_.get(), ptrs, infos, static_cast<size_t>(n), static_cast<uint32_t>(n));
+}
+
+template class Writer<hapnet_msg_StateSample>;
+template class Reader<hapnet_msg_StateSample>;
+template class Writer<hapnet_msg_ModesSample>;
+template class Reader<hapnet_msg_ModesSample>;
+
+}  // namespace hapnet::dds

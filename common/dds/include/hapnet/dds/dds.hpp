@@ -1,0 +1,108 @@
+#pragma once
+/// @file
+/// Small RAII wrappers over the Cyclone DDS C API, with the QoS hapnet uses for real-time topics
+/// (best-effort, KEEP_LAST 1, ordered by source timestamp). Setup functions throw DdsError with
+/// the Cyclone return code text; the per-sample calls are noexcept and return the code.
+
+#include <dds/dds.h>
+
+#include <stdexcept>
+#include <string>
+
+namespace hapnet::dds {
+
+/// A Cyclone DDS call failed during setup.
+class DdsError : public std::runtime_error {
+ public:
+  using std::runtime_error::runtime_error;
+};
+
+/// Throws DdsError "what: dds_strretcode(rc)" if @p rc is negative; returns it otherwise.
+dds_return_t Check(dds_return_t rc, const std::string& what);
+
+/// Where and how to meet the peers.
+struct DdsSettings {
+  int domain = 0;                      ///< DDS domain id, 0..230.
+  std::string topic_prefix = "hapnet_";  ///< Prepended to every topic name.
+  /// Cyclone DDS XML file (interfaces, peers); empty: Cyclone's default or $CYCLONEDDS_URI.
+  std::string config_file;
+};
+
+/// Owns one DDS entity handle; deletes it on destruction.
+class Entity {
+ public:
+  Entity() = default;
+  explicit Entity(dds_entity_t handle) : handle_(handle) {}
+  Entity(Entity&& other) noexcept : handle_(other.handle_) { other.handle_ = 0; }
+  Entity& operator=(Entity&& other) noexcept;
+  Entity(const Entity&) = delete;
+  Entity& operator=(const Entity&) = delete;
+  ~Entity();
+  dds_entity_t get() const noexcept { return handle_; }
+
+ private:
+  dds_entity_t handle_ = 0;
+};
+
+/// A domain participant, with the domain created from the settings' XML file if one is given.
+class Participant {
+ public:
+  /// @throws DdsError if the config file is missing or Cyclone refuses it.
+  explicit Participant(const DdsSettings& settings);
+  dds_entity_t get() const noexcept { return participant_.get(); }
+  const DdsSettings& settings() const noexcept { return settings_; }
+
+ private:
+  DdsSettings settings_;
+  Entity domain_;
+  Entity participant_;
+};
+
+/// Creates (or finds) the topic "<prefix><name>" of type @p descriptor.
+Entity CreateTopic(const Participant& p, const dds_topic_descriptor_t* descriptor,
+                   const std::string& name);
+
+/// A best-effort, KEEP_LAST 1 writer of samples of type T.
+template <class T>
+class Writer {
+ public:
+  Writer(const Participant& p, const dds_topic_descriptor_t* descriptor, const std::string& name);
+  /// Publishes @p sample with source timestamp @p source_time_ns (CLOCK_REALTIME, [ns]).
+  dds_return_t Write(const T& sample, dds_time_t source_time_ns) noexcept {
+    return dds_write_ts(writer_.get(), &sample, source_time_ns);
+  }
+  /// Number of matched readers, or a negative return code.
+  int MatchedReaders() const noexcept;
+  dds_entity_t get() const noexcept { return writer_.get(); }
+
+ private:
+  Entity topic_;
+  Entity writer_;
+};
+
+/// A best-effort reader of samples of type T, with a waitset on its data. Control nodes keep the
+/// newest sample only (KEEP_LAST 1); a recorder keeps a deeper history so that it sees every
+/// sample.
+template <class T>
+class Reader {
+ public:
+  Reader(const Participant& p, const dds_topic_descriptor_t* descriptor, const std::string& name,
+         int history_depth = 1);
+  /// Waits up to @p timeout_ns for data. @return > 0 if data may be available.
+  dds_return_t Wait(dds_duration_t timeout_ns) noexcept;
+  /// Takes up to @p max samples into caller-owned buffers. @return the count or a negative code.
+  dds_return_t Take(T* samples, dds_sample_info_t* infos, int max) noexcept;
+  dds_entity_t get() const noexcept { return reader_.get(); }
+
+ private:
+  Entity topic_;
+  Entity reader_;
+  Entity readcond_;
+  Entity waitset_;
+};
+
+/// The QoS of real-time topics: best-effort, KEEP_LAST @p depth, destination order by source
+/// timestamp.
+dds_qos_t* CreateRealtimeQos(int depth = 1);
+
+}  // namespace hapnet::dds

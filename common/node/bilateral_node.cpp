@@ -1,0 +1,491 @@
+#include "hapnet/node/bilateral_node.hpp"
+
+#include <spdlog/spdlog.h>
+
+#include <cerrno>
+#include <chrono>
+#include <cmath>
+#include <cstring>
+#include <random>
+#include <sstream>
+
+namespace hapnet::node {
+namespace {
+
+using control::Side;
+
+constexpr std::uint8_t kNoPhase = 255;
+
+std::uint32_t NewSessionId() {
+  std::random_device rd;
+  std::uint32_t id = 0;
+  while (id == 0) id = rd();
+  return id;
+}
+
+std::string Us(std::int64_t ns) {
+  std::ostringstream s;
+  s.precision(1);
+  s << std::fixed << static_cast<double>(ns) / 1000.0;
+  return s.str();
+}
+
+std::string HistJson(const LatencyHistogram& h) {
+  std::ostringstream s;
+  s << "{\"count\": " << h.count() << ", \"p50_us\": " << Us(h.Percentile(50))
+    << ", \"p90_us\": " << Us(h.Percentile(90)) << ", \"p99_us\": " << Us(h.Percentile(99))
+    << ", \"p999_us\": " << Us(h.Percentile(99.9)) << ", \"max_us\": " << Us(h.max_ns()) << "}";
+  return s.str();
+}
+
+}  // namespace
+
+BilateralNode::BilateralNode(const NodeConfig& config, std::unique_ptr<DriveInterface> drive,
+                             SimulatedDrive* sim_drive)
+    : config_(config),
+      drive_(std::move(drive)),
+      sim_drive_(sim_drive),
+      controller_(config.side, config.axes(), config.control),
+      supervisor_(config.watchdog),
+      participant_(config.dds),
+      writer_(participant_, &hapnet_msg_StateSample_desc,
+              std::string(control::SideName(config.side)) + "_state"),
+      reader_(participant_, &hapnet_msg_StateSample_desc,
+              std::string(config.side == Side::kMaster ? "slave" : "master") + "_state"),
+      session_id_(NewSessionId()),
+      send_times_(new std::atomic<std::int64_t>[kSendRing]) {
+  if (drive_->axes() != config.axes()) {
+    throw std::runtime_error("the drives have " + std::to_string(drive_->axes()) +
+                             " axes, the config " + std::to_string(config.axes()));
+  }
+  if (sem_init(&send_signal_, 0, 0) != 0) throw std::runtime_error("sem_init failed");
+  const int n = config.axes();
+  for (AxisVector* v : {&position_, &current_, &bilateral_current_, &safe_current_,
+                        &entry_current_, &last_current_, &hold_position_, &alignment_offset_}) {
+    v->setZero(n);
+  }
+  peer_state_.position_m.setZero(n);
+  peer_state_.velocity_m_per_s.setZero(n);
+  peer_state_.force_N.setZero(n);
+  peer_state_.current_A.setZero(n);
+  for (std::size_t i = 0; i < kSendRing; ++i) send_times_[i].store(0);
+  drive_->Activate();
+  drive_->Read(0.0, position_);
+  controller_.Reset(position_);
+  hold_position_ = position_;
+}
+
+BilateralNode::~BilateralNode() {
+  StopCommunication();
+  drive_->Deactivate();
+  sem_destroy(&send_signal_);
+}
+
+bool BilateralNode::ValidPeer(const hapnet_msg_StateSample& s) const noexcept {
+  const std::uint8_t peer_side = config_.side == Side::kMaster ? 1 : 0;
+  if (s.side != peer_side || s.axes != config_.axes() || s.sequence_number == 0) return false;
+  for (int i = 0; i < s.axes; ++i) {
+    if (!std::isfinite(s.position_m[i]) || !std::isfinite(s.velocity_m_per_s[i]) ||
+        !std::isfinite(s.force_N[i])) {
+      return false;
+    }
+  }
+  return std::isfinite(s.coupling);
+}
+
+void BilateralNode::ReceiveLoop() noexcept {
+  hapnet_msg_StateSample samples[16];
+  dds_sample_info_t infos[16];
+  PeerSequenceTracker tracker;
+  while (!comm_stop_.load(std::memory_order_relaxed)) {
+    if (reader_.Wait(DDS_MSECS(50)) <= 0) continue;
+    const dds_return_t n = reader_.Take(samples, infos, 16);
+    const std::int64_t rx = MonotonicNs();
+    for (int i = 0; i < n; ++i) {
+      if (!infos[i].valid_data) continue;
+      ++stats_.received;
+      const hapnet_msg_StateSample& s = samples[i];
+      if (!ValidPeer(s)) {
+        ++stats_.invalid;
+        continue;
+      }
+      if (tracker.Offer(s.session_id, s.sequence_number) !=
+          PeerSequenceTracker::Verdict::kAccepted) {
+        continue;
+      }
+      // Round trip: the peer echoes our sequence and how long it held it before sending.
+      if (s.echo_sequence != 0) {
+        const std::int64_t sent = send_times_[s.echo_sequence % kSendRing].load();
+        const std::int64_t rtt = rx - sent - s.echo_hold_ns;
+        if (sent > 0 && rtt > 0 && rtt < 10000000000LL) {
+          stats_.round_trip.Add(rtt);
+          last_round_trip_ns_.store(rtt, std::memory_order_relaxed);
+        }
+      }
+      Incoming& in = inbox_.back();
+      in.sample = s;
+      in.rx_monotonic_ns = rx;
+      inbox_.Publish();
+    }
+    stats_.accepted = tracker.accepted();
+    stats_.lost = tracker.lost();
+    stats_.duplicates = tracker.duplicates();
+    stats_.out_of_order = tracker.out_of_order();
+    stats_.sessions = tracker.sessions();
+    live_accepted_.store(tracker.accepted(), std::memory_order_relaxed);
+    live_lost_.store(tracker.lost(), std::memory_order_relaxed);
+  }
+}
+
+void BilateralNode::SendLoop() noexcept {
+  while (true) {
+    timespec deadline{};
+    clock_gettime(CLOCK_REALTIME, &deadline);
+    deadline.tv_nsec += 50000000;
+    if (deadline.tv_nsec >= 1000000000) {
+      deadline.tv_nsec -= 1000000000;
+      ++deadline.tv_sec;
+    }
+    sem_timedwait(&send_signal_, &deadline);
+    if (comm_stop_.load(std::memory_order_relaxed)) break;
+    Outgoing out;
+    while (outbox_.Pop(out)) {
+      const std::int64_t now = MonotonicNs();
+      out.sample.echo_hold_ns =
+          out.sample.echo_sequence != 0 ? now - out.echo_rx_monotonic_ns : 0;
+      send_times_[out.sample.sequence_number % kSendRing].store(now);
+      if (writer_.Write(out.sample, RealtimeNs()) < 0) {
+        ++stats_.send_errors;
+      } else {
+        ++stats_.sent;
+      }
+    }
+  }
+}
+
+void BilateralNode::StartCommunication() {
+  if (comm_running_) return;
+  comm_stop_ = false;
+  // The DDS threads run just below the loop's priority, so that a sample is never left waiting
+  // behind ordinary work.
+  RealtimeConfig io = config_.realtime;
+  io.lock_memory = false;
+  io.priority = io.priority > 1 ? io.priority - 1 : 0;
+  receiver_ = std::thread([this, io] {
+    ApplyRealtime(io);
+    ReceiveLoop();
+  });
+  sender_ = std::thread([this, io] {
+    ApplyRealtime(io);
+    SendLoop();
+  });
+  comm_running_ = true;
+}
+
+void BilateralNode::StopCommunication() {
+  if (!comm_running_) return;
+  comm_stop_ = true;
+  sem_post(&send_signal_);
+  receiver_.join();
+  sender_.join();
+  comm_running_ = false;
+}
+
+void BilateralNode::SafeCurrent(AxisVector& current) noexcept {
+  if (config_.watchdog.safe_action == SafeAction::kDisable) {
+    current.setZero(config_.axes());
+    return;
+  }
+  const auto& st = controller_.state();
+  const double mass_over_kt = config_.control.nominal_mass_kg /
+                              config_.control.nominal_force_constant_N_per_A;
+  std::uint32_t status = 0;
+  for (int i = 0; i < config_.axes(); ++i) {
+    const double a = -config_.hold_kp_per_s2 * (st.position_m(i) - hold_position_(i)) -
+                     config_.hold_kv_per_s * st.velocity_m_per_s(i);
+    current(i) = control::LimitCurrent(
+        mass_over_kt * a + controller_.disturbance_N()(i) /
+                               config_.control.nominal_force_constant_N_per_A,
+        config_.control.current_limit_A, status);
+  }
+}
+
+void BilateralNode::Cycle(double t_s, std::int64_t wake_latency_ns) noexcept {
+  const std::int64_t cycle_start = MonotonicNs();
+  const int n = config_.axes();
+  const DriveStatus read_status = drive_->Read(t_s, position_);
+  const control::SideState& local = controller_.Observe(position_);
+
+  bool new_sample = false;
+  if (inbox_.Update()) {
+    const Incoming& in = inbox_.front();
+    for (int i = 0; i < n; ++i) {
+      peer_state_.position_m(i) = in.sample.position_m[i];
+      peer_state_.velocity_m_per_s(i) = in.sample.velocity_m_per_s[i];
+      peer_state_.force_N(i) = in.sample.force_N[i];
+    }
+    peer_sequence_ = in.sample.sequence_number;
+    peer_rx_ns_ = in.rx_monotonic_ns;
+    have_peer_ = true;
+    new_sample = true;
+  }
+  const double peer_age_s =
+      have_peer_ ? static_cast<double>(cycle_start - peer_rx_ns_) * 1e-9 : 1e9;
+
+  SupervisorInput sin;
+  sin.t_s = t_s;
+  sin.have_peer = have_peer_;
+  sin.peer_age_s = peer_age_s;
+  sin.new_peer_sample = new_sample;
+  sin.drive_fault = read_status != DriveStatus::kOk;
+  sin.non_finite_command = (control_status_ & control::kNonFiniteCommand) != 0;
+  const SupervisorOutput sup = supervisor_.Step(sin);
+
+  if (sup.started_ramp_in) {
+    // Align: the position error at the moment of coupling is taken out and fades with the ramp.
+    alignment_offset_ = config_.side == Side::kMaster ? local.position_m - peer_state_.position_m
+                                                      : local.position_m - peer_state_.position_m;
+    ++stats_.ramp_ins;
+    events_.Push({NodeEvent::Kind::kStartedRampIn, SafeReason::kNone, t_s, peer_age_s,
+                  static_cast<double>(wake_latency_ns) * 1e-9});
+  }
+  if (sup.became_coupled) {
+    // The operator's scenario starts once the coupling is complete.
+    if (sim_drive_ != nullptr) sim_drive_->StartScenario(t_s);
+    events_.Push({NodeEvent::Kind::kCoupled, SafeReason::kNone, t_s, peer_age_s,
+                  static_cast<double>(wake_latency_ns) * 1e-9});
+  }
+  if (sup.entered_safe) {
+    entry_current_ = last_current_;
+    hold_position_ = local.position_m;
+    ++stats_.safe_entries;
+    const double detection = peer_age_s - static_cast<double>(wake_latency_ns) * 1e-9;
+    if (sup.reason == SafeReason::kPeerTimeout && detection > stats_.max_safe_detection_s) {
+      stats_.max_safe_detection_s = detection;
+    }
+    events_.Push({NodeEvent::Kind::kEnteredSafe, sup.reason, t_s, peer_age_s,
+                  static_cast<double>(wake_latency_ns) * 1e-9});
+  }
+  if (sup.state == CouplingState::kWaiting) hold_position_ = local.position_m;
+
+  control_status_ = 0;
+  SafeCurrent(safe_current_);
+  switch (sup.state) {
+    case CouplingState::kWaiting:
+      current_ = safe_current_;
+      break;
+    case CouplingState::kRampingIn:
+    case CouplingState::kCoupled: {
+      const double w = sup.bilateral_weight;
+      // The peer as seen through the fading alignment offset: no jump at the start of coupling.
+      control::SideState aligned = peer_state_;
+      aligned.position_m = peer_state_.position_m + (1.0 - w) * alignment_offset_;
+      control_status_ = controller_.Command(aligned, w, bilateral_current_);
+      current_ = w * bilateral_current_ + (1.0 - w) * safe_current_;
+      break;
+    }
+    case CouplingState::kSafe: {
+      const double q = sup.safe_progress;
+      current_ = (1.0 - q) * entry_current_ + q * safe_current_;
+      if (sup.reason == SafeReason::kDriveFault || sup.reason == SafeReason::kNonFiniteCommand) {
+        current_.setZero(n);
+      }
+      break;
+    }
+  }
+  std::uint32_t limit_status = 0;
+  for (int i = 0; i < n; ++i) {
+    current_(i) = control::LimitCurrent(current_(i), config_.control.current_limit_A, limit_status);
+  }
+  control_status_ |= limit_status;
+  if (control_status_ & control::kCurrentSaturated) ++stats_.saturated_cycles;
+
+  const double step_N = (current_ - last_current_).cwiseAbs().maxCoeff() *
+                        config_.control.nominal_force_constant_N_per_A;
+  if (sup.state == CouplingState::kRampingIn && !sup.started_ramp_in) {
+    stats_.max_ramp_force_step_N = std::max(stats_.max_ramp_force_step_N, step_N);
+  } else if (sup.state == CouplingState::kCoupled && !sup.became_coupled) {
+    stats_.max_coupled_force_step_N = std::max(stats_.max_coupled_force_step_N, step_N);
+  }
+  last_current_ = current_;
+  controller_.SetAppliedCurrent(current_);
+  drive_->Write(t_s, config_.period_s(), current_);
+
+  // Publish: the observers use the current actually applied from now on.
+  Outgoing out;
+  hapnet_msg_StateSample& m = out.sample;
+  m.side = config_.side == Side::kMaster ? 0 : 1;
+  m.axes = static_cast<std::uint8_t>(n);
+  m.phase = kNoPhase;
+  if (sim_drive_ != nullptr && sim_drive_->scenario_started() && !config_.scenario.phases.empty()) {
+    m.phase = static_cast<std::uint8_t>(
+        config_.scenario.PhaseIndexAt(sim_drive_->ScenarioTime(t_s)));
+  }
+  m.coupling_state = static_cast<std::uint8_t>(sup.state);
+  m.status = (control_status_ & control::kCurrentSaturated ? kStatusSaturated : 0u) |
+             (control_status_ & control::kNonFiniteCommand ? kStatusNonFinite : 0u) |
+             (read_status != DriveStatus::kOk ? kStatusDriveFault : 0u) |
+             (sup.state == CouplingState::kSafe ? kStatusSafe : 0u);
+  m.session_id = session_id_;
+  m.sequence_number = ++sequence_;
+  m.sample_time_ns = RealtimeNs();
+  m.monotonic_time_ns = cycle_start;
+  for (int i = 0; i < kMaxAxes; ++i) {
+    const bool used = i < n;
+    m.position_m[i] = used ? local.position_m(i) : 0.0;
+    m.velocity_m_per_s[i] = used ? local.velocity_m_per_s(i) : 0.0;
+    m.force_N[i] = used ? local.force_N(i) : 0.0;
+    m.current_A[i] = used ? current_(i) : 0.0;
+  }
+  m.coupling = sup.bilateral_weight;
+  m.echo_sequence = have_peer_ ? peer_sequence_ : 0;
+  m.echo_hold_ns = 0;
+  m.last_round_trip_ns = last_round_trip_ns_.load(std::memory_order_relaxed);
+  out.echo_rx_monotonic_ns = peer_rx_ns_;
+  if (!outbox_.Push(out)) ++stats_.send_queue_full;
+  sem_post(&send_signal_);
+
+  ++stats_.cycles;
+  live_cycles_.store(stats_.cycles, std::memory_order_relaxed);
+  live_state_.store(static_cast<int>(sup.state), std::memory_order_relaxed);
+  stats_.wakeup_latency.Add(wake_latency_ns);
+  if (have_peer_) stats_.peer_age.Add(static_cast<std::int64_t>(peer_age_s * 1e9));
+  stats_.compute_time.Add(MonotonicNs() - cycle_start);
+}
+
+void BilateralNode::DrainEvents() {
+  NodeEvent e;
+  while (events_.Pop(e)) {
+    const char* side = control::SideName(config_.side);
+    switch (e.kind) {
+      case NodeEvent::Kind::kStartedRampIn:
+        spdlog::info("{}: t={:.3f} s: peer seen (sample age {:.1f} ms), aligning and ramping the "
+                     "coupling in over {:.2f} s", side, e.t_s, e.peer_age_s * 1e3,
+                     config_.watchdog.ramp_in_s);
+        break;
+      case NodeEvent::Kind::kCoupled:
+        spdlog::info("{}: t={:.3f} s: coupled", side, e.t_s);
+        break;
+      case NodeEvent::Kind::kEnteredSafe:
+        spdlog::warn("{}: t={:.3f} s: SAFE STATE ({}): newest peer sample {:.1f} ms old "
+                     "(timeout {:.1f} ms, wakeup latency {:.3f} ms); drives {}", side, e.t_s,
+                     SafeReasonName(e.reason), e.peer_age_s * 1e3,
+                     config_.watchdog.peer_timeout_s * 1e3, e.wake_latency_s * 1e3,
+                     config_.watchdog.safe_action == SafeAction::kHold ? "hold position"
+                                                                        : "ramp to zero and disable");
+        break;
+    }
+  }
+}
+
+void BilateralNode::Run(const std::atomic<bool>& stop) {
+  StartCommunication();
+  loop_done_ = false;
+  std::atomic<bool> loop_stop{false};
+  std::vector<std::string> rt_warnings;
+  std::thread loop([&] {
+    rt_warnings = ApplyRealtime(config_.realtime);
+    LoopTimer timer(static_cast<std::int64_t>(std::llround(1e9 / config_.rate_hz)));
+    timer.Start();
+    origin_ns_ = timer.deadline_ns();
+    while (!loop_stop.load(std::memory_order_relaxed)) {
+      const std::int64_t latency = timer.WaitNext();
+      const double t = static_cast<double>(MonotonicNs() - origin_ns_ - latency) * 1e-9;
+      Cycle(t, latency);
+      stats_.overruns = timer.overruns();
+      if (config_.duration_s > 0 && t >= config_.duration_s) break;
+      if (config_.stop_at_scenario_end && sim_drive_ != nullptr && sim_drive_->scenario_started() &&
+          sim_drive_->ScenarioTime(t) >= config_.scenario.duration_s()) {
+        break;
+      }
+    }
+    loop_done_ = true;
+  });
+  bool warned = false;
+  auto next_status = std::chrono::steady_clock::now();
+  while (!loop_done_.load() && !stop.load()) {
+    std::this_thread::sleep_for(std::chrono::milliseconds(20));
+    if (!warned && live_cycles_.load() > 0) {
+      for (const auto& w : rt_warnings) spdlog::warn("{}: {}", control::SideName(config_.side), w);
+      warned = true;
+    }
+    DrainEvents();
+    if (config_.status_interval_s > 0 && std::chrono::steady_clock::now() >= next_status) {
+      next_status += std::chrono::milliseconds(
+          static_cast<long>(config_.status_interval_s * 1000.0));
+      spdlog::info("{}: cycles {} state {} peer accepted {} lost {} rtt {:.1f} us",
+                   control::SideName(config_.side), live_cycles_.load(),
+                   CouplingStateName(static_cast<CouplingState>(live_state_.load())),
+                   live_accepted_.load(), live_lost_.load(),
+                   static_cast<double>(last_round_trip_ns_.load()) / 1000.0);
+    }
+  }
+  loop_stop = true;
+  loop.join();
+  DrainEvents();
+  // Leave the drives safe: ramp nothing more, just disable.
+  drive_->Deactivate();
+  StopCommunication();
+  stats_.events_dropped = events_.dropped();
+}
+
+std::string BilateralNode::StatsJson() const {
+  const NodeStats& s = stats_;
+  std::ostringstream j;
+  j << "{\n  \"side\": \"" << control::SideName(config_.side) << "\",\n"
+    << "  \"rate_hz\": " << config_.rate_hz << ",\n"
+    << "  \"axes\": " << config_.axes() << ",\n"
+    << "  \"cycles\": " << s.cycles << ",\n"
+    << "  \"overruns\": " << s.overruns << ",\n"
+    << "  \"final_state\": \"" << CouplingStateName(supervisor_.state()) << "\",\n"
+    << "  \"final_reason\": \"" << SafeReasonName(supervisor_.reason()) << "\",\n"
+    << "  \"wakeup_latency\": " << HistJson(s.wakeup_latency) << ",\n"
+    << "  \"compute_time\": " << HistJson(s.compute_time) << ",\n"
+    << "  \"round_trip\": " << HistJson(s.round_trip) << ",\n"
+    << "  \"peer_age\": " << HistJson(s.peer_age) << ",\n"
+    << "  \"saturated_cycles\": " << s.saturated_cycles << ",\n"
+    << "  \"safe_entries\": " << s.safe_entries << ",\n"
+    << "  \"ramp_ins\": " << s.ramp_ins << ",\n"
+    << "  \"max_safe_detection_ms\": " << s.max_safe_detection_s * 1e3 << ",\n"
+    << "  \"peer_timeout_ms\": " << config_.watchdog.peer_timeout_s * 1e3 << ",\n"
+    << "  \"period_ms\": " << config_.period_s() * 1e3 << ",\n"
+    << "  \"max_ramp_force_step_N\": " << s.max_ramp_force_step_N << ",\n"
+    << "  \"max_coupled_force_step_N\": " << s.max_coupled_force_step_N << ",\n"
+    << "  \"sent\": " << s.sent << ",\n"
+    << "  \"send_errors\": " << s.send_errors << ",\n"
+    << "  \"send_queue_full\": " << s.send_queue_full << ",\n"
+    << "  \"received\": " << s.received << ",\n"
+    << "  \"accepted\": " << s.accepted << ",\n"
+    << "  \"lost\": " << s.lost << ",\n"
+    << "  \"duplicates\": " << s.duplicates << ",\n"
+    << "  \"out_of_order\": " << s.out_of_order << ",\n"
+    << "  \"invalid\": " << s.invalid << ",\n"
+    << "  \"peer_sessions\": " << s.sessions << ",\n"
+    << "  \"events_dropped\": " << s.events_dropped << "\n}\n";
+  return j.str();
+}
+
+std::string BilateralNode::StatsText() const {
+  const NodeStats& s = stats_;
+  std::ostringstream t;
+  t << control::SideName(config_.side) << " statistics: " << s.cycles << " cycles at "
+    << config_.rate_hz << " Hz, " << s.overruns << " overruns\n"
+    << "  wakeup latency us  p50 " << Us(s.wakeup_latency.Percentile(50)) << "  p99 "
+    << Us(s.wakeup_latency.Percentile(99)) << "  max " << Us(s.wakeup_latency.max_ns()) << "\n"
+    << "  compute time us    p50 " << Us(s.compute_time.Percentile(50)) << "  p99 "
+    << Us(s.compute_time.Percentile(99)) << "  max " << Us(s.compute_time.max_ns()) << "\n"
+    << "  round trip us      p50 " << Us(s.round_trip.Percentile(50)) << "  p99 "
+    << Us(s.round_trip.Percentile(99)) << "  max " << Us(s.round_trip.max_ns()) << " ("
+    << s.round_trip.count() << " samples)\n"
+    << "  peer: received " << s.received << ", accepted " << s.accepted << ", lost " << s.lost
+    << ", duplicates " << s.duplicates << ", out of order " << s.out_of_order << ", invalid "
+    << s.invalid << ", sessions " << s.sessions << "\n"
+    << "  sent " << s.sent << " (errors " << s.send_errors << "), safe entries "
+    << s.safe_entries << ", ramp-ins " << s.ramp_ins << ", saturated cycles "
+    << s.saturated_cycles << "\n"
+    << "  final state " << CouplingStateName(supervisor_.state()) << " ("
+    << SafeReasonName(supervisor_.reason()) << ")\n";
+  return t.str();
+}
+
+}  // namespace hapnet::node

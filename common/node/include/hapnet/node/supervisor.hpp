@@ -1,0 +1,107 @@
+#pragma once
+/// @file
+/// The coupling supervisor of a node: when to couple with the peer, how softly, and when to go
+/// to the safe state. A pure state machine (inputs in, decision out), stepped once per cycle.
+///
+///   kWaiting --first fresh peer sample--> kRampingIn --ramp_in_s--> kCoupled
+///   kRampingIn/kCoupled --peer older than peer_timeout_s--> kSafe (reason kPeerTimeout)
+///   kSafe(peer timeout) --recouple_after_samples fresh samples--> kRampingIn
+///   any --drive fault or non-finite command--> kSafe, latched until restart
+
+#include <cstdint>
+
+namespace hapnet::node {
+
+/// Coupling state, as published in StateSample.coupling_state.
+enum class CouplingState : std::uint8_t { kWaiting = 0, kRampingIn = 1, kCoupled = 2, kSafe = 3 };
+
+/// Why a node is (or went) safe.
+enum class SafeReason : std::uint8_t {
+  kNone = 0,
+  kWaitingForPeer,
+  kPeerTimeout,
+  kDriveFault,
+  kNonFiniteCommand,
+};
+
+/// What the drives do in the safe state.
+enum class SafeAction : std::uint8_t {
+  kHold,     ///< Hold position with a local PD loop (DOB-compensated).
+  kDisable,  ///< Ramp the current to zero, then disable the drives.
+};
+
+const char* CouplingStateName(CouplingState s) noexcept;
+const char* SafeReasonName(SafeReason r) noexcept;
+
+/// Watchdog and coupling parameters.
+struct WatchdogConfig {
+  double peer_timeout_s = 0.05;   ///< Newest peer sample older than this: safe. Unit: [s].
+  double ramp_in_s = 1.0;         ///< Soft coupling ramp. Unit: [s].
+  double safe_ramp_s = 0.02;      ///< Ramp from the last command to the safe one. Unit: [s].
+  SafeAction safe_action = SafeAction::kHold;
+  int recouple_after_samples = 20;  ///< Consecutive fresh samples needed to re-couple.
+};
+
+/// One cycle's inputs.
+struct SupervisorInput {
+  double t_s = 0.0;              ///< Node time. Unit: [s].
+  bool have_peer = false;        ///< A peer sample has ever been accepted.
+  double peer_age_s = 1e9;       ///< Age of the newest accepted peer sample. Unit: [s].
+  bool new_peer_sample = false;  ///< A new peer sample was accepted this cycle.
+  bool drive_fault = false;
+  bool non_finite_command = false;
+};
+
+/// One cycle's decision.
+struct SupervisorOutput {
+  CouplingState state = CouplingState::kWaiting;
+  SafeReason reason = SafeReason::kWaitingForPeer;
+  /// Weight of the bilateral command in [0, 1] (0 while waiting or safe, smoothstep when ramping).
+  double bilateral_weight = 0.0;
+  /// Progress of the ramp into the safe command in [0, 1] (kSafe only).
+  double safe_progress = 0.0;
+  bool entered_safe = false;      ///< This cycle entered kSafe.
+  bool started_ramp_in = false;   ///< This cycle entered kRampingIn.
+  bool became_coupled = false;    ///< This cycle entered kCoupled.
+};
+
+class CouplingSupervisor {
+ public:
+  explicit CouplingSupervisor(const WatchdogConfig& config) : config_(config) {}
+  SupervisorOutput Step(const SupervisorInput& in) noexcept;
+  CouplingState state() const noexcept { return state_; }
+  SafeReason reason() const noexcept { return reason_; }
+
+ private:
+  WatchdogConfig config_;
+  CouplingState state_ = CouplingState::kWaiting;
+  SafeReason reason_ = SafeReason::kWaitingForPeer;
+  double state_since_s_ = 0.0;
+  int fresh_samples_ = 0;
+  bool latched_ = false;
+};
+
+/// Smoothstep 3 u^2 - 2 u^3 of u clamped to [0, 1].
+double Smoothstep(double u) noexcept;
+
+/// Classifies incoming peer samples: accepts only newer ones, counts duplicates, out-of-order
+/// samples and sequence gaps (loss). A new session id (peer restart) starts over.
+class PeerSequenceTracker {
+ public:
+  enum class Verdict : std::uint8_t { kAccepted, kDuplicate, kOutOfOrder };
+  Verdict Offer(std::uint32_t session_id, std::uint64_t sequence) noexcept;
+  std::uint64_t accepted() const noexcept { return accepted_; }
+  std::uint64_t duplicates() const noexcept { return duplicates_; }
+  std::uint64_t out_of_order() const noexcept { return out_of_order_; }
+  std::uint64_t lost() const noexcept { return lost_; }
+  std::uint64_t sessions() const noexcept { return sessions_; }
+  std::uint64_t last_sequence() const noexcept { return last_; }
+
+ private:
+  std::uint32_t session_ = 0;
+  bool have_ = false;
+  std::uint64_t last_ = 0;
+  std::uint64_t accepted_ = 0, duplicates_ = 0, out_of_order_ = 0, lost_ = 0, sessions_ = 0;
+};
+
+}  // namespace hapnet::node

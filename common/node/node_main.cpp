@@ -1,0 +1,107 @@
+#include "hapnet/node/node_main.hpp"
+
+#include <CLI/CLI.hpp>
+#include <spdlog/spdlog.h>
+
+#include <csignal>
+#include <fstream>
+#include <iostream>
+
+#include "hapnet/config/yaml_reader.hpp"
+#include "hapnet/node/bilateral_node.hpp"
+#include "hapnet/node/node_config.hpp"
+
+namespace hapnet::node {
+namespace {
+
+std::atomic<bool> g_stop{false};
+
+void OnSignal(int) { g_stop.store(true); }
+
+std::unique_ptr<DriveInterface> MakeDrive(const NodeConfig& c, SimulatedDrive*& sim) {
+  const sim::Scenario& s = c.scenario;
+  std::unique_ptr<sim::Plant> plant;
+  if (c.side == control::Side::kMaster) {
+    auto intent = std::make_shared<sim::ScenarioIntent>(s);
+    auto hand = std::make_unique<sim::HandPlant>(s.axes(), s.motor, s.hand, c.plant_substeps,
+                                                 intent);
+    hand->ResetToIntent(0.0);
+    plant = std::move(hand);
+  } else {
+    auto ball = std::make_unique<sim::BallPlant>(s.angles_rad(), s.motor, s.ball,
+                                                 c.plant_substeps);
+    // The slave starts at the operator's initial grasp, so first contact needs no big move.
+    AxisVector x = AxisVector::Constant(s.axes(), s.initial_grasp_m);
+    ball->Reset(x);
+    plant = std::move(ball);
+  }
+  auto drive = std::make_unique<SimulatedDrive>(std::move(plant), c.side == control::Side::kMaster);
+  sim = drive.get();
+  return drive;
+}
+
+}  // namespace
+
+int NodeMain(control::Side side, int argc, char** argv) {
+  const std::string name = std::string("hapnet-") + control::SideName(side);
+  CLI::App app{name + ": the " + control::SideName(side) +
+               " side of the bilateral system (fixed-rate loop, DDS to the peer)"};
+  std::string config_file, stats_file, prefix, dds_config;
+  int domain = -1;
+  double duration = -1.0, rate = -1.0;
+  bool no_rt = false, quiet = false;
+  app.add_option("--config,-c", config_file, "node config YAML (deploy/config/*.yaml)")
+      ->required();
+  app.add_option("--domain", domain, "override dds.domain")->check(CLI::Range(0, 230));
+  app.add_option("--topic-prefix", prefix, "override dds.topic_prefix");
+  app.add_option("--dds-config", dds_config, "override dds.config_file (Cyclone XML)");
+  app.add_option("--duration", duration, "override duration_s [s]")->check(CLI::NonNegativeNumber);
+  app.add_option("--rate", rate, "override rate_hz [Hz]")->check(CLI::Range(10.0, 20000.0));
+  app.add_option("--stats-file", stats_file, "write statistics JSON here at exit");
+  app.add_flag("--no-realtime", no_rt, "do not ask for SCHED_FIFO or mlockall");
+  app.add_flag("--quiet,-q", quiet, "no status lines");
+  CLI11_PARSE(app, argc, argv);
+  spdlog::set_pattern("[%H:%M:%S.%e] [%^%l%$] %v");
+
+  NodeConfig config;
+  try {
+    config = LoadNodeConfig(config_file, side);
+    if (domain >= 0) config.dds.domain = domain;
+    if (!prefix.empty()) config.dds.topic_prefix = prefix;
+    if (!dds_config.empty()) config.dds.config_file = dds_config;
+    if (duration >= 0) config.duration_s = duration;
+    if (rate > 0) {
+      config.rate_hz = rate;
+      config.control.period_s = 1.0 / rate;
+    }
+    if (!stats_file.empty()) config.stats_file = stats_file;
+    if (no_rt) config.realtime = RealtimeConfig{false, 0, -1};
+    if (quiet) config.status_interval_s = 0;
+  } catch (const std::exception& e) {
+    std::cerr << name << ": error: " << e.what() << "\n";
+    return 2;
+  }
+  std::signal(SIGINT, OnSignal);
+  std::signal(SIGTERM, OnSignal);
+  try {
+    SimulatedDrive* sim = nullptr;
+    auto drive = MakeDrive(config, sim);
+    BilateralNode node(config, std::move(drive), sim);
+    spdlog::info("{}: {} axes at {} Hz, DDS domain {} prefix '{}', waiting for the peer",
+                 name, config.axes(), config.rate_hz, config.dds.domain, config.dds.topic_prefix);
+    node.Run(g_stop);
+    std::cerr << node.StatsText();
+    if (!config.stats_file.empty()) {
+      std::ofstream out(config.stats_file);
+      out << node.StatsJson();
+      if (!out) std::cerr << name << ": cannot write " << config.stats_file << "\n";
+      else spdlog::info("{}: statistics written to {}", name, config.stats_file);
+    }
+  } catch (const std::exception& e) {
+    std::cerr << name << ": error: " << e.what() << "\n";
+    return 2;
+  }
+  return 0;
+}
+
+}  // namespace hapnet::node

@@ -1,0 +1,93 @@
+#include "hapnet/node/realtime.hpp"
+
+#include <pthread.h>
+#include <sched.h>
+#include <sys/mman.h>
+
+#include <cerrno>
+#include <cstring>
+
+namespace hapnet::node {
+
+std::int64_t MonotonicNs() noexcept {
+  timespec ts{};
+  clock_gettime(CLOCK_MONOTONIC, &ts);
+  return static_cast<std::int64_t>(ts.tv_sec) * 1000000000LL + ts.tv_nsec;
+}
+
+std::int64_t RealtimeNs() noexcept {
+  timespec ts{};
+  clock_gettime(CLOCK_REALTIME, &ts);
+  return static_cast<std::int64_t>(ts.tv_sec) * 1000000000LL + ts.tv_nsec;
+}
+
+std::vector<std::string> ApplyRealtime(const RealtimeConfig& config) {
+  std::vector<std::string> warnings;
+  if (config.lock_memory && mlockall(MCL_CURRENT | MCL_FUTURE) != 0) {
+    warnings.push_back(std::string("mlockall failed (") + std::strerror(errno) +
+                       "): pages may fault in the loop; raise RLIMIT_MEMLOCK or run with "
+                       "CAP_IPC_LOCK");
+  }
+  if (config.priority > 0) {
+    sched_param sp{};
+    sp.sched_priority = config.priority;
+    const int rc = pthread_setschedparam(pthread_self(), SCHED_FIFO, &sp);
+    if (rc != 0) {
+      warnings.push_back("SCHED_FIFO priority " + std::to_string(config.priority) + " refused (" +
+                         std::strerror(rc) + "): running with normal scheduling; give the "
+                         "process CAP_SYS_NICE or LimitRTPRIO");
+    }
+  }
+  if (config.cpu >= 0) {
+    cpu_set_t set;
+    CPU_ZERO(&set);
+    CPU_SET(config.cpu, &set);
+    const int rc = pthread_setaffinity_np(pthread_self(), sizeof(set), &set);
+    if (rc != 0) {
+      warnings.push_back("pinning to CPU " + std::to_string(config.cpu) + " failed (" +
+                         std::strerror(rc) + ")");
+    }
+  }
+  return warnings;
+}
+
+void LatencyHistogram::Add(std::int64_t ns) noexcept {
+  if (ns < 0) ns = 0;
+  const std::int64_t bin = ns / 1000;
+  ++bins_[bin < kBins ? static_cast<std::size_t>(bin) : kBins];
+  ++count_;
+  if (ns > max_ns_) max_ns_ = ns;
+}
+
+std::int64_t LatencyHistogram::Percentile(double p) const noexcept {
+  if (count_ == 0) return 0;
+  const auto target = static_cast<std::uint64_t>(p / 100.0 * static_cast<double>(count_ - 1));
+  std::uint64_t seen = 0;
+  for (std::size_t i = 0; i < bins_.size(); ++i) {
+    seen += bins_[i];
+    if (seen > target) return i < static_cast<std::size_t>(kBins) ? static_cast<std::int64_t>(i) * 1000 : max_ns_;
+  }
+  return max_ns_;
+}
+
+void LoopTimer::Start() noexcept { deadline_ns_ = MonotonicNs() + period_ns_; }
+
+std::int64_t LoopTimer::WaitNext() noexcept {
+  const std::int64_t now = MonotonicNs();
+  if (now > deadline_ns_) {
+    // The cycle ran past its deadline. More than a period late: restart the schedule from now
+    // rather than running a burst of catch-up cycles.
+    ++overruns_;
+    if (now > deadline_ns_ + period_ns_) deadline_ns_ = now;
+  }
+  timespec ts{};
+  ts.tv_sec = static_cast<time_t>(deadline_ns_ / 1000000000LL);
+  ts.tv_nsec = static_cast<long>(deadline_ns_ % 1000000000LL);
+  while (clock_nanosleep(CLOCK_MONOTONIC, TIMER_ABSTIME, &ts, nullptr) == EINTR) {
+  }
+  const std::int64_t latency = MonotonicNs() - deadline_ns_;
+  deadline_ns_ += period_ns_;
+  return latency;
+}
+
+}  // namespace hapnet::node

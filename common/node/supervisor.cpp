@@ -1,0 +1,115 @@
+#include "hapnet/node/supervisor.hpp"
+
+namespace hapnet::node {
+
+const char* CouplingStateName(CouplingState s) noexcept {
+  switch (s) {
+    case CouplingState::kWaiting: return "waiting";
+    case CouplingState::kRampingIn: return "ramping-in";
+    case CouplingState::kCoupled: return "coupled";
+    case CouplingState::kSafe: return "safe";
+  }
+  return "?";
+}
+
+const char* SafeReasonName(SafeReason r) noexcept {
+  switch (r) {
+    case SafeReason::kNone: return "none";
+    case SafeReason::kWaitingForPeer: return "waiting for peer";
+    case SafeReason::kPeerTimeout: return "peer timeout";
+    case SafeReason::kDriveFault: return "drive fault";
+    case SafeReason::kNonFiniteCommand: return "non-finite command";
+  }
+  return "?";
+}
+
+double Smoothstep(double u) noexcept {
+  if (u <= 0.0) return 0.0;
+  if (u >= 1.0) return 1.0;
+  return u * u * (3.0 - 2.0 * u);
+}
+
+SupervisorOutput CouplingSupervisor::Step(const SupervisorInput& in) noexcept {
+  SupervisorOutput out;
+  auto enter = [&](CouplingState s, SafeReason r) {
+    state_ = s;
+    reason_ = r;
+    state_since_s_ = in.t_s;
+    if (s == CouplingState::kSafe) out.entered_safe = true;
+    if (s == CouplingState::kRampingIn) out.started_ramp_in = true;
+    if (s == CouplingState::kCoupled) out.became_coupled = true;
+  };
+  const bool fresh = in.have_peer && in.peer_age_s <= config_.peer_timeout_s;
+  fresh_samples_ = fresh ? fresh_samples_ + (in.new_peer_sample ? 1 : 0) : 0;
+
+  if (!latched_ && (in.drive_fault || in.non_finite_command)) {
+    latched_ = true;
+    enter(CouplingState::kSafe,
+          in.drive_fault ? SafeReason::kDriveFault : SafeReason::kNonFiniteCommand);
+  }
+  switch (state_) {
+    case CouplingState::kWaiting:
+      if (fresh) enter(CouplingState::kRampingIn, SafeReason::kNone);
+      break;
+    case CouplingState::kRampingIn:
+    case CouplingState::kCoupled:
+      if (!fresh) {
+        enter(CouplingState::kSafe, SafeReason::kPeerTimeout);
+      } else if (state_ == CouplingState::kRampingIn &&
+                 in.t_s - state_since_s_ >= config_.ramp_in_s) {
+        enter(CouplingState::kCoupled, SafeReason::kNone);
+      }
+      break;
+    case CouplingState::kSafe:
+      if (!latched_ && fresh && fresh_samples_ >= config_.recouple_after_samples) {
+        enter(CouplingState::kRampingIn, SafeReason::kNone);
+      }
+      break;
+  }
+  out.state = state_;
+  out.reason = reason_;
+  switch (state_) {
+    case CouplingState::kWaiting:
+      out.bilateral_weight = 0.0;
+      break;
+    case CouplingState::kRampingIn:
+      out.bilateral_weight = Smoothstep((in.t_s - state_since_s_) / config_.ramp_in_s);
+      break;
+    case CouplingState::kCoupled:
+      out.bilateral_weight = 1.0;
+      break;
+    case CouplingState::kSafe:
+      out.bilateral_weight = 0.0;
+      out.safe_progress = config_.safe_ramp_s > 0.0
+                              ? Smoothstep((in.t_s - state_since_s_) / config_.safe_ramp_s)
+                              : 1.0;
+      break;
+  }
+  return out;
+}
+
+PeerSequenceTracker::Verdict PeerSequenceTracker::Offer(std::uint32_t session_id,
+                                                        std::uint64_t sequence) noexcept {
+  if (!have_ || session_id != session_) {
+    have_ = true;
+    session_ = session_id;
+    last_ = sequence;
+    ++accepted_;
+    ++sessions_;
+    return Verdict::kAccepted;
+  }
+  if (sequence == last_) {
+    ++duplicates_;
+    return Verdict::kDuplicate;
+  }
+  if (sequence < last_) {
+    ++out_of_order_;
+    return Verdict::kOutOfOrder;
+  }
+  lost_ += sequence - last_ - 1;
+  last_ = sequence;
+  ++accepted_;
+  return Verdict::kAccepted;
+}
+
+}  // namespace hapnet::node

@@ -1,0 +1,16 @@
+# hapnet-analyzer live on one machine (loopback). Paths are relative to this file.
+scenario: ../scenarios/paper.yaml   # angles and phase labels (or give angles_deg: [...])
+dds:
+  domain: 0
+  topic_prefix: hapnet_
+  config_file: ../dds/cyclonedds-loopback.xml
+floors:
+  position_m: 1.0e-9          # position indices below this norm are nan
+  force_N: 0.05               # force indices below this norm are nan
+output:
+  recording: ""               # recording CSV ("" = none); the demo sets it on the command line
+  modes: ""                   # modes CSV ("" = none)
+duration_s: 0                 # 0: until SIGINT/SIGTERM
+idle_stop_s: 0                # stop this long after the master goes quiet (0 = never)
+status_interval_s: 1.0
+pairing_wait_s: 0.02          # wait this long for a later slave sample before pairing

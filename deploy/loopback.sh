@@ -1,0 +1,50 @@
+#!/usr/bin/env bash
+# Runs master, slave and analyzer as three processes over Cyclone DDS on this machine (loopback),
+# with simulated drives, for one pass of the scenario; then stops them cleanly and analyses the
+# recording (summary table and figures).
+# Usage: deploy/loopback.sh [output dir] [extra node options, e.g. --rate 2000]
+# Environment: HAPNET_DOMAIN (default 42), HAPNET_PREFIX (default hapnet_demo_), BUILD (build).
+set -euo pipefail
+root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
+cd "$root"
+out="${1:-out/loopback}"
+shift || true
+bin="${BUILD:-build}/bin"
+domain="${HAPNET_DOMAIN:-42}"
+prefix="${HAPNET_PREFIX:-hapnet_demo_}"
+mkdir -p "$out"
+common=(--domain "$domain" --topic-prefix "$prefix")
+pids=()
+cleanup() {
+  for p in "${pids[@]}"; do kill -TERM "$p" 2>/dev/null || true; done
+  wait 2>/dev/null || true
+}
+trap cleanup EXIT
+
+"$bin/hapnet-analyzer" live -c deploy/config/analyzer.yaml "${common[@]}" \
+  --recording "$out/recording.csv" --output "$out/modes.csv" >"$out/analyzer.log" 2>&1 &
+analyzer=$!; pids+=("$analyzer")
+"$bin/hapnet-slave" -c deploy/config/slave.yaml "${common[@]}" --stats-file "$out/slave-stats.json" \
+  "$@" >"$out/slave.log" 2>&1 &
+slave=$!; pids+=("$slave")
+echo "== loopback: analyzer (pid $analyzer) and slave (pid $slave) started; running the master"
+"$bin/hapnet-master" -c deploy/config/master.yaml "${common[@]}" \
+  --stats-file "$out/master-stats.json" "$@" 2>&1 | tee "$out/master.log" | grep -E "coupled|SAFE|statistics|wakeup|compute|round trip|peer:|error" || true
+echo "== master finished; stopping slave and analyzer"
+kill -TERM "$slave" "$analyzer"
+wait "$slave" || { echo "slave exited with $?"; exit 1; }
+wait "$analyzer" || { echo "analyzer exited with $?"; exit 1; }
+pids=()
+grep -E "statistics|wakeup|round trip|peer:|final" "$out/slave.log" || true
+tail -n 3 "$out/analyzer.log"
+echo "== offline analysis of the live recording"
+"$bin/hapnet-analyzer" offline -i "$out/recording.csv" -o "$out/modes-offline.csv" --summary \
+  --summary-file "$out/summary.md" --plot "$out/figures"
+cat <<TXT
+
+Done. Files in $out/:
+  recording.csv, modes.csv        written live by hapnet-analyzer from the DDS topics
+  summary.md                      per-phase table (also printed above)
+  figures/fig6_bilateral.png, figures/fig7_indices.png
+  master-stats.json, slave-stats.json, *.log   loop timing, round trip, loss, safe-state events
+TXT
