@@ -24,10 +24,12 @@ hapnet_test(test_bilateral DEPS hapnet::control hapnet::sim hapnet::analysis hap
 hapnet_test(test_paper_findings DEPS hapnet::sim hapnet::analysis LABELS physics)
 hapnet_test(test_config DEPS hapnet::config hapnet::sim LABELS unit)
 hapnet_test(test_recording DEPS hapnet::record hapnet::analysis LABELS unit)
+hapnet_test(test_node DEPS hapnet::node hapnet_alloc_counter LABELS unit)
 hapnet_test(test_analyzer_cli DEPS hapnet::record LABELS cli)
 target_compile_definitions(test_analyzer_cli PRIVATE
-  HAPNET_ANALYZER="$<TARGET_FILE:hapnet-analyzer>" HAPNET_SIM="$<TARGET_FILE:hapnet-sim>")
-add_dependencies(test_analyzer_cli hapnet-analyzer hapnet-sim)
+  HAPNET_ANALYZER="$<TARGET_FILE:hapnet-analyzer>" HAPNET_SIM="$<TARGET_FILE:hapnet-sim>"
+  HAPNET_MASTER="$<TARGET_FILE:hapnet-master>" HAPNET_SLAVE="$<TARGET_FILE:hapnet-slave>")
+add_dependencies(test_analyzer_cli hapnet-analyzer hapnet-sim hapnet-master hapnet-slave)
 
 if(HAPNET_BUILD_BENCHMARKS)
   add_subdirectory(bench)

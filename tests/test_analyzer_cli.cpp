@@ -12,13 +12,13 @@
 
 namespace {
 
-struct Result {
+struct RunResult {
   int exit_code;
   std::string output;  // stdout and stderr
 };
 
-Result RunCommand(const std::string& command) {
-  Result r{-1, ""};
+RunResult RunCommand(const std::string& command) {
+  RunResult r{-1, ""};
   FILE* p = popen((command + " 2>&1").c_str(), "r");
   if (!p) return r;
   std::array<char, 4096> buf{};
@@ -32,7 +32,7 @@ const std::string kAnalyzer = HAPNET_ANALYZER;
 const std::string kHeader = "t,m_x1,m_x2,s_x1,s_x2,m_f1,m_f2,s_f1,s_f2\n";
 
 void ExpectError(const std::string& args, std::initializer_list<std::string> parts) {
-  const Result r = RunCommand(kAnalyzer + " offline " + args);
+  const RunResult r = RunCommand(kAnalyzer + " offline " + args);
   EXPECT_NE(r.exit_code, 0) << r.output;
   EXPECT_NE(r.exit_code, -1) << "crashed: " << r.output;
   for (const auto& p : parts) EXPECT_NE(r.output.find(p), std::string::npos) << r.output << "\nmissing " << p;
@@ -43,11 +43,11 @@ void ExpectError(const std::string& args, std::initializer_list<std::string> par
 TEST(AnalyzerCli, SimThenOfflineWithSummary) {
   hapnet::test::TempDir dir;
   const std::string rec = dir.Path("rec.csv"), modes = dir.Path("modes.csv");
-  Result sim = RunCommand(std::string(HAPNET_SIM) + " -q -s " + HAPNET_SCENARIO_DIR +
+  RunResult sim = RunCommand(std::string(HAPNET_SIM) + " -q -s " + HAPNET_SCENARIO_DIR +
                    "/paper.yaml --duration 4 --record-rate 500 -o " + rec);
   ASSERT_EQ(sim.exit_code, 0) << sim.output;
   EXPECT_NE(sim.output.find("real-time factor"), std::string::npos);
-  Result a = RunCommand(kAnalyzer + " offline -i " + rec + " -o " + modes + " --summary");
+  RunResult a = RunCommand(kAnalyzer + " offline -i " + rec + " -o " + modes + " --summary");
   ASSERT_EQ(a.exit_code, 0) << a.output;
   EXPECT_NE(a.output.find("| 1 | free | 0.00-3.00"), std::string::npos) << a.output;
   EXPECT_NE(a.output.find("| 2 | grasp |"), std::string::npos) << a.output;
@@ -111,9 +111,9 @@ TEST(AnalyzerCli, UnwritableOutput) {
 }
 
 TEST(AnalyzerCli, UsageErrors) {
-  const Result r = RunCommand(kAnalyzer);
+  const RunResult r = RunCommand(kAnalyzer);
   EXPECT_NE(r.exit_code, 0);
-  const Result s = RunCommand(std::string(HAPNET_SIM) + " -s /nonexistent.yaml -o /tmp/x.csv");
+  const RunResult s = RunCommand(std::string(HAPNET_SIM) + " -s /nonexistent.yaml -o /tmp/x.csv");
   EXPECT_NE(s.exit_code, 0);
   EXPECT_NE(s.output.find("/nonexistent.yaml"), std::string::npos) << s.output;
 }
@@ -122,8 +122,44 @@ TEST(SimCli, BadScenarioIsRefusedNamingFileAndKey) {
   hapnet::test::TempDir dir;
   const std::string f = dir.Write("s.yaml", "angles_deg: [0, 120, 240]\nrate_hz: 0\n"
                                             "phases: [{label: free, duration_s: 1}]\n");
-  const Result r = RunCommand(std::string(HAPNET_SIM) + " -s " + f + " -o " + dir.Path("r.csv"));
+  const RunResult r = RunCommand(std::string(HAPNET_SIM) + " -s " + f + " -o " + dir.Path("r.csv"));
   EXPECT_EQ(r.exit_code, 2);
   EXPECT_NE(r.output.find("s.yaml:2:10: key 'rate_hz': value 0 is out of range"), std::string::npos)
       << r.output;
+}
+
+TEST(NodeCli, BadConfigsAreRefusedBeforeAnythingMoves) {
+  hapnet::test::TempDir dir;
+  const std::string scen = std::string(HAPNET_SCENARIO_DIR) + "/paper.yaml";
+  const std::string bad_rate = dir.Write("m.yaml", "drive: {scenario: " + scen + "}\nrate_hz: fast\n");
+  RunResult r = RunCommand(std::string(HAPNET_MASTER) + " -c " + bad_rate);
+  EXPECT_EQ(r.exit_code, 2) << r.output;
+  EXPECT_NE(r.output.find("m.yaml:2:10: key 'rate_hz': expected a number, got 'fast'"),
+            std::string::npos)
+      << r.output;
+  const std::string wrong_side = dir.Write("s.yaml", "side: master\ndrive: {scenario: " + scen + "}\n");
+  r = RunCommand(std::string(HAPNET_SLAVE) + " -c " + wrong_side);
+  EXPECT_EQ(r.exit_code, 2) << r.output;
+  EXPECT_NE(r.output.find("this config is for the master, not the slave"), std::string::npos)
+      << r.output;
+  r = RunCommand(std::string(HAPNET_SLAVE) + " -c /nonexistent/slave.yaml");
+  EXPECT_EQ(r.exit_code, 2) << r.output;
+  EXPECT_NE(r.output.find("/nonexistent/slave.yaml: cannot open"), std::string::npos) << r.output;
+  const std::string typo = dir.Write("t.yaml", "drive: {scenario: " + scen + "}\nwatchdog: {timeout: 1}\n");
+  r = RunCommand(std::string(HAPNET_MASTER) + " -c " + typo);
+  EXPECT_EQ(r.exit_code, 2) << r.output;
+  EXPECT_NE(r.output.find("unknown key 'watchdog.timeout'"), std::string::npos) << r.output;
+}
+
+TEST(AnalyzerCli, LiveConfigErrors) {
+  hapnet::test::TempDir dir;
+  const std::string f = dir.Write("a.yaml", "angles_deg: [0, 0]\n");
+  RunResult r = RunCommand(kAnalyzer + " live -c " + f);
+  EXPECT_EQ(r.exit_code, 2) << r.output;
+  EXPECT_NE(r.output.find("a.yaml:1:13: key 'angles_deg'"), std::string::npos) << r.output;
+  EXPECT_NE(r.output.find("same angle"), std::string::npos) << r.output;
+  const std::string g = dir.Write("b.yaml", "dds: {domain: 7}\n");
+  r = RunCommand(kAnalyzer + " live -c " + g);
+  EXPECT_EQ(r.exit_code, 2) << r.output;
+  EXPECT_NE(r.output.find("give 'angles_deg' or a 'scenario'"), std::string::npos) << r.output;
 }

@@ -1,19 +1,20 @@
 #include "alloc_counter.hpp"
 
-#include <atomic>
 #include <cstdlib>
 #include <new>
 
 namespace {
-std::atomic<std::uint64_t> g_allocations{0};
-}
+// Per thread, so that a test can drive a real-time path on its own thread while DDS threads,
+// which may allocate, run beside it.
+thread_local std::uint64_t t_allocations = 0;
+}  // namespace
 
 namespace hapnet::test {
-std::uint64_t AllocationCount() noexcept { return g_allocations.load(); }
+std::uint64_t AllocationCount() noexcept { return t_allocations; }
 }  // namespace hapnet::test
 
 void* operator new(std::size_t size) {
-  g_allocations.fetch_add(1, std::memory_order_relaxed);
+  ++t_allocations;
   if (void* p = std::malloc(size ? size : 1)) return p;
   throw std::bad_alloc();
 }

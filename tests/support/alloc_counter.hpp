@@ -5,6 +5,6 @@
 #include <cstdint>
 
 namespace hapnet::test {
-/// Number of calls to any operator new since the program started.
+/// Number of calls to any operator new made by the calling thread since it started.
 std::uint64_t AllocationCount() noexcept;
 }  // namespace hapnet::test

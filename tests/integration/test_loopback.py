@@ -1,0 +1,293 @@
+#!/usr/bin/python3
+"""Integration test: analyzer (live), slave and master as three processes over Cyclone DDS on
+loopback, for 12 s of the paper scenario at 1 kHz; then checks tracking, the analyzer's output,
+the loss/overrun/round-trip statistics of both nodes, and the offline analyzer on the recording.
+
+Usage: test_loopback.py --build BUILD_DIR --source SOURCE_DIR [--keep]
+Exit code 0 on success, 1 on a failed check, 2 on a set-up error. Stdlib only.
+"""
+
+import argparse
+import csv
+import json
+import math
+import os
+import shutil
+import signal
+import subprocess
+import sys
+import tempfile
+import time
+
+DOMAIN = 117                      # this test's own DDS domain (the watchdog test uses another)
+PREFIX = "itest_loopback_%d_" % os.getpid()   # unique topic prefix
+DURATION_S = 12.0                 # master --duration
+RATE_HZ = 1000
+DEADLINE_S = 100.0                # whole test, below the CTest TIMEOUT of 120 s
+
+# Bounds. Measured on this machine (2 cores, loopback, no RT priority needed), see the report:
+GRASP_STEADY_AFTER_S = 2.0        # steady part of a grasp segment: > 2 s after it started
+GRASP_MAX_DX_M = 50e-6            # max |m_x - s_x| while grasping, steady
+GRASP_MAX_FSUM_N = 0.3            # max |m_f + s_f| while grasping, steady
+FREE_MAX_DX_M = 0.2e-3            # max |m_x - s_x| in free motion
+MIN_ROWS = int(0.9 * DURATION_S * RATE_HZ)
+MIN_CYCLES = 11000
+MIN_RTT_COUNT = 1000
+AXES = 5
+MODES = ["a0", "a1", "b1", "a2", "b2"]
+
+failures = []
+
+
+def check(ok, what):
+    print(("  ok    " if ok else "  FAIL  ") + what, flush=True)
+    if not ok:
+        failures.append(what)
+
+
+def tail(path, n=25):
+    try:
+        with open(path, errors="replace") as f:
+            return "".join(f.readlines()[-n:])
+    except OSError as e:
+        return "(%s)" % e
+
+
+def read_recording(path):
+    """Returns (metadata dict, header list, rows as list of lists of strings)."""
+    meta = {}
+    with open(path, newline="") as f:
+        lines = f.read().splitlines()
+    i = 0
+    while i < len(lines) and lines[i].startswith("#"):
+        key, _, value = lines[i][1:].partition(":")
+        meta[key.strip()] = value.strip()
+        i += 1
+    reader = csv.reader(lines[i:])
+    header = next(reader)
+    rows = [r for r in reader if r]
+    return meta, header, rows
+
+
+def segments(phases, times, name):
+    """Start time of the contiguous segment each row belongs to (None for other phases)."""
+    starts = []
+    start = None
+    prev = None
+    for p, t in zip(phases, times):
+        if p == name:
+            if prev != name:
+                start = t
+            starts.append(start)
+        else:
+            starts.append(None)
+        prev = p
+    return starts
+
+
+def main():
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--build", required=True)
+    ap.add_argument("--source", required=True)
+    ap.add_argument("--keep", action="store_true", help="keep the temp dir")
+    args = ap.parse_args()
+    t_begin = time.monotonic()
+
+    src = os.path.abspath(args.source)
+    bindir = os.path.join(os.path.abspath(args.build), "bin")
+    exe = {n: os.path.join(bindir, "hapnet-" + n) for n in ("master", "slave", "analyzer")}
+    for n, p in exe.items():
+        if not os.access(p, os.X_OK):
+            print("setup error: %s not built (%s)" % (n, p))
+            return 2
+    cfg = os.path.join(src, "deploy", "config")
+    work = tempfile.mkdtemp(prefix="hapnet-itest-loopback-")
+    print("work dir:", work, " domain", DOMAIN, " prefix", PREFIX, flush=True)
+    f = lambda name: os.path.join(work, name)
+    common = ["--domain", str(DOMAIN), "--topic-prefix", PREFIX]
+    env = dict(os.environ)
+    # The configs name the loopback XML themselves; make sure no outer setting overrides it.
+    env.pop("CYCLONEDDS_URI", None)
+
+    procs = {}
+    logs = []
+
+    def start(name, cmd):
+        log = open(f(name + ".log"), "wb")
+        logs.append(log)
+        procs[name] = subprocess.Popen(cmd, cwd=work, env=env, stdout=log,
+                                       stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL)
+        return procs[name]
+
+    def remaining():
+        return max(1.0, DEADLINE_S - (time.monotonic() - t_begin))
+
+    rc = {}
+    try:
+        start("analyzer", [exe["analyzer"], "live", "-c", os.path.join(cfg, "analyzer.yaml")] +
+              common + ["--recording", f("rec.csv"), "--output", f("modes.csv"), "-q"])
+        start("slave", [exe["slave"], "-c", os.path.join(cfg, "slave.yaml")] + common +
+              ["--stats-file", f("slave-stats.json"), "-q"])
+        time.sleep(0.5)  # let both discover before the master starts its clock
+        master = start("master", [exe["master"], "-c", os.path.join(cfg, "master.yaml")] +
+                       common + ["--stats-file", f("master-stats.json"),
+                                 "--duration", str(DURATION_S), "-q"])
+        try:
+            rc["master"] = master.wait(timeout=min(DURATION_S + 30.0, remaining()))
+        except subprocess.TimeoutExpired:
+            check(False, "master exits by itself after --duration %g" % DURATION_S)
+            master.kill()
+            rc["master"] = master.wait()
+        for name in ("slave", "analyzer"):
+            procs[name].send_signal(signal.SIGTERM)
+        for name in ("slave", "analyzer"):
+            try:
+                rc[name] = procs[name].wait(timeout=min(15.0, remaining()))
+            except subprocess.TimeoutExpired:
+                check(False, "%s stops within 15 s of SIGTERM" % name)
+                procs[name].kill()
+                rc[name] = procs[name].wait()
+    finally:
+        for name, p in procs.items():
+            if p.poll() is None:
+                p.kill()
+                p.wait()
+        for log in logs:
+            log.close()
+
+    print("== exit codes:", rc)
+    for name in ("master", "slave", "analyzer"):
+        check(rc.get(name) == 0, "%s exit code 0 (got %s)" % (name, rc.get(name)))
+
+    # --- tracking, from the live recording --------------------------------------------------
+    print("== tracking (recording %s)" % f("rec.csv"))
+    try:
+        meta, header, rows = read_recording(f("rec.csv"))
+    except (OSError, StopIteration) as e:
+        check(False, "recording readable: %s" % e)
+        rows, header, meta = [], [], {}
+    col = {c: i for i, c in enumerate(header)}
+    need = ["t", "phase"] + ["%s_%s%d" % (s, q, k) for s in "ms" for q in "xf"
+                             for k in range(1, AXES + 1)]
+    missing = [c for c in need if c not in col]
+    check(not missing, "recording has columns t, phase, m/s_x1..5, m/s_f1..5 (missing %s)" % missing)
+    print("  metadata:", meta)
+    print("  rows: %d (need >= %d)" % (len(rows), MIN_ROWS))
+    check(len(rows) >= MIN_ROWS, "recording rows %d >= %d" % (len(rows), MIN_ROWS))
+    if rows and not missing:
+        num = lambda r, c: float(r[col[c]])
+        times = [num(r, "t") for r in rows]
+        phases = [r[col["phase"]] for r in rows]
+        nan_pos = sum(1 for r in rows for s in "ms" for k in range(1, AXES + 1)
+                      if not math.isfinite(num(r, "%s_x%d" % (s, k))))
+        check(nan_pos == 0, "no NaN/inf in position columns (%d found)" % nan_pos)
+
+        def dx(r):
+            return max(abs(num(r, "m_x%d" % k) - num(r, "s_x%d" % k)) for k in range(1, AXES + 1))
+
+        def fsum(r):
+            return max(abs(num(r, "m_f%d" % k) + num(r, "s_f%d" % k)) for k in range(1, AXES + 1))
+
+        starts = segments(phases, times, "grasp")
+        steady = [r for r, t, s0 in zip(rows, times, starts)
+                  if s0 is not None and t - s0 > GRASP_STEADY_AFTER_S]
+        free = [r for r, p in zip(rows, phases) if p == "free"]
+        counts = {}
+        for p in phases:
+            counts[p] = counts.get(p, 0) + 1
+        print("  rows per phase:", counts, " steady grasp rows:", len(steady))
+        check(len(steady) >= 500, "at least 500 steady grasp rows (%d)" % len(steady))
+        check(len(free) >= 1000, "at least 1000 free rows (%d)" % len(free))
+        if steady:
+            g_dx = max(dx(r) for r in steady)
+            g_f = max(fsum(r) for r in steady)
+            print("  measured: steady grasp max|m_x-s_x| = %.3f um, max|m_f+s_f| = %.4f N"
+                  % (g_dx * 1e6, g_f))
+            check(g_dx < GRASP_MAX_DX_M, "steady grasp max|m_x-s_x| %.3f um < %.1f um"
+                  % (g_dx * 1e6, GRASP_MAX_DX_M * 1e6))
+            check(g_f < GRASP_MAX_FSUM_N, "steady grasp max|m_f+s_f| %.4f N < %.2f N"
+                  % (g_f, GRASP_MAX_FSUM_N))
+        if free:
+            f_dx = max(dx(r) for r in free)
+            print("  measured: free max|m_x-s_x| = %.3f um" % (f_dx * 1e6))
+            check(f_dx < FREE_MAX_DX_M, "free max|m_x-s_x| %.3f um < %.1f um"
+                  % (f_dx * 1e6, FREE_MAX_DX_M * 1e6))
+
+    # --- the live modes CSV -----------------------------------------------------------------
+    print("== modes CSV (%s)" % f("modes.csv"))
+    try:
+        _, mheader, mrows = read_recording(f("modes.csv"))
+    except (OSError, StopIteration) as e:
+        check(False, "modes CSV readable: %s" % e)
+        mheader, mrows = [], []
+    expected = ["t", "phase"]
+    for side in "ms":
+        expected += ["%s_X_%s" % (side, m) for m in MODES]
+        expected += ["%s_F_%s" % (side, m) for m in MODES]
+        expected += ["%s_thd_x" % side, "%s_thd_f" % side]
+        expected += ["%s_cr_x_%s" % (side, m) for m in MODES]
+        expected += ["%s_cr_f_%s" % (side, m) for m in MODES]
+    missing = [c for c in expected if c not in mheader]
+    check(not missing, "modes CSV has all %d expected columns (missing %s)" % (len(expected), missing))
+    check(len(mrows) == len(rows), "modes rows %d == recording rows %d" % (len(mrows), len(rows)))
+
+    # --- loss, overruns, round trip -----------------------------------------------------------
+    print("== node statistics")
+    for side in ("master", "slave"):
+        try:
+            with open(f(side + "-stats.json")) as fh:
+                st = json.load(fh)
+        except (OSError, ValueError) as e:
+            check(False, "%s stats JSON readable: %s" % (side, e))
+            continue
+        rtt = st.get("round_trip", {})
+        wl = st.get("wakeup_latency", {})
+        print("  %-6s cycles %s overruns %s lost %s received %s duplicates %s out_of_order %s "
+              "| rtt n=%s p50 %s p99 %s max %s us | wakeup p50 %s p99 %s max %s us | final %s"
+              % (side, st.get("cycles"), st.get("overruns"), st.get("lost"), st.get("received"),
+                 st.get("duplicates"), st.get("out_of_order"), rtt.get("count"),
+                 rtt.get("p50_us"), rtt.get("p99_us"), rtt.get("max_us"), wl.get("p50_us"),
+                 wl.get("p99_us"), wl.get("max_us"), st.get("final_state")))
+        for key in ("lost", "overruns", "cycles"):
+            v = st.get(key)
+            check(isinstance(v, int) and not isinstance(v, bool) and v >= 0,
+                  "%s: '%s' is a non-negative integer (%r)" % (side, key, v))
+        check(isinstance(st.get("cycles"), int) and st["cycles"] >= MIN_CYCLES,
+              "%s: cycles %s >= %d" % (side, st.get("cycles"), MIN_CYCLES))
+        check(isinstance(rtt.get("count"), int) and rtt["count"] > MIN_RTT_COUNT,
+              "%s: round_trip count %s > %d" % (side, rtt.get("count"), MIN_RTT_COUNT))
+        check(isinstance(rtt.get("p50_us"), (int, float)) and rtt["p50_us"] > 0,
+              "%s: round_trip p50_us %s > 0" % (side, rtt.get("p50_us")))
+
+    # --- offline analyzer on the live recording ------------------------------------------------
+    print("== offline analyzer")
+    if os.path.exists(f("rec.csv")):
+        try:
+            off = subprocess.run([exe["analyzer"], "offline", "-i", f("rec.csv"), "-o",
+                                  f("modes-offline.csv"), "--summary"], cwd=work,
+                                 capture_output=True, text=True, timeout=min(30.0, remaining()))
+            print(off.stdout[-3000:])
+            if off.returncode != 0:
+                print(off.stderr[-2000:])
+            check(off.returncode == 0, "offline analyzer exit code 0 (got %d)" % off.returncode)
+        except subprocess.TimeoutExpired:
+            check(False, "offline analyzer finishes within its time")
+    else:
+        check(False, "recording exists for the offline analyzer")
+
+    print("== total %.1f s" % (time.monotonic() - t_begin))
+    if failures:
+        for name in ("master", "slave", "analyzer"):
+            print("---- %s.log (tail)\n%s" % (name, tail(f(name + ".log"))))
+        print("FAILED (%d): %s\nlogs kept in %s" % (len(failures), "; ".join(failures), work))
+        return 1
+    if args.keep:
+        print("kept", work)
+    else:
+        shutil.rmtree(work, ignore_errors=True)
+    print("PASSED")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,308 @@
+// Node pieces: the coupling supervisor, sequence tracking, the lock-free mailboxes, the loop
+// timer, node configs, and a whole node cycle without allocation.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <thread>
+
+#include "alloc_counter.hpp"
+#include "hapnet/config/yaml_reader.hpp"
+#include "hapnet/dds/latest.hpp"
+#include "hapnet/node/bilateral_node.hpp"
+#include "hapnet/node/node_config.hpp"
+#include "hapnet/node/realtime.hpp"
+#include "hapnet/node/supervisor.hpp"
+#include "temp_dir.hpp"
+
+using namespace hapnet;
+using namespace hapnet::node;
+
+namespace {
+
+const std::string kConfigDir = std::string(HAPNET_SCENARIO_DIR) + "/../config";
+
+SupervisorInput Fresh(double t, bool new_sample = true) {
+  SupervisorInput in;
+  in.t_s = t;
+  in.have_peer = true;
+  in.peer_age_s = 0.001;
+  in.new_peer_sample = new_sample;
+  return in;
+}
+
+}  // namespace
+
+TEST(Supervisor, WaitsThenRampsInSoftlyThenCouples) {
+  WatchdogConfig c;
+  c.ramp_in_s = 1.0;
+  CouplingSupervisor s(c);
+  SupervisorInput none;
+  none.t_s = 0.0;
+  EXPECT_EQ(s.Step(none).state, CouplingState::kWaiting);
+  EXPECT_EQ(s.Step(none).bilateral_weight, 0.0);
+  SupervisorOutput o = s.Step(Fresh(0.5));
+  EXPECT_TRUE(o.started_ramp_in);
+  EXPECT_EQ(o.bilateral_weight, 0.0);  // no jump at the first coupled cycle
+  o = s.Step(Fresh(1.0));
+  EXPECT_NEAR(o.bilateral_weight, 0.5, 1e-12);  // smoothstep at half way
+  o = s.Step(Fresh(1.5));
+  EXPECT_TRUE(o.became_coupled);
+  EXPECT_EQ(o.bilateral_weight, 1.0);
+}
+
+TEST(Supervisor, PeerTimeoutGoesSafeInTheFirstLateCycleAndRecouplesSoftly) {
+  WatchdogConfig c;
+  c.peer_timeout_s = 0.05;
+  c.ramp_in_s = 0.1;
+  c.recouple_after_samples = 3;
+  CouplingSupervisor s(c);
+  s.Step(Fresh(0.0));
+  s.Step(Fresh(0.2));
+  ASSERT_EQ(s.state(), CouplingState::kCoupled);
+  SupervisorInput late = Fresh(0.3, false);
+  late.peer_age_s = 0.050;  // exactly at the timeout: still fresh
+  EXPECT_EQ(s.Step(late).state, CouplingState::kCoupled);
+  late.peer_age_s = 0.051;
+  SupervisorOutput o = s.Step(late);
+  EXPECT_TRUE(o.entered_safe);
+  EXPECT_EQ(o.reason, SafeReason::kPeerTimeout);
+  EXPECT_EQ(o.safe_progress, 0.0);
+  // Two fresh samples are not enough, the third re-couples through a new ramp.
+  EXPECT_EQ(s.Step(Fresh(0.4)).state, CouplingState::kSafe);
+  EXPECT_EQ(s.Step(Fresh(0.401)).state, CouplingState::kSafe);
+  o = s.Step(Fresh(0.402));
+  EXPECT_TRUE(o.started_ramp_in);
+  EXPECT_EQ(o.bilateral_weight, 0.0);
+}
+
+TEST(Supervisor, DriveFaultAndNonFiniteCommandsLatch) {
+  CouplingSupervisor s(WatchdogConfig{});
+  s.Step(Fresh(0.0));
+  SupervisorInput f = Fresh(0.01);
+  f.drive_fault = true;
+  SupervisorOutput o = s.Step(f);
+  EXPECT_TRUE(o.entered_safe);
+  EXPECT_EQ(o.reason, SafeReason::kDriveFault);
+  for (int k = 0; k < 100; ++k) EXPECT_EQ(s.Step(Fresh(0.02 + k * 0.001)).state, CouplingState::kSafe);
+  CouplingSupervisor t(WatchdogConfig{});
+  SupervisorInput nf = Fresh(0.0);
+  nf.non_finite_command = true;
+  EXPECT_EQ(t.Step(nf).reason, SafeReason::kNonFiniteCommand);
+}
+
+TEST(Supervisor, SafeRampProgressesOverSafeRampTime) {
+  WatchdogConfig c;
+  c.safe_ramp_s = 0.02;
+  CouplingSupervisor s(c);
+  s.Step(Fresh(0.0));
+  SupervisorInput late = Fresh(1.0, false);
+  late.peer_age_s = 1.0;
+  s.Step(late);
+  late.t_s = 1.01;
+  EXPECT_NEAR(s.Step(late).safe_progress, 0.5, 1e-12);
+  late.t_s = 1.03;
+  EXPECT_EQ(s.Step(late).safe_progress, 1.0);
+}
+
+TEST(PeerSequenceTracker, CountsLossDuplicatesReorderingAndRestarts) {
+  PeerSequenceTracker t;
+  using V = PeerSequenceTracker::Verdict;
+  EXPECT_EQ(t.Offer(7, 1), V::kAccepted);
+  EXPECT_EQ(t.Offer(7, 2), V::kAccepted);
+  EXPECT_EQ(t.Offer(7, 5), V::kAccepted);  // 3 and 4 lost
+  EXPECT_EQ(t.Offer(7, 5), V::kDuplicate);
+  EXPECT_EQ(t.Offer(7, 4), V::kOutOfOrder);
+  EXPECT_EQ(t.lost(), 2u);
+  EXPECT_EQ(t.duplicates(), 1u);
+  EXPECT_EQ(t.out_of_order(), 1u);
+  EXPECT_EQ(t.Offer(9, 1), V::kAccepted);  // the peer restarted: new session
+  EXPECT_EQ(t.sessions(), 2u);
+  EXPECT_EQ(t.accepted(), 4u);
+}
+
+TEST(LatestMailbox, ConsumerSeesOnlyWholeValuesAndTheNewest) {
+  struct Value {
+    std::uint64_t a, b, c;
+  };
+  dds::LatestMailbox<Value> box;
+  EXPECT_FALSE(box.Update());
+  std::atomic<bool> done{false};
+  std::thread producer([&] {
+    for (std::uint64_t i = 1; i <= 200000; ++i) {
+      box.back() = {i, i * 3, i * 7};
+      box.Publish();
+    }
+    done = true;
+  });
+  std::uint64_t last = 0, torn = 0, backwards = 0;
+  while (!done.load() || box.Update()) {
+    if (!box.Update()) continue;
+    const Value v = box.front();
+    if (v.b != v.a * 3 || v.c != v.a * 7) ++torn;
+    if (v.a < last) ++backwards;
+    last = v.a;
+  }
+  producer.join();
+  box.Update();
+  EXPECT_EQ(torn, 0u);
+  EXPECT_EQ(backwards, 0u);
+  EXPECT_EQ(box.front().a, 200000u);
+}
+
+TEST(SpscQueue, DeliversInOrderAndRefusesWhenFull) {
+  SpscQueue<int, 4> q;  // capacity 3
+  EXPECT_TRUE(q.Push(1));
+  EXPECT_TRUE(q.Push(2));
+  EXPECT_TRUE(q.Push(3));
+  EXPECT_FALSE(q.Push(4));
+  EXPECT_EQ(q.dropped(), 1u);
+  int v = 0;
+  for (int expected : {1, 2, 3}) {
+    ASSERT_TRUE(q.Pop(v));
+    EXPECT_EQ(v, expected);
+  }
+  EXPECT_FALSE(q.Pop(v));
+}
+
+TEST(LatencyHistogram, PercentilesAtMicrosecondResolution) {
+  LatencyHistogram h;
+  for (int i = 1; i <= 100; ++i) h.Add(i * 1000);  // 1..100 us
+  EXPECT_EQ(h.Percentile(50), 50000);
+  EXPECT_EQ(h.Percentile(99), 99000);
+  EXPECT_EQ(h.max_ns(), 100000);
+  h.Add(50'000'000);  // beyond the last bin: reported as the maximum
+  EXPECT_EQ(h.Percentile(100), 50'000'000);
+}
+
+TEST(LoopTimer, CountsOverrunsAndDoesNotBurst) {
+  LoopTimer t(1'000'000);  // 1 ms
+  t.Start();
+  t.WaitNext();
+  std::this_thread::sleep_for(std::chrono::milliseconds(5));  // miss several deadlines
+  const std::int64_t before = MonotonicNs();
+  t.WaitNext();
+  t.WaitNext();
+  EXPECT_EQ(t.overruns(), 1u);
+  // After an overrun the schedule restarts: the next cycle waits about one period.
+  EXPECT_GE(MonotonicNs() - before, 900'000);
+}
+
+TEST(NodeConfig, LoadsTheShippedConfigs) {
+  const NodeConfig m = LoadNodeConfig(kConfigDir + "/master.yaml", control::Side::kMaster);
+  EXPECT_EQ(m.axes(), 5);
+  EXPECT_DOUBLE_EQ(m.rate_hz, 1000.0);
+  EXPECT_DOUBLE_EQ(m.control.period_s, 1e-3);
+  EXPECT_GE(m.plant_substeps, 40);
+  EXPECT_EQ(m.watchdog.safe_action, SafeAction::kHold);
+  const NodeConfig s = LoadNodeConfig(kConfigDir + "/slave.yaml", control::Side::kSlave);
+  EXPECT_FALSE(s.stop_at_scenario_end);
+}
+
+TEST(NodeConfig, RefusesBadFilesNamingFileKeyAndValue) {
+  test::TempDir dir;
+  const std::string scen = std::string(HAPNET_SCENARIO_DIR) + "/paper.yaml";
+  auto refuse = [&](const std::string& body, control::Side side,
+                    std::initializer_list<std::string> parts) {
+    const std::string f = dir.Write("n.yaml", "drive: {scenario: " + scen + "}\n" + body);
+    try {
+      LoadNodeConfig(f, side);
+      ADD_FAILURE() << "accepted:\n" << body;
+    } catch (const config::ConfigError& e) {
+      const std::string what = e.what();
+      EXPECT_NE(what.find(f), std::string::npos) << what;
+      for (const auto& p : parts) EXPECT_NE(what.find(p), std::string::npos) << what << "\nmissing " << p;
+    }
+  };
+  refuse("side: slave\n", control::Side::kMaster, {"key 'side'", "for the slave, not the master"});
+  refuse("rate_hz: 0\n", control::Side::kMaster, {":2:10", "key 'rate_hz'", "out of range"});
+  refuse("rate: 100\n", control::Side::kMaster, {"unknown key 'rate'"});
+  refuse("watchdog: {peer_timeout_s: 0.0001}\n", control::Side::kMaster,
+         {"watchdog.peer_timeout_s", "shorter than two loop periods"});
+  refuse("watchdog: {safe_action: brake}\n", control::Side::kMaster,
+         {"watchdog.safe_action", "'brake' is not one of: hold, disable"});
+  refuse("dds: {domain: 300}\n", control::Side::kSlave, {"key 'dds.domain'", "300"});
+  refuse("dds: {topic_prefix: 'a b'}\n", control::Side::kSlave, {"dds.topic_prefix", "'a b'"});
+  refuse("dds: {config_file: nothere.xml}\n", control::Side::kSlave,
+         {"dds.config_file", "does not exist"});
+  refuse("angles_deg: [0, 90, 180]\n", control::Side::kMaster,
+         {"key 'angles_deg'", "differ from those of the simulated plant"});
+  refuse("control: {current_limit_A: abc}\n", control::Side::kMaster,
+         {"control.current_limit_A", "expected a number, got 'abc'"});
+  refuse("realtime: {priority: 200}\n", control::Side::kMaster, {"realtime.priority", "200"});
+  const std::string f = dir.Write("m.yaml", "drive: {scenario: missing.yaml}\n");
+  EXPECT_THROW(LoadNodeConfig(f, control::Side::kMaster), config::ConfigError);
+}
+
+// A whole node cycle (drives, observers, supervisor, law, outgoing sample) without allocating.
+TEST(BilateralNode, ACycleDoesNotAllocate) {
+  NodeConfig c = LoadNodeConfig(kConfigDir + "/slave.yaml", control::Side::kSlave);
+  c.dds.domain = 211;
+  c.dds.topic_prefix = "hapnet_test_alloc_";
+  auto plant = std::make_unique<sim::BallPlant>(c.scenario.angles_rad(), c.scenario.motor,
+                                                c.scenario.ball, c.plant_substeps);
+  plant->Reset(AxisVector::Constant(c.axes(), 0.004));
+  auto drive = std::make_unique<SimulatedDrive>(std::move(plant), false);
+  BilateralNode node(c, std::move(drive), nullptr);
+  for (int k = 0; k < 10; ++k) node.Cycle(k * 1e-3, 0);
+  const auto before = test::AllocationCount();
+  for (int k = 10; k < 5010; ++k) node.Cycle(k * 1e-3, 1000);
+  EXPECT_EQ(test::AllocationCount(), before);
+  EXPECT_EQ(node.state(), CouplingState::kWaiting);
+  EXPECT_EQ(node.stats().cycles, 5010u);
+}
+
+// Master and slave nodes in one process over real DDS: they couple, and once coupled a cycle of
+// each (peer sample in, bilateral law, sample out) still does not allocate on the loop thread.
+TEST(BilateralNode, CoupledCyclesOverDdsDoNotAllocate) {
+  auto make = [](control::Side side) {
+    NodeConfig c = LoadNodeConfig(kConfigDir + (side == control::Side::kMaster ? "/master.yaml"
+                                                                              : "/slave.yaml"),
+                                  side);
+    c.dds.domain = 212;
+    c.dds.topic_prefix = "hapnet_test_coupled_";
+    c.watchdog.ramp_in_s = 0.05;
+    c.watchdog.peer_timeout_s = 0.5;  // the test thread is not a real-time loop
+    std::unique_ptr<sim::Plant> plant;
+    if (side == control::Side::kMaster) {
+      auto hand = std::make_unique<sim::HandPlant>(
+          c.axes(), c.scenario.motor, c.scenario.hand, c.plant_substeps,
+          std::make_shared<sim::ScenarioIntent>(c.scenario));
+      hand->ResetToIntent(0.0);
+      plant = std::move(hand);
+    } else {
+      auto ball = std::make_unique<sim::BallPlant>(c.scenario.angles_rad(), c.scenario.motor,
+                                                   c.scenario.ball, c.plant_substeps);
+      ball->Reset(AxisVector::Constant(c.axes(), c.scenario.initial_grasp_m));
+      plant = std::move(ball);
+    }
+    auto drive = std::make_unique<SimulatedDrive>(std::move(plant), side == control::Side::kMaster);
+    SimulatedDrive* sim = drive.get();
+    return std::make_unique<BilateralNode>(c, std::move(drive), sim);
+  };
+  auto master = make(control::Side::kMaster);
+  auto slave = make(control::Side::kSlave);
+  master->StartCommunication();
+  slave->StartCommunication();
+  double t = 0.0;
+  for (int k = 0; k < 20000 && !(master->state() == CouplingState::kCoupled &&
+                                 slave->state() == CouplingState::kCoupled);
+       ++k, t += 1e-3) {
+    master->Cycle(t, 0);
+    slave->Cycle(t, 0);
+    std::this_thread::sleep_for(std::chrono::microseconds(500));
+  }
+  ASSERT_EQ(master->state(), CouplingState::kCoupled);
+  ASSERT_EQ(slave->state(), CouplingState::kCoupled);
+  const auto before = test::AllocationCount();
+  for (int k = 0; k < 2000; ++k, t += 1e-3) {
+    master->Cycle(t, 0);
+    slave->Cycle(t, 0);
+    std::this_thread::sleep_for(std::chrono::microseconds(200));
+  }
+  EXPECT_EQ(test::AllocationCount(), before);
+  EXPECT_EQ(master->state(), CouplingState::kCoupled);
+  master->StopCommunication();
+  slave->StopCommunication();
+  EXPECT_GT(master->stats().accepted, 1000u);
+  EXPECT_GT(master->stats().round_trip.count(), 100u);
+}
