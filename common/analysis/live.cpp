@@ -168,16 +168,19 @@ LiveStats RunLive(const LiveOptions& o, const std::atomic<bool>& stop, PhaseSumm
       row.slave_force_N(i) = s.force_N[i];
     }
     analyzer.Analyze(row, pm);
-    const std::string& label =
-        m.phase < o.phase_labels.size() ? o.phase_labels[m.phase] : kNoPhase;
+    // Before the master's scenario starts (waiting for and ramping in the coupling).
+    static const std::string kCoupling = "coupling";
+    const std::string& label = m.phase < o.phase_labels.size() ? o.phase_labels[m.phase]
+                               : with_phase                    ? kCoupling
+                                                               : kNoPhase;
     const double skew = static_cast<double>(m.sample_time_ns - s.sample_time_ns) * 1e-9;
     skew_sum += std::abs(skew);
     if (rec) {
       const double extras[3] = {static_cast<double>(m.sequence_number),
                                 static_cast<double>(s.sequence_number), skew};
-      rec->Write(row, with_phase ? std::string_view(label.empty() ? "none" : label) : "", extras);
+      rec->Write(row, label, extras);
     }
-    if (modes) modes->Write(row.t_s, label.empty() ? "none" : label, pm);
+    if (modes) modes->Write(row.t_s, label, pm);
     if (summary) summary->Add(row, label, pm);
     Fill(pm, n, m, s, out);
     modes_writer.Write(out, m.sample_time_ns);

@@ -208,8 +208,8 @@ def main():
             check(g_f < GRASP_MAX_FSUM_N, "steady grasp max|m_f+s_f| %.4f N < %.2f N"
                   % (g_f, GRASP_MAX_FSUM_N))
         if free:
-            f_dx = max(dx(r) for r in free)
-            print("  measured: free max|m_x-s_x| = %.3f um" % (f_dx * 1e6))
+            f_dx, f_t = max((dx(r), num(r, "t")) for r in free)
+            print("  measured: free max|m_x-s_x| = %.3f um (at t = %.3f s)" % (f_dx * 1e6, f_t))
             check(f_dx < FREE_MAX_DX_M, "free max|m_x-s_x| %.3f um < %.1f um"
                   % (f_dx * 1e6, FREE_MAX_DX_M * 1e6))
 
