@@ -25,12 +25,17 @@ target_link_libraries(hapnet-sim PRIVATE hapnet::sim hapnet::analysis CLI11::CLI
 install(TARGETS hapnet-sim RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
 
 hapnet_library(dds SOURCES dds/dds.cpp DEPS hapnet::msg)
+hapnet_library(can SOURCES can/cannelloni.cpp can/canopen.cpp can/busload.cpp can/transport.cpp)
 hapnet_library(node SOURCES node/supervisor.cpp node/drive.cpp node/realtime.cpp
-               node/node_config.cpp node/bilateral_node.cpp node/node_main.cpp
-               DEPS hapnet::control hapnet::sim hapnet::dds hapnet::config spdlog::spdlog CLI11::CLI11
+               node/node_config.cpp node/bilateral_node.cpp node/node_main.cpp node/can_drive.cpp
+               DEPS hapnet::control hapnet::sim hapnet::dds hapnet::can hapnet::config spdlog::spdlog CLI11::CLI11
                     Threads::Threads)
 # Live analysis over DDS (its header sits with the analysis headers).
 add_library(hapnet_live STATIC analysis/live.cpp)
 add_library(hapnet::live ALIAS hapnet_live)
 target_link_libraries(hapnet_live PUBLIC hapnet::analysis hapnet::dds hapnet::node hapnet::sim
                       PRIVATE hapnet_warnings)
+hapnet_library(vdrives SOURCES vdrives/virtual_drives.cpp DEPS hapnet::can hapnet::sim hapnet::config)
+add_executable(hapnet-drives vdrives/tool/hapnet_drives_main.cpp)
+target_link_libraries(hapnet-drives PRIVATE hapnet::vdrives CLI11::CLI11 hapnet_warnings)
+install(TARGETS hapnet-drives RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})

@@ -34,3 +34,5 @@ add_dependencies(test_analyzer_cli hapnet-analyzer hapnet-sim hapnet-master hapn
 if(HAPNET_BUILD_BENCHMARKS)
   add_subdirectory(bench)
 endif()
+
+add_subdirectory(integration)

@@ -242,7 +242,7 @@ TEST(BilateralNode, ACycleDoesNotAllocate) {
                                                 c.scenario.ball, c.plant_substeps);
   plant->Reset(AxisVector::Constant(c.axes(), 0.004));
   auto drive = std::make_unique<SimulatedDrive>(std::move(plant), false);
-  BilateralNode node(c, std::move(drive), nullptr);
+  BilateralNode node(c, std::move(drive));
   for (int k = 0; k < 10; ++k) node.Cycle(k * 1e-3, 0);
   const auto before = test::AllocationCount();
   for (int k = 10; k < 5010; ++k) node.Cycle(k * 1e-3, 1000);
@@ -275,9 +275,8 @@ TEST(BilateralNode, CoupledCyclesOverDdsDoNotAllocate) {
       ball->Reset(AxisVector::Constant(c.axes(), c.scenario.initial_grasp_m));
       plant = std::move(ball);
     }
-    auto drive = std::make_unique<SimulatedDrive>(std::move(plant), side == control::Side::kMaster);
-    SimulatedDrive* sim = drive.get();
-    return std::make_unique<BilateralNode>(c, std::move(drive), sim);
+    return std::make_unique<BilateralNode>(
+        c, std::make_unique<SimulatedDrive>(std::move(plant), side == control::Side::kMaster));
   };
   auto master = make(control::Side::kMaster);
   auto slave = make(control::Side::kSlave);

@@ -2,6 +2,7 @@
 
 #include <charconv>
 #include <cmath>
+#include <filesystem>
 #include <fstream>
 #include <sstream>
 
@@ -233,6 +234,49 @@ void MapReader::Finish() const {
                         "' (known keys here: " + known + ")");
     }
   }
+}
+
+namespace {
+
+// Nodes are shared, not cloned, so that every value keeps its file position.
+YAML::Node Merge(const YAML::Node& base, const YAML::Node& overlay) {
+  if (!base.IsMap() || !overlay.IsMap()) return overlay;
+  YAML::Node out(YAML::NodeType::Map);
+  for (const auto& kv : base) {
+    const std::string key = kv.first.as<std::string>();
+    out[key] = overlay[key] ? Merge(kv.second, overlay[key]) : kv.second;
+  }
+  for (const auto& kv : overlay) {
+    const std::string key = kv.first.as<std::string>();
+    if (!base[key]) out[key] = kv.second;
+  }
+  return out;
+}
+
+YAML::Node Resolve(const std::string& path, const std::function<void(MapReader&)>& validate,
+                   int depth) {
+  MapReader probe = MapReader::LoadFile(path);
+  if (!probe.Has("base")) return probe.node();
+  if (depth > 8) probe.Fail("base", "base files nest more than 8 deep (a cycle?)");
+  const std::string base_name = probe.String("base", "");
+  const std::filesystem::path base_path =
+      std::filesystem::path(path).parent_path() / std::filesystem::path(base_name);
+  if (!std::filesystem::exists(base_path)) {
+    probe.Fail("base", "base file '" + base_path.string() + "' does not exist");
+  }
+  const YAML::Node base = Resolve(base_path.string(), validate, depth + 1);
+  MapReader base_reader = MapReader::FromNode(base, base_path.string());
+  validate(base_reader);
+  YAML::Node merged = Merge(base, probe.node());
+  merged.remove("base");
+  return merged;
+}
+
+}  // namespace
+
+MapReader LoadWithBase(const std::string& path,
+                       const std::function<void(MapReader&)>& validate_base) {
+  return MapReader::FromNode(Resolve(path, validate_base, 0), path);
 }
 
 }  // namespace hapnet::config

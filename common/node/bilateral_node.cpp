@@ -40,11 +40,9 @@ std::string HistJson(const LatencyHistogram& h) {
 
 }  // namespace
 
-BilateralNode::BilateralNode(const NodeConfig& config, std::unique_ptr<DriveInterface> drive,
-                             SimulatedDrive* sim_drive)
+BilateralNode::BilateralNode(const NodeConfig& config, std::unique_ptr<DriveInterface> drive)
     : config_(config),
       drive_(std::move(drive)),
-      sim_drive_(sim_drive),
       controller_(config.side, config.axes(), config.control),
       supervisor_(config.watchdog),
       participant_(config.dds),
@@ -240,6 +238,7 @@ void BilateralNode::Cycle(double t_s, std::int64_t wake_latency_ns) noexcept {
   sin.drive_fault = read_status != DriveStatus::kOk;
   sin.non_finite_command = (control_status_ & control::kNonFiniteCommand) != 0;
   const SupervisorOutput sup = supervisor_.Step(sin);
+  if (have_peer_ && peer_age_s > config_.watchdog.peer_timeout_s) ++stats_.stale_cycles;
 
   if (sup.started_ramp_in) {
     // Align: the position error at the moment of coupling is taken out and fades with the ramp.
@@ -251,7 +250,11 @@ void BilateralNode::Cycle(double t_s, std::int64_t wake_latency_ns) noexcept {
   }
   if (sup.became_coupled) {
     // The operator's scenario starts once the coupling is complete.
-    if (sim_drive_ != nullptr) sim_drive_->StartScenario(t_s);
+    if (!scenario_started_) {
+      scenario_started_ = true;
+      scenario_origin_s_ = t_s;
+      drive_->OnCoupled(t_s);
+    }
     events_.Push({NodeEvent::Kind::kCoupled, SafeReason::kNone, t_s, peer_age_s,
                   static_cast<double>(wake_latency_ns) * 1e-9});
   }
@@ -317,9 +320,8 @@ void BilateralNode::Cycle(double t_s, std::int64_t wake_latency_ns) noexcept {
   m.side = config_.side == Side::kMaster ? 0 : 1;
   m.axes = static_cast<std::uint8_t>(n);
   m.phase = kNoPhase;
-  if (sim_drive_ != nullptr && sim_drive_->scenario_started() && !config_.scenario.phases.empty()) {
-    m.phase = static_cast<std::uint8_t>(
-        config_.scenario.PhaseIndexAt(sim_drive_->ScenarioTime(t_s)));
+  if (scenario_started_ && !config_.scenario.phases.empty()) {
+    m.phase = static_cast<std::uint8_t>(config_.scenario.PhaseIndexAt(t_s - scenario_origin_s_));
   }
   m.coupling_state = static_cast<std::uint8_t>(sup.state);
   m.status = (control_status_ & control::kCurrentSaturated ? kStatusSaturated : 0u) |
@@ -367,6 +369,12 @@ void BilateralNode::DrainEvents() {
         spdlog::info("{}: t={:.3f} s: coupled", side, e.t_s);
         break;
       case NodeEvent::Kind::kEnteredSafe:
+        if (e.reason == SafeReason::kDriveFault) {
+          // The drive wrote its text before the loop queued the event (release/acquire).
+          spdlog::error("{}: t={:.3f} s: SAFE STATE (drive fault): {}; drives quick-stopped and "
+                        "disabled", side, e.t_s, drive_->fault_text());
+          break;
+        }
         spdlog::warn("{}: t={:.3f} s: SAFE STATE ({}): newest peer sample {:.1f} ms old "
                      "(timeout {:.1f} ms, wakeup latency {:.3f} ms); drives {}", side, e.t_s,
                      SafeReasonName(e.reason), e.peer_age_s * 1e3,
@@ -394,8 +402,8 @@ void BilateralNode::Run(const std::atomic<bool>& stop) {
       Cycle(t, latency);
       stats_.overruns = timer.overruns();
       if (config_.duration_s > 0 && t >= config_.duration_s) break;
-      if (config_.stop_at_scenario_end && sim_drive_ != nullptr && sim_drive_->scenario_started() &&
-          sim_drive_->ScenarioTime(t) >= config_.scenario.duration_s()) {
+      if (config_.stop_at_scenario_end && config_.side == Side::kMaster && scenario_started_ &&
+          t - scenario_origin_s_ >= config_.scenario.duration_s()) {
         break;
       }
     }
@@ -444,6 +452,7 @@ std::string BilateralNode::StatsJson() const {
     << "  \"round_trip\": " << HistJson(s.round_trip) << ",\n"
     << "  \"peer_age\": " << HistJson(s.peer_age) << ",\n"
     << "  \"saturated_cycles\": " << s.saturated_cycles << ",\n"
+    << "  \"stale_cycles\": " << s.stale_cycles << ",\n"
     << "  \"safe_entries\": " << s.safe_entries << ",\n"
     << "  \"ramp_ins\": " << s.ramp_ins << ",\n"
     << "  \"max_safe_detection_ms\": " << s.max_safe_detection_s * 1e3 << ",\n"
@@ -481,8 +490,8 @@ std::string BilateralNode::StatsText() const {
     << ", duplicates " << s.duplicates << ", out of order " << s.out_of_order << ", invalid "
     << s.invalid << ", sessions " << s.sessions << "\n"
     << "  sent " << s.sent << " (errors " << s.send_errors << "), safe entries "
-    << s.safe_entries << ", ramp-ins " << s.ramp_ins << ", saturated cycles "
-    << s.saturated_cycles << "\n"
+    << s.safe_entries << ", ramp-ins " << s.ramp_ins << ", stale cycles " << s.stale_cycles
+    << ", saturated cycles " << s.saturated_cycles << "\n"
     << "  final state " << CouplingStateName(supervisor_.state()) << " ("
     << SafeReasonName(supervisor_.reason()) << ")\n";
   return t.str();

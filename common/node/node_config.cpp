@@ -22,8 +22,9 @@ std::string Relative(const std::string& config_file, const std::string& path) {
 
 }  // namespace
 
-NodeConfig LoadNodeConfig(const std::string& path, control::Side side) {
-  MapReader root = MapReader::LoadFile(path);
+namespace {
+
+NodeConfig Parse(MapReader& root, const std::string& path, control::Side side) {
   NodeConfig c;
   c.source_file = path;
   c.side = side;
@@ -39,13 +40,75 @@ NodeConfig LoadNodeConfig(const std::string& path, control::Side side) {
   c.status_interval_s = root.Number("status_interval_s", c.status_interval_s, kNonNegative);
 
   MapReader drive = root.Map("drive");
-  c.drive_backend = drive.String("backend", "sim", {"sim"});
+  c.drive_backend = drive.String("backend", "sim", {"sim", "can"});
   const std::string scenario_file = drive.String("scenario", "../scenarios/paper.yaml");
   const std::string scenario_path = Relative(path, scenario_file);
   if (!std::filesystem::exists(scenario_path)) {
     drive.Fail("scenario", "scenario file '" + scenario_path + "' does not exist");
   }
   c.scenario = sim::LoadScenario(scenario_path);
+  if (c.drive_backend == "can") {
+    MapReader can = drive.Map("can");
+    CanDriveConfig& k = c.can;
+    k.bus_load_limit = can.Number("bus_load_limit", k.bus_load_limit, Range{0.0, 1.0, true});
+    k.boot_timeout_s = can.Number("boot_timeout_s", k.boot_timeout_s, kPositive);
+    k.sdo_timeout_s = can.Number("sdo_timeout_s", k.sdo_timeout_s, kPositive);
+    k.heartbeat_producer_ms =
+        static_cast<int>(can.Integer("heartbeat_producer_ms", k.heartbeat_producer_ms, 1, 65535));
+    k.heartbeat_timeout_s = can.Number("heartbeat_timeout_s", k.heartbeat_timeout_s, kPositive);
+    if (k.heartbeat_timeout_s * 1e3 < 2.0 * k.heartbeat_producer_ms) {
+      can.Fail("heartbeat_timeout_s", "must be at least two heartbeat producer periods (" +
+                                          std::to_string(2 * k.heartbeat_producer_ms) + " ms)");
+    }
+    k.max_missed_tpdo = static_cast<int>(can.Integer("max_missed_tpdo", k.max_missed_tpdo, 0, 1000));
+    k.enable_timeout_s = can.Number("enable_timeout_s", k.enable_timeout_s, kPositive);
+    std::size_t axes_total = 0;
+    for (MapReader& b : can.MapList("buses")) {
+      can::BusConfig bus;
+      bus.transport = b.RequiredString("transport");
+      if (bus.transport.rfind("socketcan:", 0) != 0 && bus.transport.rfind("cannelloni:", 0) != 0) {
+        b.Fail("transport", "'" + bus.transport +
+                                "' is not socketcan:IFACE or cannelloni:HOST:PORT[:LOCALPORT]");
+      }
+      bus.bitrate_bps = b.Number("bitrate_bps", bus.bitrate_bps, Range{10e3, 1e6, false});
+      bus.fd = b.Boolean("fd", false);
+      bus.data_bitrate_bps =
+          b.Number("data_bitrate_bps", bus.data_bitrate_bps, Range{bus.bitrate_bps, 12e6, false});
+      for (double id : b.NumberList("nodes", {}, 1, 127, Range{1, 127, false})) {
+        if (id != std::floor(id)) b.Fail("nodes", "node ids are integers 1..127");
+        bus.nodes.push_back(static_cast<int>(id));
+      }
+      if (bus.nodes.empty()) b.Fail("nodes", "a bus needs at least one drive");
+      for (std::size_t i = 0; i < bus.nodes.size(); ++i) {
+        for (std::size_t j = i + 1; j < bus.nodes.size(); ++j) {
+          if (bus.nodes[i] == bus.nodes[j]) {
+            b.Fail("nodes", "node id " + std::to_string(bus.nodes[i]) + " appears twice on this bus");
+          }
+        }
+      }
+      axes_total += bus.nodes.size();
+      b.Finish();
+      k.buses.push_back(bus);
+    }
+    MapReader ax = can.Map("axes");
+    const auto counts = ax.NumberOrList("counts_per_m", 1e8, axes_total, kPositive);
+    const auto rated = ax.NumberOrList("rated_force_N", 20.0, axes_total, kPositive);
+    const auto sign = ax.NumberOrList("sign", 1.0, axes_total, Range{-1.0, 1.0, false});
+    for (std::size_t i = 0; i < axes_total; ++i) {
+      if (sign[i] != 1.0 && sign[i] != -1.0) ax.Fail("sign", "each sign is 1 or -1");
+      CanAxisConfig a;
+      a.counts_per_m = counts[i];
+      a.rated_force_N = rated[i];
+      a.sign = static_cast<int>(sign[i]);
+      k.axes.push_back(a);
+    }
+    ax.Finish();
+    can.Finish();
+    if (axes_total != c.scenario.angles_deg.size()) {
+      drive.Fail("can", "the buses list " + std::to_string(axes_total) + " drives but there are " +
+                            std::to_string(c.scenario.angles_deg.size()) + " actuator angles");
+    }
+  }
   drive.Finish();
 
   c.angles_deg = root.NumberList("angles_deg", c.scenario.angles_deg, 1, kMaxAxes,
@@ -108,7 +171,25 @@ NodeConfig LoadNodeConfig(const std::string& path, control::Side side) {
   } catch (const std::invalid_argument& e) {
     root.Fail("control", e.what());
   }
+  if (c.drive_backend == "can") {
+    for (CanAxisConfig& a : c.can.axes) {
+      a.force_constant_N_per_A = c.control.nominal_force_constant_N_per_A;
+    }
+    try {
+      can::CheckBusLoad(c.can.buses, c.rate_hz, c.can.bus_load_limit);
+    } catch (const std::invalid_argument& e) {
+      root.Fail(root.Has("rate_hz") ? "rate_hz" : "drive", e.what());
+    }
+  }
   return c;
+}
+
+}  // namespace
+
+NodeConfig LoadNodeConfig(const std::string& path, control::Side side) {
+  MapReader root = config::LoadWithBase(
+      path, [side](MapReader& base) { (void)Parse(base, base.file(), side); });
+  return Parse(root, path, side);
 }
 
 }  // namespace hapnet::node

@@ -18,7 +18,8 @@ std::atomic<bool> g_stop{false};
 
 void OnSignal(int) { g_stop.store(true); }
 
-std::unique_ptr<DriveInterface> MakeDrive(const NodeConfig& c, SimulatedDrive*& sim) {
+std::unique_ptr<DriveInterface> MakeDrive(const NodeConfig& c) {
+  if (c.drive_backend == "can") return std::make_unique<CanDrive>(c.can, c.rate_hz);
   const sim::Scenario& s = c.scenario;
   std::unique_ptr<sim::Plant> plant;
   if (c.side == control::Side::kMaster) {
@@ -35,9 +36,7 @@ std::unique_ptr<DriveInterface> MakeDrive(const NodeConfig& c, SimulatedDrive*& 
     ball->Reset(x);
     plant = std::move(ball);
   }
-  auto drive = std::make_unique<SimulatedDrive>(std::move(plant), c.side == control::Side::kMaster);
-  sim = drive.get();
-  return drive;
+  return std::make_unique<SimulatedDrive>(std::move(plant), c.side == control::Side::kMaster);
 }
 
 }  // namespace
@@ -84,9 +83,7 @@ int NodeMain(control::Side side, int argc, char** argv) {
   std::signal(SIGINT, OnSignal);
   std::signal(SIGTERM, OnSignal);
   try {
-    SimulatedDrive* sim = nullptr;
-    auto drive = MakeDrive(config, sim);
-    BilateralNode node(config, std::move(drive), sim);
+    BilateralNode node(config, MakeDrive(config));
     spdlog::info("{}: {} axes at {} Hz, DDS domain {} prefix '{}', waiting for the peer",
                  name, config.axes(), config.rate_hz, config.dds.domain, config.dds.topic_prefix);
     node.Run(g_stop);

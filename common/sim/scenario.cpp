@@ -17,26 +17,6 @@ using config::kPositive;
 using config::MapReader;
 using config::Range;
 
-// Deep merge: mappings merge key by key, anything else in the overlay replaces. Nodes are
-// shared, not cloned, so that every value keeps the line and column of the file it came from.
-YAML::Node Merge(const YAML::Node& base, const YAML::Node& overlay) {
-  if (!base.IsMap() || !overlay.IsMap()) return overlay;
-  YAML::Node out(YAML::NodeType::Map);
-  for (const auto& kv : base) {
-    const std::string key = kv.first.as<std::string>();
-    out[key] = overlay[key] ? Merge(kv.second, overlay[key]) : kv.second;
-  }
-  for (const auto& kv : overlay) {
-    const std::string key = kv.first.as<std::string>();
-    if (!base[key]) out[key] = kv.second;
-  }
-  return out;
-}
-
-// Resolves `base:` chains into one document, validating each base on its own first so that an
-// error in a base names the base file.
-YAML::Node ResolvedNode(const std::string& path, int depth);
-
 }  // namespace
 
 void ReadControlConfig(MapReader m, control::ControlConfig& c) {
@@ -162,24 +142,6 @@ Scenario Parse(MapReader& root, const std::string& path) {
   return s;
 }
 
-YAML::Node ResolvedNode(const std::string& path, int depth) {
-  MapReader probe = MapReader::LoadFile(path);
-  if (!probe.Has("base")) return probe.node();
-  if (depth > 8) probe.Fail("base", "base files nest more than 8 deep (a cycle?)");
-  const std::string base_name = probe.String("base", "");
-  const std::filesystem::path base_path =
-      std::filesystem::path(path).parent_path() / std::filesystem::path(base_name);
-  if (!std::filesystem::exists(base_path)) {
-    probe.Fail("base", "base scenario '" + base_path.string() + "' does not exist");
-  }
-  const YAML::Node base = ResolvedNode(base_path.string(), depth + 1);
-  MapReader base_reader = MapReader::FromNode(base, base_path.string());
-  (void)Parse(base_reader, base_path.string());
-  YAML::Node merged = Merge(base, probe.node());
-  merged.remove("base");
-  return merged;
-}
-
 double MinimumJerk(double tau) {
   if (tau <= 0.0) return 0.0;
   if (tau >= 1.0) return 1.0;
@@ -213,7 +175,9 @@ std::vector<double> Scenario::angles_rad() const {
 }
 
 Scenario LoadScenario(const std::string& path) {
-  MapReader root = MapReader::FromNode(ResolvedNode(path, 0), path);
+  MapReader root = config::LoadWithBase(path, [](MapReader& base) {
+    (void)Parse(base, base.file());
+  });
   return Parse(root, path);
 }
 

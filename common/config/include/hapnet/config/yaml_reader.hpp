@@ -6,6 +6,7 @@
 
 #include <yaml-cpp/yaml.h>
 
+#include <functional>
 #include <limits>
 #include <memory>
 #include <set>
@@ -97,5 +98,13 @@ class MapReader {
   std::string path_;
   std::set<std::string> read_;
 };
+
+/// Loads @p path; if it starts with `base: other.yaml` (relative to it), loads that first, calls
+/// @p validate_base on it (so that an error in a base names the base file), then overrides it
+/// key by key with this file (mappings merge, lists and scalars replace). Every value keeps the
+/// line and column of the file it came from.
+/// @throws ConfigError on unreadable files, a missing base, or a chain deeper than 8.
+MapReader LoadWithBase(const std::string& path,
+                       const std::function<void(MapReader&)>& validate_base);
 
 }  // namespace hapnet::config

@@ -56,6 +56,7 @@ struct NodeStats {
   LatencyHistogram round_trip;      ///< NTP-style round trip to the peer.
   LatencyHistogram peer_age;        ///< Age of the peer sample when the law used it.
   std::uint64_t saturated_cycles = 0;
+  std::uint64_t stale_cycles = 0;  ///< Cycles whose newest peer sample was older than the timeout.
   std::uint64_t safe_entries = 0;
   std::uint64_t ramp_ins = 0;
   double max_safe_detection_s = 0.0;  ///< Max (peer age at safe entry - wake latency). Unit: [s].
@@ -69,10 +70,9 @@ struct NodeStats {
 
 class BilateralNode {
  public:
-  /// @param drive the drives; @p sim_drive the same object if simulated (for the scenario
-  ///   clock), else nullptr. @throws dds::DdsError or std::runtime_error during set-up.
-  BilateralNode(const NodeConfig& config, std::unique_ptr<DriveInterface> drive,
-                SimulatedDrive* sim_drive);
+  /// @param drive the drives (simulated plant or CiA 402 over CAN).
+  /// @throws dds::DdsError or std::runtime_error during set-up.
+  BilateralNode(const NodeConfig& config, std::unique_ptr<DriveInterface> drive);
   ~BilateralNode();
   BilateralNode(const BilateralNode&) = delete;
   BilateralNode& operator=(const BilateralNode&) = delete;
@@ -113,7 +113,8 @@ class BilateralNode {
 
   NodeConfig config_;
   std::unique_ptr<DriveInterface> drive_;
-  SimulatedDrive* sim_drive_;
+  bool scenario_started_ = false;
+  double scenario_origin_s_ = 0.0;
   control::SideController controller_;
   CouplingSupervisor supervisor_;
   dds::Participant participant_;

@@ -28,8 +28,11 @@ class DriveInterface {
   virtual DriveStatus Read(double t_s, AxisVector& position_m) noexcept = 0;
   /// Applies @p current_A ([A]) for the period starting at @p t_s, of length @p dt_s.
   virtual DriveStatus Write(double t_s, double dt_s, const AxisVector& current_A) noexcept = 0;
-  /// Human-readable reason of the last kFault.
+  /// Human-readable reason of the last kFault (axis, object, code).
   virtual const char* fault_text() const noexcept { return ""; }
+  /// Called once when the bilateral coupling is complete (simulated drives start the operator's
+  /// scenario then). Real-time safe.
+  virtual void OnCoupled(double /*t_s*/) noexcept {}
 };
 
 /// A simulated plant as drives. Before StartScenario() the operator's intent stays at its
@@ -44,6 +47,7 @@ class SimulatedDrive final : public DriveInterface {
   DriveStatus Write(double t_s, double dt_s, const AxisVector& current_A) noexcept override;
   /// Starts the operator's intent timeline at node time @p t_s.
   void StartScenario(double t_s) noexcept;
+  void OnCoupled(double t_s) noexcept override { StartScenario(t_s); }
   bool scenario_started() const noexcept { return started_; }
   /// Scenario time at node time @p t_s. Unit: [s].
   double ScenarioTime(double t_s) const noexcept;

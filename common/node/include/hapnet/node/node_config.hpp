@@ -9,6 +9,7 @@
 #include "hapnet/control/bilateral.hpp"
 #include "hapnet/control/side_controller.hpp"
 #include "hapnet/dds/dds.hpp"
+#include "hapnet/node/can_drive.hpp"
 #include "hapnet/node/realtime.hpp"
 #include "hapnet/node/supervisor.hpp"
 #include "hapnet/sim/scenario.hpp"
@@ -28,7 +29,9 @@ struct NodeConfig {
   WatchdogConfig watchdog;
   RealtimeConfig realtime;
   dds::DdsSettings dds;
-  std::string drive_backend = "sim";  ///< "sim": the in-process plant of the scenario.
+  /// "sim": the in-process plant of the scenario; "can": CiA 402 drives on CAN.
+  std::string drive_backend = "sim";
+  CanDriveConfig can;                 ///< The buses and axes when drive_backend is "can".
   sim::Scenario scenario;             ///< Plant, hand and ball of the simulated drives.
   int plant_substeps = 1;             ///< Substeps per loop period for the simulated plant.
   std::string stats_file;             ///< JSON statistics written at exit ("" = none).
@@ -41,7 +44,7 @@ struct NodeConfig {
 };
 
 /// Loads and validates a node config for @p side. Relative paths (scenario, DDS XML) are taken
-/// relative to the config file. @throws config::ConfigError naming file, line, key and value.
+/// relative to the config file. A file may start with `base: other.yaml` and override it. @throws config::ConfigError naming file, line, key and value.
 NodeConfig LoadNodeConfig(const std::string& path, control::Side side);
 
 }  // namespace hapnet::node

@@ -1,0 +1,11 @@
+# Integration tests: the real executables as separate processes over Cyclone DDS on loopback.
+# Each test uses its own DDS domain and topic prefix; they run serially because they measure
+# timing. Alone: ctest --test-dir build -L integration --output-on-failure
+add_test(NAME loopback_three_processes
+         COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/test_loopback.py
+                 --build ${PROJECT_BINARY_DIR} --source ${PROJECT_SOURCE_DIR})
+add_test(NAME watchdog_kill_and_restart
+         COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/test_watchdog.py
+                 --build ${PROJECT_BINARY_DIR} --source ${PROJECT_SOURCE_DIR})
+set_tests_properties(loopback_three_processes watchdog_kill_and_restart
+                     PROPERTIES RUN_SERIAL TRUE LABELS integration TIMEOUT 120)
