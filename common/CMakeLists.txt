@@ -39,3 +39,6 @@ hapnet_library(vdrives SOURCES vdrives/virtual_drives.cpp DEPS hapnet::can hapne
 add_executable(hapnet-drives vdrives/tool/hapnet_drives_main.cpp)
 target_link_libraries(hapnet-drives PRIVATE hapnet::vdrives CLI11::CLI11 hapnet_warnings)
 install(TARGETS hapnet-drives RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
+add_executable(hapnet-canplan can/tool/hapnet_canplan_main.cpp)
+target_link_libraries(hapnet-canplan PRIVATE hapnet::can CLI11::CLI11 hapnet_warnings)
+install(TARGETS hapnet-canplan RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})

@@ -217,7 +217,10 @@ notes = [
 ]
 if overflow:
     notes.append("Our latency histograms have 20000 bins of 1 us: a percentile beyond 20 ms reads "
-                 "as the maximum (p50 = p99 = max), i.e. most round trips took longer than 20 ms.")
+                 "as the maximum (p50 = p99 = max), i.e. most round trips took longer than 20 ms. "
+                 "Seen at 10 kHz on a 2-vCPU host: the nodes' DDS receive sockets stay full "
+                 "(2 MiB queued, drops counted; check with ss -uamp while it runs), so samples "
+                 "wait ~0.2 s each way and the excess is lost.")
 if cyc_note:
     notes.append("cyclictest: " + cyc_note)
 if dp_note:

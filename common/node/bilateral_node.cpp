@@ -262,6 +262,10 @@ void BilateralNode::Cycle(double t_s, std::int64_t wake_latency_ns) noexcept {
     entry_current_ = last_current_;
     hold_position_ = local.position_m;
     ++stats_.safe_entries;
+    if (stats_.first_safe_monotonic_ns == 0) {
+      stats_.first_safe_monotonic_ns = cycle_start;
+      stats_.first_safe_reason = sup.reason;
+    }
     const double detection = peer_age_s - static_cast<double>(wake_latency_ns) * 1e-9;
     if (sup.reason == SafeReason::kPeerTimeout && detection > stats_.max_safe_detection_s) {
       stats_.max_safe_detection_s = detection;
@@ -470,7 +474,10 @@ std::string BilateralNode::StatsJson() const {
     << "  \"out_of_order\": " << s.out_of_order << ",\n"
     << "  \"invalid\": " << s.invalid << ",\n"
     << "  \"peer_sessions\": " << s.sessions << ",\n"
-    << "  \"events_dropped\": " << s.events_dropped << "\n}\n";
+    << "  \"events_dropped\": " << s.events_dropped << ",\n"
+    << "  \"first_safe_monotonic_ns\": " << s.first_safe_monotonic_ns << ",\n"
+    << "  \"first_safe_reason\": \"" << SafeReasonName(s.first_safe_reason) << "\",\n"
+    << "  \"drive\": " << drive_->StatsJson() << "\n}\n";
   return j.str();
 }
 

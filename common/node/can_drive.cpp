@@ -251,6 +251,7 @@ DriveStatus CanDrive::Read(double t_s, AxisVector& position_m) noexcept {
   for (int i = 0; i < axes(); ++i) {
     Axis& a = axes_[i];
     a.missed = a.tpdo_this_cycle ? 0 : a.missed + 1;
+    if (!a.tpdo_this_cycle) ++missed_tpdos_;
     a.tpdo_this_cycle = false;
     if (activate_time_s_ >= 0.0 && a.missed > config_.max_missed_tpdo) {
       SetFault("axis %d (node %u): no TPDO (0x%03X) for %d cycles", i + 1, a.node,
@@ -305,7 +306,31 @@ DriveStatus CanDrive::Write(double, double, const AxisVector& current_A) noexcep
     transports_[b]->Flush();
   }
   last_io_ns_ += MonotonicNs() - start;
+  io_time_.Add(last_io_ns_);
+  ++cycles_;
   return faulted_ ? DriveStatus::kFault : DriveStatus::kOk;
+}
+
+std::string CanDrive::StatsJson() const {
+  std::string j = "{\"backend\": \"can\", \"axes\": " + std::to_string(axes()) +
+                  ", \"cycles\": " + std::to_string(cycles_) +
+                  ", \"missed_tpdos\": " + std::to_string(missed_tpdos_) +
+                  ", \"io_us_p50\": " + std::to_string(io_time_.Percentile(50) / 1000) +
+                  ", \"io_us_p99\": " + std::to_string(io_time_.Percentile(99) / 1000) +
+                  ", \"io_us_max\": " + std::to_string(io_time_.max_ns() / 1000) +
+                  ", \"fault\": \"" + fault_text_ + "\", \"buses\": [";
+  for (std::size_t b = 0; b < transports_.size(); ++b) {
+    const auto& st = transports_[b]->stats();
+    j += std::string(b ? ", " : "") + "{\"name\": \"" + transports_[b]->name() +
+         "\", \"state\": \"" + BusStateName(transports_[b]->bus_state()) +
+         "\", \"sent\": " + std::to_string(st.sent) +
+         ", \"received\": " + std::to_string(st.received) +
+         ", \"tx_queue_full\": " + std::to_string(st.tx_queue_full) +
+         ", \"error_frames\": " + std::to_string(st.error_frames) +
+         ", \"malformed\": " + std::to_string(st.malformed) +
+         ", \"load_at_rate\": " + std::to_string(BusLoad(config_.buses[b], rate_hz_)) + "}";
+  }
+  return j + "]}";
 }
 
 void CanDrive::OnCoupled(double) noexcept {

@@ -1,6 +1,7 @@
 #include "hapnet/vdrives/virtual_drives.hpp"
 
 #include <cmath>
+#include <cstdio>
 #include <filesystem>
 
 #include "hapnet/config/yaml_reader.hpp"
@@ -351,9 +352,20 @@ void VirtualDrives::Tick(std::int64_t now_ns) {
     if (fi.drive_fault_at_s >= 0 && since_start >= fi.drive_fault_at_s && !injected_fault_) {
       injected_fault_ = true;
       Fault(axes_[fi.drive_fault_axis - 1], 0x2310);  // continuous over-current
+      std::fprintf(stderr, "hapnet-drives: injected fault on axis %d (node %d) at monotonic %lld ns\n",
+                   fi.drive_fault_axis, axes_[fi.drive_fault_axis - 1].node,
+                   static_cast<long long>(now_ns));
     }
-    if (fi.heartbeat_stop_at_s >= 0 && since_start >= fi.heartbeat_stop_at_s) heartbeat_stopped_ = true;
-    if (fi.stop_all_at_s >= 0 && since_start >= fi.stop_all_at_s) silent_ = true;
+    if (fi.heartbeat_stop_at_s >= 0 && since_start >= fi.heartbeat_stop_at_s && !heartbeat_stopped_) {
+      heartbeat_stopped_ = true;
+      std::fprintf(stderr, "hapnet-drives: heartbeats stopped at monotonic %lld ns\n",
+                   static_cast<long long>(now_ns));
+    }
+    if (fi.stop_all_at_s >= 0 && since_start >= fi.stop_all_at_s && !silent_) {
+      silent_ = true;
+      std::fprintf(stderr, "hapnet-drives: fell silent at monotonic %lld ns\n",
+                   static_cast<long long>(now_ns));
+    }
   }
   for (Axis& a : axes_) {
     if (!heartbeat_stopped_ && a.heartbeat_ms > 0 && now_ns >= a.next_heartbeat_ns) {

@@ -66,6 +66,8 @@ struct NodeStats {
   std::uint64_t received = 0, accepted = 0, lost = 0, duplicates = 0, out_of_order = 0;
   std::uint64_t invalid = 0, sessions = 0;
   std::uint64_t events_dropped = 0;
+  std::int64_t first_safe_monotonic_ns = 0;  ///< CLOCK_MONOTONIC of the first safe entry.
+  SafeReason first_safe_reason = SafeReason::kNone;
 };
 
 class BilateralNode {

@@ -14,6 +14,7 @@
 #include "hapnet/can/canopen.hpp"
 #include "hapnet/can/transport.hpp"
 #include "hapnet/node/drive.hpp"
+#include "hapnet/node/realtime.hpp"
 
 namespace hapnet::node {
 
@@ -59,6 +60,7 @@ class CanDrive final : public DriveInterface {
   /// Time spent in Read() + Write() on CAN I/O in the last cycle. Unit: [ns].
   std::int64_t last_io_ns() const noexcept { return last_io_ns_; }
   const can::Transport& transport(int bus) const { return *transports_[bus]; }
+  std::string StatsJson() const override;
 
  private:
   struct Axis {
@@ -90,6 +92,9 @@ class CanDrive final : public DriveInterface {
   bool toggle_ = false;
   double activate_time_s_ = -1.0;
   std::int64_t last_io_ns_ = 0;
+  LatencyHistogram io_time_;       ///< CAN I/O time per cycle (Read + Write).
+  std::uint64_t missed_tpdos_ = 0;  ///< Cycles x axes without a TPDO.
+  std::uint64_t cycles_ = 0;
   char fault_text_[256] = "";
   can::CanFrame rx_[64];
 };

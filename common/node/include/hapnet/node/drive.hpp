@@ -33,6 +33,8 @@ class DriveInterface {
   /// Called once when the bilateral coupling is complete (simulated drives start the operator's
   /// scenario then). Real-time safe.
   virtual void OnCoupled(double /*t_s*/) noexcept {}
+  /// Backend statistics as a JSON object (not called from the loop).
+  virtual std::string StatsJson() const { return "{}"; }
 };
 
 /// A simulated plant as drives. Before StartScenario() the operator's intent stays at its
