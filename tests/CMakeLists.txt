@@ -37,3 +37,5 @@ if(HAPNET_BUILD_BENCHMARKS)
 endif()
 
 add_subdirectory(integration)
+
+add_subdirectory(socketcan)

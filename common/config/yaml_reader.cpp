@@ -253,8 +253,32 @@ YAML::Node Merge(const YAML::Node& base, const YAML::Node& overlay) {
   return out;
 }
 
+// Makes the relative paths under @p keys absolute, relative to @p file's folder.
+void AnchorPaths(YAML::Node node, const std::string& file, const std::vector<std::string>& keys) {
+  for (const std::string& dotted : keys) {
+    YAML::Node cur;
+    cur.reset(node);
+    std::size_t start = 0;
+    while (true) {
+      const std::size_t dot = dotted.find('.', start);
+      const std::string part = dotted.substr(start, dot == std::string::npos ? dot : dot - start);
+      if (!cur.IsMap() || !cur[part]) break;
+      if (dot == std::string::npos) {
+        YAML::Node leaf = cur[part];
+        if (leaf.IsScalar() && !leaf.Scalar().empty() &&
+            !std::filesystem::path(leaf.Scalar()).is_absolute()) {
+          leaf = (std::filesystem::path(file).parent_path() / leaf.Scalar()).lexically_normal().string();
+        }
+        break;
+      }
+      cur.reset(cur[part]);  // rebind; plain assignment would overwrite the parent's content
+      start = dot + 1;
+    }
+  }
+}
+
 YAML::Node Resolve(const std::string& path, const std::function<void(MapReader&)>& validate,
-                   int depth) {
+                   const std::vector<std::string>& keys, int depth) {
   MapReader probe = MapReader::LoadFile(path);
   if (!probe.Has("base")) return probe.node();
   if (depth > 8) probe.Fail("base", "base files nest more than 8 deep (a cycle?)");
@@ -264,9 +288,10 @@ YAML::Node Resolve(const std::string& path, const std::function<void(MapReader&)
   if (!std::filesystem::exists(base_path)) {
     probe.Fail("base", "base file '" + base_path.string() + "' does not exist");
   }
-  const YAML::Node base = Resolve(base_path.string(), validate, depth + 1);
+  YAML::Node base = Resolve(base_path.string(), validate, keys, depth + 1);
   MapReader base_reader = MapReader::FromNode(base, base_path.string());
   validate(base_reader);
+  AnchorPaths(base, base_path.string(), keys);
   YAML::Node merged = Merge(base, probe.node());
   merged.remove("base");
   return merged;
@@ -275,8 +300,9 @@ YAML::Node Resolve(const std::string& path, const std::function<void(MapReader&)
 }  // namespace
 
 MapReader LoadWithBase(const std::string& path,
-                       const std::function<void(MapReader&)>& validate_base) {
-  return MapReader::FromNode(Resolve(path, validate_base, 0), path);
+                       const std::function<void(MapReader&)>& validate_base,
+                       const std::vector<std::string>& path_keys) {
+  return MapReader::FromNode(Resolve(path, validate_base, path_keys, 0), path);
 }
 
 }  // namespace hapnet::config

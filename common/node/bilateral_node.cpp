@@ -227,8 +227,14 @@ void BilateralNode::Cycle(double t_s, std::int64_t wake_latency_ns) noexcept {
     have_peer_ = true;
     new_sample = true;
   }
+  // Age of the peer's data: time since it arrived, plus half the measured round trip for the
+  // time it spent on the way, so that a link whose queues hold samples back is seen as stale
+  // even while samples keep arriving. No synchronised clocks are needed.
   const double peer_age_s =
-      have_peer_ ? static_cast<double>(cycle_start - peer_rx_ns_) * 1e-9 : 1e9;
+      have_peer_ ? static_cast<double>(cycle_start - peer_rx_ns_) * 1e-9 +
+                       0.5e-9 * static_cast<double>(
+                                    last_round_trip_ns_.load(std::memory_order_relaxed))
+                 : 1e9;
 
   SupervisorInput sin;
   sin.t_s = t_s;

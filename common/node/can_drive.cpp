@@ -154,9 +154,9 @@ void CanDrive::Activate() {
   std::int64_t now = MonotonicNs();
   for (Axis& a : axes_) a.last_heartbeat_ns = now;
   // One SYNC so that the first Read() has real positions, not zeros.
-  for (auto& t : transports_) {
-    t->Send(SyncFrame());
-    t->Flush();
+  for (std::size_t b = 0; b < transports_.size(); ++b) {
+    transports_[b]->Send(OnBus(static_cast<int>(b), SyncFrame()));
+    transports_[b]->Flush();
   }
   const std::int64_t deadline = now + static_cast<std::int64_t>(config_.boot_timeout_s * 1e9);
   auto all_reported = [&] {
@@ -165,9 +165,18 @@ void CanDrive::Activate() {
     }
     return true;
   };
+  // A dropped TPDO is not an error yet: SYNC again until every drive has answered.
+  std::int64_t next_sync = now + 5000000;
   while (!all_reported() && MonotonicNs() < deadline) {
-    transports_[0]->WaitReadable(2000000);
+    transports_[0]->WaitReadable(1000000);
     Poll(MonotonicNs());
+    if (MonotonicNs() >= next_sync) {
+      for (std::size_t b = 0; b < transports_.size(); ++b) {
+        transports_[b]->Send(OnBus(static_cast<int>(b), SyncFrame()));
+        transports_[b]->Flush();
+      }
+      next_sync += 5000000;
+    }
   }
   for (std::size_t i = 0; i < axes_.size(); ++i) {
     if (!axes_[i].have_tpdo) {

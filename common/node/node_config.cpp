@@ -188,7 +188,8 @@ NodeConfig Parse(MapReader& root, const std::string& path, control::Side side) {
 
 NodeConfig LoadNodeConfig(const std::string& path, control::Side side) {
   MapReader root = config::LoadWithBase(
-      path, [side](MapReader& base) { (void)Parse(base, base.file(), side); });
+      path, [side](MapReader& base) { (void)Parse(base, base.file(), side); },
+      {"drive.scenario", "dds.config_file", "stats_file"});
   return Parse(root, path, side);
 }
 

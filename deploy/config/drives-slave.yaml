@@ -6,7 +6,7 @@ transport: cannelloni:127.0.0.1:20110:20111   # the node's port, then our own
 nodes: [1, 2, 3, 4, 5]
 axes:
   counts_per_m: 1.0e8
-  rated_force_N: 20.0
+  rated_force_N: 5.0
   sign: 1
 cycle_period_s: 0.001          # plant time per SYNC: the node's loop period
 rpdo_timeout_s: 0.1            # an enabled drive without RPDOs for this long faults (EMCY 0x8250)

@@ -21,5 +21,5 @@ drive:
         nodes: [1, 2, 3, 4, 5]   # CANopen node id of axis 1, 2, ...
     axes:
       counts_per_m: 1.0e8        # 10 nm per count
-      rated_force_N: 20.0        # force of 1000 per mille (0x6076)
+      rated_force_N: 5.0         # force of 1000 per mille (0x6076): 5 mN steps, +-164 N range
       sign: 1                    # +1, or -1 where a drive counts the other way

@@ -9,6 +9,12 @@
       </Interfaces>
       <AllowMulticast>false</AllowMulticast>
     </General>
+    <!-- Cyclone's receive thread runs real-time just below the nodes' DDS threads (79) and loop
+         (80): at 10 kHz, a receive thread at normal priority is starved and its socket buffer
+         fills. Without the privilege Cyclone falls back to normal scheduling. -->
+    <Threads>
+      <Thread Name="recv"><Scheduling><Class>realtime</Class><Priority>78</Priority></Scheduling></Thread>
+    </Threads>
     <Discovery>
       <ParticipantIndex>auto</ParticipantIndex>
       <MaxAutoParticipantIndex>20</MaxAutoParticipantIndex>

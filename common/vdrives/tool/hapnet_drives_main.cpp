@@ -1,6 +1,9 @@
 // hapnet-drives: virtual CiA 402 drives on a CAN bus, driving the simulated plant.
 #include <CLI/CLI.hpp>
 
+#include <sched.h>
+#include <sys/mman.h>
+
 #include <csignal>
 #include <iostream>
 
@@ -24,6 +27,9 @@ int main(int argc, char** argv) {
   app.add_option("--silent-at", silent_at, "stop sending anything (as if killed) at this time");
   app.add_option("--tpdo-drop-rate", drop, "probability of dropping each TPDO")->check(CLI::Range(0.0, 1.0));
   app.add_option("--extra-latency", latency, "delay every TPDO by this much [s]")->check(CLI::Range(0.0, 1.0));
+  int priority = 70;
+  app.add_option("--priority", priority, "SCHED_FIFO priority (0 = normal scheduling)")
+      ->capture_default_str()->check(CLI::Range(0, 99));
   app.add_option("--cycle-period", period, "plant time per SYNC [s] (the master's loop period)")
       ->check(CLI::Range(1e-5, 0.1));
   CLI11_PARSE(app, argc, argv);
@@ -44,6 +50,15 @@ int main(int argc, char** argv) {
   } catch (const std::exception& e) {
     std::cerr << "hapnet-drives: error: " << e.what() << "\n";
     return 2;
+  }
+  // A drive answers every SYNC within the cycle: run like one, where the system allows it.
+  if (priority > 0) {
+    sched_param sp{};
+    sp.sched_priority = priority;
+    if (sched_setscheduler(0, SCHED_FIFO, &sp) != 0) {
+      std::cerr << "hapnet-drives: warning: SCHED_FIFO refused, running with normal scheduling\n";
+    }
+    mlockall(MCL_CURRENT | MCL_FUTURE);
   }
   std::signal(SIGINT, OnSignal);
   std::signal(SIGTERM, OnSignal);

@@ -102,9 +102,11 @@ class MapReader {
 /// Loads @p path; if it starts with `base: other.yaml` (relative to it), loads that first, calls
 /// @p validate_base on it (so that an error in a base names the base file), then overrides it
 /// key by key with this file (mappings merge, lists and scalars replace). Every value keeps the
-/// line and column of the file it came from.
+/// line and column of the file it came from. Relative paths under the dotted keys
+/// @p path_keys (e.g. "drive.scenario") are taken relative to the file that sets them.
 /// @throws ConfigError on unreadable files, a missing base, or a chain deeper than 8.
 MapReader LoadWithBase(const std::string& path,
-                       const std::function<void(MapReader&)>& validate_base);
+                       const std::function<void(MapReader&)>& validate_base,
+                       const std::vector<std::string>& path_keys = {});
 
 }  // namespace hapnet::config

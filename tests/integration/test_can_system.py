@@ -1,0 +1,298 @@
+#!/usr/bin/python3
+"""Integration test of the CAN path: master and slave nodes on CiA 402 drives over CAN
+(cannelloni over UDP on loopback) served by hapnet-drives, with DDS between the nodes.
+
+Scenarios, each with fresh processes, its own DDS domain, topic prefix and UDP ports:
+  scenario   the paper scenario runs; the tracking bounds of the DDS test still hold
+  fault      a virtual drive faults -> the slave goes safe within one cycle, naming the axis
+  heartbeat  the drives stop their heartbeats -> detected within the heartbeat timeout + 1 cycle
+  killed     the drives process is killed -> detected within (max_missed_tpdo + 1) cycles
+  drops      3% of the TPDOs are dropped -> counted, tolerated, the node stays coupled
+
+Usage: test_can_system.py --build BUILD --source SOURCE [--only NAME]. Stdlib only.
+"""
+
+import argparse
+import csv
+import json
+import os
+import signal
+import subprocess
+import sys
+import tempfile
+import time
+
+failures = []
+PERIOD_S = 0.001
+TOLERANCE_S = 0.004  # scheduling slack on this shared 2-core VM (a wakeup can be late)
+
+
+def check(ok, what):
+    print(("  ok    " if ok else "  FAIL  ") + what, flush=True)
+    if not ok:
+        failures.append(what)
+
+
+class System:
+    def __init__(self, args, name, domain, drives_args=None, slave_drives_args=None):
+        self.args = args
+        self.bin = os.path.join(args.build, "bin")
+        self.cfg = os.path.join(args.source, "deploy", "config")
+        self.dir = tempfile.mkdtemp(prefix="hapnet-can-%s-" % name)
+        self.domain = domain
+        self.prefix = "itest_can_%s_%d_" % (name, os.getpid())
+        base = 22000 + (os.getpid() % 500) * 8 + (domain % 8) * 4000 % 20000
+        self.ports = {"m": (base, base + 1), "s": (base + 2, base + 3)}
+        self.procs = {}
+        self.drives_args = {"m": drives_args or [], "s": slave_drives_args or []}
+
+    def node_config(self, side):
+        node_port, drive_port = self.ports[side]
+        path = os.path.join(self.dir, "%s-can.yaml" % side)
+        base = os.path.join(self.cfg, ("master" if side == "m" else "slave") + "-can.yaml")
+        with open(path, "w") as f:
+            f.write("base: %s\n" % base)
+            f.write("drive:\n  can:\n    buses:\n")
+            f.write("      - {transport: 'cannelloni:127.0.0.1:%d:%d', bitrate_bps: 1000000, "
+                    "fd: true, data_bitrate_bps: 5000000, nodes: [1, 2, 3, 4, 5]}\n"
+                    % (drive_port, node_port))
+        return path
+
+    def start_drives(self, side):
+        node_port, drive_port = self.ports[side]
+        cfg = os.path.join(self.cfg, "drives-%s.yaml" % ("master" if side == "m" else "slave"))
+        log = open(os.path.join(self.dir, "drives-%s.log" % side), "w")
+        self.procs["d" + side] = subprocess.Popen(
+            [os.path.join(self.bin, "hapnet-drives"), "-c", cfg, "--transport",
+             "cannelloni:127.0.0.1:%d:%d" % (node_port, drive_port)] + self.drives_args[side],
+            stdout=log, stderr=subprocess.STDOUT)
+
+    def start_node(self, side, extra):
+        exe = "hapnet-master" if side == "m" else "hapnet-slave"
+        log = open(os.path.join(self.dir, "%s.log" % side), "w")
+        self.procs[side] = subprocess.Popen(
+            [os.path.join(self.bin, exe), "-c", self.node_config(side), "--domain",
+             str(self.domain), "--topic-prefix", self.prefix, "--stats-file",
+             os.path.join(self.dir, "%s.json" % side), "-q"] + extra,
+            stdout=log, stderr=subprocess.STDOUT)
+
+    def start_analyzer(self):
+        log = open(os.path.join(self.dir, "analyzer.log"), "w")
+        self.procs["a"] = subprocess.Popen(
+            [os.path.join(self.bin, "hapnet-analyzer"), "live", "-c",
+             os.path.join(self.cfg, "analyzer.yaml"), "--domain", str(self.domain),
+             "--topic-prefix", self.prefix, "--recording", os.path.join(self.dir, "rec.csv"),
+             "--output", os.path.join(self.dir, "modes.csv"), "-q"],
+            stdout=log, stderr=subprocess.STDOUT)
+
+    def stop(self, key, sig=signal.SIGTERM, timeout=15):
+        p = self.procs.get(key)
+        if p is None or p.poll() is not None:
+            return p.returncode if p else None
+        p.send_signal(sig)
+        try:
+            return p.wait(timeout)
+        except subprocess.TimeoutExpired:
+            p.kill()
+            return p.wait()
+
+    def stop_all(self):
+        for key in list(self.procs):
+            self.stop(key)
+
+    def log(self, name):
+        try:
+            with open(os.path.join(self.dir, name + ".log"), errors="replace") as f:
+                return f.read()
+        except OSError:
+            return ""
+
+    def stats(self, side):
+        with open(os.path.join(self.dir, "%s.json" % side)) as f:
+            return json.load(f)
+
+
+def wait_for(predicate, timeout):
+    end = time.monotonic() + timeout
+    while time.monotonic() < end:
+        if predicate():
+            return True
+        time.sleep(0.05)
+    return False
+
+
+def monotonic_of(log, marker):
+    for line in log.splitlines():
+        if marker in line and "monotonic" in line:
+            return int(line.split("monotonic")[1].split()[0])
+    return None
+
+
+def run_system(sys_, master_extra, slave_extra, analyzer=False):
+    sys_.start_drives("m")
+    sys_.start_drives("s")
+    time.sleep(0.3)
+    if analyzer:
+        sys_.start_analyzer()
+    sys_.start_node("s", slave_extra)
+    time.sleep(0.3)
+    sys_.start_node("m", master_extra)
+
+
+def scenario(args):
+    print("== scenario over CAN + DDS", flush=True)
+    s = System(args, "scenario", 141)
+    try:
+        run_system(s, ["--duration", "12"], [], analyzer=True)
+        rc = s.procs["m"].wait(60)
+        check(rc == 0, "master exits 0 after its 12 s (got %s)" % rc)
+        time.sleep(0.3)
+        check(s.stop("s") == 0, "slave stops cleanly on SIGTERM")
+        check(s.stop("a") == 0, "analyzer stops cleanly on SIGTERM")
+        for side in ("m", "s"):
+            st = s.stats(side)
+            d = st["drive"]
+            print("  %s: cycles %d overruns %d lost %d safe %d; CAN io p50 %d us p99 %d us "
+                  "(%.1f us per axis); missed TPDOs %d; bus load %.0f%%" % (
+                      side, st["cycles"], st["overruns"], st["lost"], st["safe_entries"],
+                      d["io_us_p50"], d["io_us_p99"], d["io_us_p50"] / d["axes"],
+                      d["missed_tpdos"], 100 * d["buses"][0]["load_at_rate"]), flush=True)
+            check(d["backend"] == "can", "%s runs on CAN drives" % side)
+            check(st["cycles"] > 10000, "%s ran > 10000 cycles" % side)
+            check(d["fault"] == "", "%s: no drive fault (%s)" % (side, d["fault"]))
+        check(s.stats("m")["safe_entries"] == 0, "the master never went safe while coupled")
+        with open(os.path.join(s.dir, "rec.csv")) as f:
+            rows = [r for r in csv.reader(l for l in f if not l.startswith("#"))]
+        header, rows = rows[0], rows[1:]
+        col = {n: i for i, n in enumerate(header)}
+        grasp_dx = grasp_fs = free_dx = 0.0
+        seg_start = None
+        last_phase = None
+        for r in rows:
+            t, phase = float(r[col["t"]]), r[col["phase"]]
+            if phase != last_phase:
+                seg_start, last_phase = t, phase
+            dx = max(abs(float(r[col["m_x%d" % n]]) - float(r[col["s_x%d" % n]])) for n in range(1, 6))
+            fs = max(abs(float(r[col["m_f%d" % n]]) + float(r[col["s_f%d" % n]])) for n in range(1, 6))
+            if phase == "grasp" and t - seg_start > 2.0:
+                grasp_dx, grasp_fs = max(grasp_dx, dx), max(grasp_fs, fs)
+            if phase == "free" and t - seg_start > 1.0:
+                free_dx = max(free_dx, dx)
+        print("  measured: steady grasp max|dx| %.3f um, max|f_m+f_s| %.4f N; free max|dx| %.1f um"
+              % (grasp_dx * 1e6, grasp_fs, free_dx * 1e6), flush=True)
+        check(len(rows) > 10000, "the analyzer recorded > 10000 paired rows (%d)" % len(rows))
+        # The bounds of the DDS loopback test (tests/integration/test_loopback.py).
+        check(grasp_dx < 0.5e-6, "steady grasp |x_m - x_s| < 0.5 um")
+        check(grasp_fs < 0.025, "steady grasp |f_m + f_s| < 0.025 N")
+        check(free_dx < 0.2e-3, "free motion |x_m - x_s| < 0.2 mm")
+    finally:
+        s.stop_all()
+
+
+def fault(args):
+    print("== a virtual drive faults (slave side, axis 2)", flush=True)
+    s = System(args, "fault", 142, slave_drives_args=["--fault-at", "4.0", "--fault-axis", "2"])
+    try:
+        run_system(s, ["--duration", "7"], ["--duration", "7"])
+        s.procs["m"].wait(40)
+        s.procs["s"].wait(40)
+        st = s.stats("s")
+        injected = monotonic_of(s.log("drives-s"), "injected fault")
+        check(injected is not None, "the drives report the injected fault")
+        check(st["first_safe_reason"] == "drive fault", "slave safe because of a drive fault (%s)"
+              % st["first_safe_reason"])
+        check("axis 2" in st["drive"]["fault"], "the report names axis 2: %s" % st["drive"]["fault"])
+        check("axis 2" in s.log("s") and "SAFE STATE (drive fault)" in s.log("s"),
+              "the slave's log says why")
+        if injected and st["first_safe_monotonic_ns"]:
+            delay = (st["first_safe_monotonic_ns"] - injected) * 1e-9
+            # The fault shows in the TPDO answering the next SYNC, read at the next cycle start.
+            bound = 2 * PERIOD_S + TOLERANCE_S
+            print("  measured: fault to safe state %.2f ms (bound %.1f ms)" % (delay * 1e3, bound * 1e3))
+            check(0 <= delay <= bound, "safe within two cycles of the fault (+ slack)")
+    finally:
+        s.stop_all()
+
+
+def heartbeat(args):
+    print("== the drives stop their heartbeats", flush=True)
+    s = System(args, "heartbeat", 143, slave_drives_args=["--heartbeat-stop-at", "3.0"])
+    try:
+        run_system(s, ["--duration", "6"], ["--duration", "6"])
+        s.procs["m"].wait(40)
+        s.procs["s"].wait(40)
+        st = s.stats("s")
+        stopped = monotonic_of(s.log("drives-s"), "heartbeats stopped")
+        check("heartbeat lost" in st["drive"]["fault"], "heartbeat loss detected: %s" % st["drive"]["fault"])
+        if stopped and st["first_safe_monotonic_ns"]:
+            delay = (st["first_safe_monotonic_ns"] - stopped) * 1e-9
+            bound = 0.050 + PERIOD_S + TOLERANCE_S  # heartbeat_timeout_s + one cycle
+            print("  measured: heartbeat stop to safe state %.2f ms (bound %.1f ms)" % (delay * 1e3, bound * 1e3))
+            check(delay <= bound, "safe within the heartbeat timeout + one cycle (+ slack)")
+    finally:
+        s.stop_all()
+
+
+def killed(args):
+    print("== the drives process is killed", flush=True)
+    s = System(args, "killed", 144)
+    try:
+        run_system(s, ["--duration", "6"], ["--duration", "6"])
+        ok = wait_for(lambda: "coupled" in s.log("s"), 20)
+        check(ok, "slave coupled before the kill")
+        time.sleep(1.0)
+        killed_at = time.monotonic_ns()
+        s.procs["ds"].send_signal(signal.SIGKILL)
+        s.procs["m"].wait(40)
+        s.procs["s"].wait(40)
+        st = s.stats("s")
+        text = st["drive"]["fault"]
+        check("no TPDO" in text or "heartbeat lost" in text, "loss of the drives detected: %s" % text)
+        delay = (st["first_safe_monotonic_ns"] - killed_at) * 1e-9 if st["first_safe_monotonic_ns"] else -1
+        bound = (3 + 1) * PERIOD_S + TOLERANCE_S  # max_missed_tpdo + 1 cycles
+        print("  measured: kill to safe state %.2f ms (bound %.1f ms)" % (delay * 1e3, bound * 1e3))
+        check(0 <= delay <= bound, "safe within max_missed_tpdo + 1 cycles (+ slack)")
+    finally:
+        s.stop_all()
+
+
+def drops(args):
+    print("== 3% of the TPDOs are dropped", flush=True)
+    s = System(args, "drops", 145, slave_drives_args=["--tpdo-drop-rate", "0.03"])
+    try:
+        run_system(s, ["--duration", "6"], ["--duration", "6"])
+        s.procs["m"].wait(40)
+        s.procs["s"].wait(40)
+        st = s.stats("s")
+        d = st["drive"]
+        frac = d["missed_tpdos"] / max(1, d["cycles"] * d["axes"])
+        print("  measured: %d of %d TPDOs missing (%.2f%%), safe entries %d"
+              % (d["missed_tpdos"], d["cycles"] * d["axes"], 100 * frac, st["safe_entries"]))
+        check(0.015 < frac < 0.06, "the drops are counted (about 3%)")
+        check(d["fault"] == "", "isolated drops are tolerated (max_missed_tpdo 3)")
+    finally:
+        s.stop_all()
+
+
+def main():
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--build", required=True)
+    ap.add_argument("--source", required=True)
+    ap.add_argument("--only")
+    args = ap.parse_args()
+    args.build, args.source = os.path.abspath(args.build), os.path.abspath(args.source)
+    for test in (scenario, fault, heartbeat, killed, drops):
+        if args.only and test.__name__ != args.only:
+            continue
+        test(args)
+    if failures:
+        print("FAILED: %d check(s)" % len(failures))
+        for f in failures:
+            print("  " + f)
+        return 1
+    print("all CAN system checks passed")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
