@@ -9,3 +9,7 @@ add_test(NAME watchdog_kill_and_restart
                  --build ${PROJECT_BINARY_DIR} --source ${PROJECT_SOURCE_DIR})
 set_tests_properties(loopback_three_processes watchdog_kill_and_restart
                      PROPERTIES RUN_SERIAL TRUE LABELS integration TIMEOUT 120)
+add_test(NAME can_system
+         COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/test_can_system.py
+                 --build ${PROJECT_BINARY_DIR} --source ${PROJECT_SOURCE_DIR})
+set_tests_properties(can_system PROPERTIES RUN_SERIAL TRUE LABELS "integration;can" TIMEOUT 240)

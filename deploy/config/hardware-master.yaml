@@ -1,0 +1,65 @@
+# hapnet-master on a real device: five linear motors on CiA 402 drives on one CAN FD bus.
+# Copy this file, adjust every value to your hardware, and run
+#   hapnet-master -c hardware-master.yaml
+# Units are SI. Paths are relative to this file.
+side: master
+rate_hz: 1000                 # loop rate [Hz]; the bus-load check below must allow it
+duration_s: 0                 # 0: run until SIGINT/SIGTERM (systemd stop)
+stop_at_scenario_end: false   # a real operator has no scenario to finish
+status_interval_s: 1.0        # status line period [s]
+stats_file: /var/log/hapnet/master-stats.json   # written at exit
+
+drive:
+  backend: can                # CiA 402 drives in cyclic synchronous torque mode (CST, mode 10)
+  scenario: ../scenarios/paper.yaml   # gives the actuator angles and default gains (Table 1)
+  can:
+    bus_load_limit: 0.8       # refuse to start above 80% worst-case bus load
+    boot_timeout_s: 3.0       # wait this long for each drive's boot-up after NMT reset [s]
+    sdo_timeout_s: 0.2        # per SDO transfer during configuration [s]
+    heartbeat_producer_ms: 10 # written to 0x1017 of every drive [ms]
+    heartbeat_timeout_s: 0.05 # a drive silent for this long: safe state [s]
+    max_missed_tpdo: 3        # this many cycles in a row without a TPDO: safe state
+    enable_timeout_s: 1.0     # every drive must reach Operation Enabled within this time [s]
+    buses:
+      - transport: socketcan:can0     # bring it up with deploy/can-up.sh can0 1000000 5000000
+        bitrate_bps: 1000000          # nominal (arbitration) bitrate [bit/s]
+        fd: true                      # CAN FD frames (5 axes at 1 kHz need FD on one bus)
+        data_bitrate_bps: 5000000     # FD data-phase bitrate [bit/s]
+        nodes: [1, 2, 3, 4, 5]        # CANopen node id of axis 1 (thumb), 2, 3, 4, 5
+    axes:
+      counts_per_m: 1.0e8     # encoder counts per metre of travel (here 10 nm per count)
+      rated_force_N: 5.0      # force at 1000 per mille of 0x6071/0x6077 (the drive's 0x6076)
+      sign: [1, 1, 1, 1, 1]   # -1 where the drive's positive direction is outward
+
+control:                      # Table 1 by default; identify M_n and Kt_n on your device
+  nominal_mass_kg: 0.5        # moving mass of one axis [kg]
+  nominal_force_constant_N_per_A: 33.0   # force constant [N/A]
+  kp_per_s2: 1.0e4            # position gain, differential mode [1/s^2]
+  kv_per_s: 200.0             # velocity gain, differential mode [1/s]
+  kf_m_per_s2_N: 1.0          # force gain, common mode [(m/s^2)/N]
+  dob_cutoff_rad_s: 600.0     # disturbance observer cut-off [rad/s]
+  rfob_cutoff_rad_s: 600.0    # reaction force observer cut-off [rad/s]
+  velocity_cutoff_rad_s: 3000.0   # pseudo-differentiation cut-off [rad/s] (< pi * rate)
+  current_limit_A: 3.0        # |I_ref| limit [A]: keep it at the drive's continuous rating
+  rfob_friction:              # friction identified on the device, removed by the RFOB
+    coulomb_N: 0.2            # [N]
+    viscous_N_s_per_m: 1.0    # [N s/m]
+
+watchdog:
+  peer_timeout_s: 0.05        # slave sample older than this (incl. half the round trip): safe
+  ramp_in_s: 1.0              # soft coupling when the slave appears [s]
+  safe_ramp_s: 0.02           # from the last command to the safe command [s]
+  safe_action: hold           # hold: keep position locally; disable: ramp to zero, then off
+  recouple_after_samples: 20  # fresh samples before coupling again
+  hold_kp_per_s2: 1.0e4       # local position hold in the safe state [1/s^2]
+  hold_kv_per_s: 200.0        # [1/s]
+
+realtime:
+  lock_memory: true           # mlockall (systemd: LimitMEMLOCK=infinity)
+  priority: 80                # SCHED_FIFO priority of the loop (systemd: LimitRTPRIO=90)
+  cpu: 1                      # pin the loop to an isolated CPU (isolcpus=1), -1 for any
+
+dds:
+  domain: 0                   # the same on master, slave and analyzer
+  topic_prefix: hapnet_       # one prefix per master/slave pair sharing a network
+  config_file: ../dds/cyclonedds-loopback.xml   # use your two-host XML (interface, peers)
