@@ -12,6 +12,7 @@
 #include "hapnet/node/node_config.hpp"
 #include "hapnet/node/realtime.hpp"
 #include "hapnet/node/supervisor.hpp"
+#include "hapnet/sim/recorder.hpp"
 #include "temp_dir.hpp"
 
 using namespace hapnet;
@@ -262,19 +263,7 @@ TEST(BilateralNode, CoupledCyclesOverDdsDoNotAllocate) {
     c.dds.topic_prefix = "hapnet_test_coupled_";
     c.watchdog.ramp_in_s = 0.05;
     c.watchdog.peer_timeout_s = 0.5;  // the test thread is not a real-time loop
-    std::unique_ptr<sim::Plant> plant;
-    if (side == control::Side::kMaster) {
-      auto hand = std::make_unique<sim::HandPlant>(
-          c.axes(), c.scenario.motor, c.scenario.hand, c.plant_substeps,
-          std::make_shared<sim::ScenarioIntent>(c.scenario));
-      hand->ResetToIntent(0.0);
-      plant = std::move(hand);
-    } else {
-      auto ball = std::make_unique<sim::BallPlant>(c.scenario.angles_rad(), c.scenario.motor,
-                                                   c.scenario.ball, c.plant_substeps);
-      ball->Reset(AxisVector::Constant(c.axes(), c.scenario.initial_grasp_m));
-      plant = std::move(ball);
-    }
+    auto plant = sim::MakeSidePlant(c.scenario, side, c.plant_substeps);
     return std::make_unique<BilateralNode>(
         c, std::make_unique<SimulatedDrive>(std::move(plant), side == control::Side::kMaster));
   };

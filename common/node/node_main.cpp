@@ -10,6 +10,7 @@
 #include "hapnet/config/yaml_reader.hpp"
 #include "hapnet/node/bilateral_node.hpp"
 #include "hapnet/node/node_config.hpp"
+#include "hapnet/sim/recorder.hpp"
 
 namespace hapnet::node {
 namespace {
@@ -20,23 +21,8 @@ void OnSignal(int) { g_stop.store(true); }
 
 std::unique_ptr<DriveInterface> MakeDrive(const NodeConfig& c) {
   if (c.drive_backend == "can") return std::make_unique<CanDrive>(c.can, c.rate_hz);
-  const sim::Scenario& s = c.scenario;
-  std::unique_ptr<sim::Plant> plant;
-  if (c.side == control::Side::kMaster) {
-    auto intent = std::make_shared<sim::ScenarioIntent>(s);
-    auto hand = std::make_unique<sim::HandPlant>(s.axes(), s.motor, s.hand, c.plant_substeps,
-                                                 intent);
-    hand->ResetToIntent(0.0);
-    plant = std::move(hand);
-  } else {
-    auto ball = std::make_unique<sim::BallPlant>(s.angles_rad(), s.motor, s.ball,
-                                                 c.plant_substeps);
-    // The slave starts at the operator's initial grasp, so first contact needs no big move.
-    AxisVector x = AxisVector::Constant(s.axes(), s.initial_grasp_m);
-    ball->Reset(x);
-    plant = std::move(ball);
-  }
-  return std::make_unique<SimulatedDrive>(std::move(plant), c.side == control::Side::kMaster);
+  return std::make_unique<SimulatedDrive>(sim::MakeSidePlant(c.scenario, c.side, c.plant_substeps),
+                                          c.side == control::Side::kMaster);
 }
 
 }  // namespace

@@ -5,6 +5,7 @@
 #include <filesystem>
 
 #include "hapnet/config/yaml_reader.hpp"
+#include "hapnet/sim/recorder.hpp"
 
 namespace hapnet::vdrives {
 
@@ -87,18 +88,7 @@ VirtualDrives::VirtualDrives(const VirtualDrivesConfig& config,
                              std::unique_ptr<can::Transport> transport)
     : config_(config), transport_(std::move(transport)), rng_(config.faults.seed) {
   const sim::Scenario& s = config.scenario;
-  if (config.side == control::Side::kMaster) {
-    intent_ = std::make_shared<sim::ScenarioIntent>(s);
-    auto hand = std::make_unique<sim::HandPlant>(s.axes(), s.motor, s.hand, config.plant_substeps,
-                                                 intent_);
-    hand->ResetToIntent(0.0);
-    plant_ = std::move(hand);
-  } else {
-    auto ball = std::make_unique<sim::BallPlant>(s.angles_rad(), s.motor, s.ball,
-                                                 config.plant_substeps);
-    ball->Reset(AxisVector::Constant(s.axes(), s.initial_grasp_m));
-    plant_ = std::move(ball);
-  }
+  plant_ = sim::MakeSidePlant(s, config.side, config.plant_substeps);
   for (int id : config.nodes) {
     Axis a;
     a.node = static_cast<std::uint8_t>(id);

@@ -10,24 +10,18 @@
 #include <cstdint>
 #include <filesystem>
 #include <optional>
-#include <sstream>
 #include <string>
 #include <system_error>
 #include <vector>
 
 #include "hapnet/record/recording_csv.hpp"
 #include "hapnet/sim/lockstep.hpp"
+#include "hapnet/sim/recorder.hpp"
 #include "hapnet/sim/scenario.hpp"
 
 namespace {
 
 const std::string kPaperScenario = std::string(HAPNET_SCENARIO_DIR) + "/paper.yaml";
-
-std::string Join(const std::vector<double>& v) {
-  std::ostringstream s;
-  for (std::size_t i = 0; i < v.size(); ++i) s << (i ? "," : "") << v[i];
-  return s.str();
-}
 
 /// A recording file in the temporary directory ($TMPDIR), removed on destruction.
 struct TempFile {
@@ -37,61 +31,6 @@ struct TempFile {
     std::error_code ec;
     std::filesystem::remove(path, ec);
   }
-};
-
-/// The recording writer of hapnet-sim: same metadata, columns and extras, one row per cycle.
-class Recorder {
- public:
-  Recorder(const hapnet::sim::Scenario& scenario, const std::string& path)
-      : n_(scenario.axes()),
-        writer_(path, Metadata(scenario), n_, true, Extras(n_)),
-        extra_values_(static_cast<std::size_t>(2 * n_ + 2)) {}
-
-  void Write(const hapnet::sim::LockstepSimulation& sim) {
-    const auto& m = sim.master_state();
-    const auto& s = sim.slave_state();
-    row_.t_s = sim.sample_time_s();
-    row_.master_position_m = m.position_m;
-    row_.slave_position_m = s.position_m;
-    row_.master_force_N = m.force_N;
-    row_.slave_force_N = s.force_N;
-    for (int i = 0; i < n_; ++i) {
-      extra_values_[static_cast<std::size_t>(i)] = m.current_A(i);
-      extra_values_[static_cast<std::size_t>(n_ + i)] = s.current_A(i);
-    }
-    extra_values_[static_cast<std::size_t>(2 * n_)] = sim.slave_plant().ball_x_m();
-    extra_values_[static_cast<std::size_t>(2 * n_ + 1)] = sim.slave_plant().ball_y_m();
-    writer_.Write(row_, sim.scenario().phases[static_cast<std::size_t>(sim.phase_index())].label,
-                  extra_values_.data());
-  }
-  void Close() { writer_.Close(); }
-
- private:
-  static hapnet::record::Metadata Metadata(const hapnet::sim::Scenario& sc) {
-    return {{"scenario", sc.name},
-            {"source", sc.source_file},
-            {"angles_deg", Join(sc.angles_deg)},
-            {"rate_hz", std::to_string(sc.rate_hz)},
-            {"record_rate_hz", std::to_string(sc.rate_hz)},
-            {"link_delay_s", std::to_string(sc.link.delay_s)},
-            {"link_jitter_s", std::to_string(sc.link.jitter_s)},
-            {"link_loss_rate", std::to_string(sc.link.loss_rate)},
-            {"generator", "bench_sim"}};
-  }
-  static std::vector<std::string> Extras(int n) {
-    std::vector<std::string> extras;
-    for (const char* q : {"m_i", "s_i"}) {
-      for (int i = 1; i <= n; ++i) extras.push_back(q + std::to_string(i));
-    }
-    extras.push_back("ball_x_m");
-    extras.push_back("ball_y_m");
-    return extras;
-  }
-
-  int n_;
-  hapnet::record::RecordingWriter writer_;
-  std::vector<double> extra_values_;
-  hapnet::record::RecordingRow row_;
 };
 
 /// Runs paper.yaml for @p duration_s (0: the whole scenario) per iteration, optionally writing
@@ -109,8 +48,8 @@ void BM_Sim(benchmark::State& state, double duration_s, bool record) {
     const auto start = std::chrono::steady_clock::now();
     {
       hapnet::sim::LockstepSimulation sim(scenario);
-      std::optional<Recorder> recorder;
-      if (record) recorder.emplace(scenario, file.path.string());
+      std::optional<hapnet::sim::LockstepRecorder> recorder;
+      if (record) recorder.emplace(scenario, scenario.link, scenario.rate_hz, file.path.string());
       for (std::uint64_t k = 0; k < total_cycles; ++k) {
         status |= sim.Step();
         if (recorder) recorder->Write(sim);

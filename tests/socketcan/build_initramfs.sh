@@ -165,9 +165,8 @@ cp "$SRC"/deploy/config/*.yaml "$ROOT$SRC/deploy/config/"
 cp "$SRC"/deploy/scenarios/*.yaml "$ROOT$SRC/deploy/scenarios/"
 cp "$SRC"/deploy/dds/*.xml "$ROOT$SRC/deploy/dds/"
 
-# The node's config for the VM: slave-can.yaml on socketcan:vcan0, classic CAN. It lies next to
-# slave-can.yaml because the relative paths a base file holds (drive.scenario, dds.config_file)
-# are resolved against the directory of the top-level file, not of the base.
+# The node's config for the VM: slave-can.yaml on socketcan:vcan0, classic CAN, next to
+# slave-can.yaml (it exists only inside the VM; a copy is left in OUTDIR).
 SLAVE_CFG=$SRC/deploy/config/slave-socketcan-qemu.yaml
 cat >"$ROOT$SLAVE_CFG" <<EOF
 # hapnet-slave inside the qemu VM of tests/socketcan: the CAN backend on a real SocketCAN

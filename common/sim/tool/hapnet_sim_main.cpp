@@ -5,19 +5,13 @@
 #include <cmath>
 #include <cstdio>
 #include <iostream>
-#include <sstream>
 
 #include "hapnet/config/yaml_reader.hpp"
 #include "hapnet/record/recording_csv.hpp"
 #include "hapnet/sim/lockstep.hpp"
+#include "hapnet/sim/recorder.hpp"
 
 namespace {
-
-std::string Join(const std::vector<double>& v) {
-  std::ostringstream s;
-  for (std::size_t i = 0; i < v.size(); ++i) s << (i ? "," : "") << v[i];
-  return s.str();
-}
 
 int Run(const std::string& scenario_path, const std::string& output, double record_rate_hz,
         double duration_s, std::optional<hapnet::sim::LinkParameters> link, bool quiet) {
@@ -31,26 +25,9 @@ int Run(const std::string& scenario_path, const std::string& output, double reco
     decimation = static_cast<std::uint64_t>(std::llround(scenario.rate_hz / record_rate_hz));
     if (decimation < 1) decimation = 1;
   }
-  const auto& lp = link.value_or(scenario.link);
-  hapnet::record::Metadata meta{
-      {"scenario", scenario.name},
-      {"source", scenario.source_file},
-      {"angles_deg", Join(scenario.angles_deg)},
-      {"rate_hz", std::to_string(scenario.rate_hz)},
-      {"record_rate_hz", std::to_string(scenario.rate_hz / static_cast<double>(decimation))},
-      {"link_delay_s", std::to_string(lp.delay_s)},
-      {"link_jitter_s", std::to_string(lp.jitter_s)},
-      {"link_loss_rate", std::to_string(lp.loss_rate)},
-      {"generator", "hapnet-sim"}};
-  std::vector<std::string> extras;
-  for (const char* q : {"m_i", "s_i"}) {
-    for (int i = 1; i <= n; ++i) extras.push_back(q + std::to_string(i));
-  }
-  extras.push_back("ball_x_m");
-  extras.push_back("ball_y_m");
-  hapnet::record::RecordingWriter writer(output, meta, n, true, extras);
-  std::vector<double> extra_values(extras.size());
-  hapnet::record::RecordingRow row;
+  const double record_rate = scenario.rate_hz / static_cast<double>(decimation);
+  hapnet::sim::LockstepRecorder recorder(scenario, link.value_or(scenario.link), record_rate,
+                                         output);
 
   const auto start = std::chrono::steady_clock::now();
   auto last_report = start;
@@ -58,20 +35,7 @@ int Run(const std::string& scenario_path, const std::string& output, double reco
   for (std::uint64_t k = 0; k < total_cycles; ++k) {
     status_any |= sim.Step();
     if (k % decimation != 0) continue;
-    const auto& m = sim.master_state();
-    const auto& s = sim.slave_state();
-    row.t_s = sim.sample_time_s();
-    row.master_position_m = m.position_m;
-    row.slave_position_m = s.position_m;
-    row.master_force_N = m.force_N;
-    row.slave_force_N = s.force_N;
-    for (int i = 0; i < n; ++i) {
-      extra_values[i] = m.current_A(i);
-      extra_values[n + i] = s.current_A(i);
-    }
-    extra_values[2 * n] = sim.slave_plant().ball_x_m();
-    extra_values[2 * n + 1] = sim.slave_plant().ball_y_m();
-    writer.Write(row, scenario.phases[sim.phase_index()].label, extra_values.data());
+    recorder.Write(sim);
     const auto now = std::chrono::steady_clock::now();
     if (!quiet && now - last_report > std::chrono::seconds(2)) {
       last_report = now;
@@ -80,7 +44,7 @@ int Run(const std::string& scenario_path, const std::string& output, double reco
                    sim.time_s(), duration);
     }
   }
-  writer.Close();
+  recorder.Close();
   const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   const auto& st = sim.stats();
   std::fprintf(stderr,

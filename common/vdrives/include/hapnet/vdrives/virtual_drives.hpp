@@ -102,7 +102,6 @@ class VirtualDrives {
   std::unique_ptr<can::Transport> transport_;
   std::vector<Axis> axes_;
   std::unique_ptr<sim::Plant> plant_;
-  std::shared_ptr<sim::ScenarioIntent> intent_;
   bool scenario_started_ = false;
   double scenario_time_s_ = 0.0;
   std::int64_t started_ns_ = 0;  ///< First NMT start.
