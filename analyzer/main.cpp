@@ -33,12 +33,12 @@ int Offline(const hapnet::analysis::OfflineOptions& options, bool summary,
             << result.seconds << " s (" << static_cast<double>(result.rows) / result.seconds
             << " rows/s) -> " << options.output << "\n";
   if (summary) {
-    WriteSummary(result.summary,
-                 summary_path.empty() ? std::filesystem::path(options.output)
-                                            .replace_extension(".summary.md")
-                                            .string()
-                                      : summary_path,
-                 options.input);
+    WriteSummary(
+        result.summary,
+        summary_path.empty()
+            ? std::filesystem::path(options.output).replace_extension(".summary.md").string()
+            : summary_path,
+        options.input);
   }
   if (!plot_dir.empty()) {
     hapnet::analysis::RunPlotScript(options.input, options.output, plot_dir,
@@ -51,7 +51,8 @@ int Offline(const hapnet::analysis::OfflineOptions& options, bool summary,
 }  // namespace
 
 int main(int argc, char** argv) {
-  CLI::App app{"hapnet-analyzer: spatial modal analysis (DFS, THD, content rates) of master/slave runs"};
+  CLI::App app{
+      "hapnet-analyzer: spatial modal analysis (DFS, THD, content rates) of master/slave runs"};
   app.require_subcommand(1);
 
   hapnet::analysis::OfflineOptions options;
@@ -60,22 +61,26 @@ int main(int argc, char** argv) {
   std::string summary_path;
   std::string plot_dir;
   CLI::App* offline = app.add_subcommand("offline", "analyse a recording CSV");
-  offline->add_option("--input,-i", options.input, "recording CSV (t, m_x{n}, s_x{n}, m_f{n}, s_f{n})")
+  offline
+      ->add_option("--input,-i", options.input, "recording CSV (t, m_x{n}, s_x{n}, m_f{n}, s_f{n})")
       ->required();
   offline->add_option("--output,-o", options.output, "modes CSV to write")->required();
   offline->add_option("--angles-deg", angles,
                       "actuator angles in degrees, comma-separated (default: from the recording's "
                       "'# angles_deg:' metadata)");
-  offline->add_option("--floor-x-m", options.floors.position_m,
-                      "position modes below this norm give nan indices [m]")
+  offline
+      ->add_option("--floor-x-m", options.floors.position_m,
+                   "position modes below this norm give nan indices [m]")
       ->capture_default_str()
       ->check(CLI::PositiveNumber);
-  offline->add_option("--floor-f-n", options.floors.force_N,
-                      "force modes below this norm give nan indices [N]")
+  offline
+      ->add_option("--floor-f-n", options.floors.force_N,
+                   "force modes below this norm give nan indices [N]")
       ->capture_default_str()
       ->check(CLI::PositiveNumber);
-  offline->add_option("--max-condition", options.dfs.max_condition_number,
-                      "largest accepted condition number of T_N^-1")
+  offline
+      ->add_option("--max-condition", options.dfs.max_condition_number,
+                   "largest accepted condition number of T_N^-1")
       ->capture_default_str()
       ->check(CLI::PositiveNumber);
   offline->add_flag("--summary", summary, "print the per-phase summary and write it as markdown");
@@ -114,8 +119,9 @@ int main(int argc, char** argv) {
       if (live_idle >= 0) o.idle_stop_s = live_idle;
       if (live_quiet) o.status_interval_s = 0;
       if ((live_summary || !live_plot.empty()) && (o.recording.empty() || o.modes.empty())) {
-        throw std::invalid_argument("--summary and --plot need both the recording and the modes "
-                                    "output (output.recording, output.modes)");
+        throw std::invalid_argument(
+            "--summary and --plot need both the recording and the modes "
+            "output (output.recording, output.modes)");
       }
       std::signal(SIGINT, OnSignal);
       std::signal(SIGTERM, OnSignal);

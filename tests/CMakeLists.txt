@@ -26,6 +26,7 @@ hapnet_test(test_config DEPS hapnet::config hapnet::sim LABELS unit)
 hapnet_test(test_recording DEPS hapnet::record hapnet::analysis LABELS unit)
 hapnet_test(test_node DEPS hapnet::node hapnet_alloc_counter LABELS unit)
 hapnet_test(test_can DEPS hapnet::can hapnet::vdrives LABELS unit)
+hapnet_test(test_latency DEPS hapnet::latency LABELS unit)
 hapnet_test(test_analyzer_cli DEPS hapnet::record LABELS cli)
 target_compile_definitions(test_analyzer_cli PRIVATE
   HAPNET_ANALYZER="$<TARGET_FILE:hapnet-analyzer>" HAPNET_SIM="$<TARGET_FILE:hapnet-sim>"

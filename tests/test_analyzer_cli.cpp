@@ -35,7 +35,8 @@ void ExpectError(const std::string& args, std::initializer_list<std::string> par
   const RunResult r = RunCommand(kAnalyzer + " offline " + args);
   EXPECT_NE(r.exit_code, 0) << r.output;
   EXPECT_NE(r.exit_code, -1) << "crashed: " << r.output;
-  for (const auto& p : parts) EXPECT_NE(r.output.find(p), std::string::npos) << r.output << "\nmissing " << p;
+  for (const auto& p : parts)
+    EXPECT_NE(r.output.find(p), std::string::npos) << r.output << "\nmissing " << p;
 }
 
 }  // namespace
@@ -44,7 +45,7 @@ TEST(AnalyzerCli, SimThenOfflineWithSummary) {
   hapnet::test::TempDir dir;
   const std::string rec = dir.Path("rec.csv"), modes = dir.Path("modes.csv");
   RunResult sim = RunCommand(std::string(HAPNET_SIM) + " -q -s " + HAPNET_SCENARIO_DIR +
-                   "/paper.yaml --duration 4 --record-rate 500 -o " + rec);
+                             "/paper.yaml --duration 4 --record-rate 500 -o " + rec);
   ASSERT_EQ(sim.exit_code, 0) << sim.output;
   EXPECT_NE(sim.output.find("real-time factor"), std::string::npos);
   RunResult a = RunCommand(kAnalyzer + " offline -i " + rec + " -o " + modes + " --summary");
@@ -60,7 +61,8 @@ TEST(AnalyzerCli, SimThenOfflineWithSummary) {
 }
 
 TEST(AnalyzerCli, UnreadableInput) {
-  ExpectError("-i /nonexistent/rec.csv -o /tmp/x.csv", {"error", "/nonexistent/rec.csv", "cannot open"});
+  ExpectError("-i /nonexistent/rec.csv -o /tmp/x.csv",
+              {"error", "/nonexistent/rec.csv", "cannot open"});
 }
 
 TEST(AnalyzerCli, EmptyFile) {
@@ -106,8 +108,10 @@ TEST(AnalyzerCli, HeaderWithoutRows) {
 
 TEST(AnalyzerCli, UnwritableOutput) {
   hapnet::test::TempDir dir;
-  const std::string f = dir.Write("r.csv", "# angles_deg: 0,180\n" + kHeader + "0,1,1,1,1,1,1,1,1\n");
-  ExpectError("-i " + f + " -o /nonexistent/dir/m.csv", {"/nonexistent/dir/m.csv", "cannot create"});
+  const std::string f =
+      dir.Write("r.csv", "# angles_deg: 0,180\n" + kHeader + "0,1,1,1,1,1,1,1,1\n");
+  ExpectError("-i " + f + " -o /nonexistent/dir/m.csv",
+              {"/nonexistent/dir/m.csv", "cannot create"});
 }
 
 TEST(AnalyzerCli, UsageErrors) {
@@ -120,8 +124,9 @@ TEST(AnalyzerCli, UsageErrors) {
 
 TEST(SimCli, BadScenarioIsRefusedNamingFileAndKey) {
   hapnet::test::TempDir dir;
-  const std::string f = dir.Write("s.yaml", "angles_deg: [0, 120, 240]\nrate_hz: 0\n"
-                                            "phases: [{label: free, duration_s: 1}]\n");
+  const std::string f = dir.Write("s.yaml",
+                                  "angles_deg: [0, 120, 240]\nrate_hz: 0\n"
+                                  "phases: [{label: free, duration_s: 1}]\n");
   const RunResult r = RunCommand(std::string(HAPNET_SIM) + " -s " + f + " -o " + dir.Path("r.csv"));
   EXPECT_EQ(r.exit_code, 2);
   EXPECT_NE(r.output.find("s.yaml:2:10: key 'rate_hz': value 0 is out of range"), std::string::npos)
@@ -131,13 +136,15 @@ TEST(SimCli, BadScenarioIsRefusedNamingFileAndKey) {
 TEST(NodeCli, BadConfigsAreRefusedBeforeAnythingMoves) {
   hapnet::test::TempDir dir;
   const std::string scen = std::string(HAPNET_SCENARIO_DIR) + "/paper.yaml";
-  const std::string bad_rate = dir.Write("m.yaml", "drive: {scenario: " + scen + "}\nrate_hz: fast\n");
+  const std::string bad_rate =
+      dir.Write("m.yaml", "drive: {scenario: " + scen + "}\nrate_hz: fast\n");
   RunResult r = RunCommand(std::string(HAPNET_MASTER) + " -c " + bad_rate);
   EXPECT_EQ(r.exit_code, 2) << r.output;
   EXPECT_NE(r.output.find("m.yaml:2:10: key 'rate_hz': expected a number, got 'fast'"),
             std::string::npos)
       << r.output;
-  const std::string wrong_side = dir.Write("s.yaml", "side: master\ndrive: {scenario: " + scen + "}\n");
+  const std::string wrong_side =
+      dir.Write("s.yaml", "side: master\ndrive: {scenario: " + scen + "}\n");
   r = RunCommand(std::string(HAPNET_SLAVE) + " -c " + wrong_side);
   EXPECT_EQ(r.exit_code, 2) << r.output;
   EXPECT_NE(r.output.find("this config is for the master, not the slave"), std::string::npos)
@@ -145,7 +152,8 @@ TEST(NodeCli, BadConfigsAreRefusedBeforeAnythingMoves) {
   r = RunCommand(std::string(HAPNET_SLAVE) + " -c /nonexistent/slave.yaml");
   EXPECT_EQ(r.exit_code, 2) << r.output;
   EXPECT_NE(r.output.find("/nonexistent/slave.yaml: cannot open"), std::string::npos) << r.output;
-  const std::string typo = dir.Write("t.yaml", "drive: {scenario: " + scen + "}\nwatchdog: {timeout: 1}\n");
+  const std::string typo =
+      dir.Write("t.yaml", "drive: {scenario: " + scen + "}\nwatchdog: {timeout: 1}\n");
   r = RunCommand(std::string(HAPNET_MASTER) + " -c " + typo);
   EXPECT_EQ(r.exit_code, 2) << r.output;
   EXPECT_NE(r.output.find("unknown key 'watchdog.timeout'"), std::string::npos) << r.output;

@@ -18,11 +18,11 @@ namespace {
 const std::string kPaper = std::string(HAPNET_SCENARIO_DIR) + "/paper.yaml";
 
 struct Bounds {
-  double free_max_x_error_m = 0;      // max |x_m - x_s| in free motion
-  double contact_max_x_error_m = 0;   // max |x_m - x_s| in steady contact
-  double contact_max_f_sum_N = 0;     // max |f_m + f_s| in steady contact
-  double contact_min_force_N = 1e9;   // smallest slave force in steady contact (is it grasping?)
-  double max_abs_position_m = 0;      // anywhere
+  double free_max_x_error_m = 0;     // max |x_m - x_s| in free motion
+  double contact_max_x_error_m = 0;  // max |x_m - x_s| in steady contact
+  double contact_max_f_sum_N = 0;    // max |f_m + f_s| in steady contact
+  double contact_min_force_N = 1e9;  // smallest slave force in steady contact (is it grasping?)
+  double max_abs_position_m = 0;     // anywhere
   std::uint64_t non_finite = 0;
 };
 
@@ -51,10 +51,11 @@ Bounds Measure(const sim::Scenario& scenario, std::optional<sim::LinkParameters>
     }
   }
   b.non_finite = s.stats().non_finite_cycles;
-  std::printf("measured: free max|x_m-x_s| %.2f um, contact max|x_m-x_s| %.2f um, "
-              "contact max|f_m+f_s| %.4f N, contact min f_s %.3f N\n",
-              b.free_max_x_error_m * 1e6, b.contact_max_x_error_m * 1e6, b.contact_max_f_sum_N,
-              b.contact_min_force_N);
+  std::printf(
+      "measured: free max|x_m-x_s| %.2f um, contact max|x_m-x_s| %.2f um, "
+      "contact max|f_m+f_s| %.4f N, contact min f_s %.3f N\n",
+      b.free_max_x_error_m * 1e6, b.contact_max_x_error_m * 1e6, b.contact_max_f_sum_N,
+      b.contact_min_force_N);
   return b;
 }
 

@@ -134,10 +134,10 @@ TEST(Cia402, StatuswordDecoding) {
   EXPECT_EQ(DecodeStatusword(0x001F), DriveState::kFaultReactionActive);
   EXPECT_EQ(DecodeStatusword(0x0018), DriveState::kFault);
   EXPECT_EQ(DecodeStatusword(0x0000), DriveState::kNotReadyToSwitchOn);
-  for (auto s : {DriveState::kSwitchOnDisabled, DriveState::kReadyToSwitchOn,
-                 DriveState::kSwitchedOn, DriveState::kOperationEnabled,
-                 DriveState::kQuickStopActive, DriveState::kFaultReactionActive,
-                 DriveState::kFault}) {
+  for (auto s :
+       {DriveState::kSwitchOnDisabled, DriveState::kReadyToSwitchOn, DriveState::kSwitchedOn,
+        DriveState::kOperationEnabled, DriveState::kQuickStopActive,
+        DriveState::kFaultReactionActive, DriveState::kFault}) {
     EXPECT_EQ(DecodeStatusword(EncodeStatusword(s)), s) << DriveStateName(s);
   }
 }
@@ -215,7 +215,8 @@ TEST(BusLoad, RefusesAnOverloadedBusWithTheHighestRate) {
     FAIL();
   } catch (const std::invalid_argument& e) {
     const std::string what = e.what();
-    EXPECT_NE(what.find("bus socketcan:can0: 5 axes at 1000 Hz need 120%"), std::string::npos) << what;
+    EXPECT_NE(what.find("bus socketcan:can0: 5 axes at 1000 Hz need 120%"), std::string::npos)
+        << what;
     EXPECT_NE(what.find("at most 664 Hz"), std::string::npos) << what;
   }
   BusConfig two = classic;
@@ -250,7 +251,7 @@ TEST(Cannelloni, EncodesTheReferenceFormatByteForByte) {
       0x00, 0x00, 0x01, 0x23, 0x03, 0xDE, 0xAD, 0xBE,  // 0x123, len 3
       0xC0, 0x1A, 0xBC, 0xDE, 0x02,                    // EFF|RTR flags, len 2, no data
       0x00, 0x00, 0x00, 0x80, 0x8C, 0x01,              // FD: len 12 | 0x80, flags BRS
-      0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 10, 11};
+      0,    1,    2,    3,    4,    5,    6,    7,    8, 9, 10, 11};
   ASSERT_EQ(n, sizeof(expected));
   for (std::size_t i = 0; i < n; ++i) EXPECT_EQ(buf[i], expected[i]) << "byte " << i;
   CanFrame out[4];
@@ -382,13 +383,14 @@ TEST(VirtualDrives, BootUpAndSyncTriggeredTpdos) {
           Write(0x1600, 1, 0x60400010, 4), Write(0x1600, 2, 0x60710010, 4), Write(0x1600, 0, 2, 1),
           Write(0x1400, 1, 0x200u + node, 4), Write(0x1800, 1, 0x80000180u + node, 4),
           Write(0x1A00, 0, 0, 1), Write(0x1A00, 1, 0x60410010, 4), Write(0x1A00, 2, 0x60640020, 4),
-          Write(0x1A00, 3, 0x60770010, 4), Write(0x1A00, 0, 3, 1), Write(0x1800, 1, 0x180u + node, 4),
-          Write(0x1800, 2, 1, 1), Write(0x1400, 2, 1, 1)}) {
+          Write(0x1A00, 3, 0x60770010, 4), Write(0x1A00, 0, 3, 1),
+          Write(0x1800, 1, 0x180u + node, 4), Write(0x1800, 2, 1, 1), Write(0x1400, 2, 1, 1)}) {
       t->sent.clear();
       drives.Handle(SdoRequestFrame(node, m), 0);
       SdoMessage r;
       ASSERT_TRUE(DecodeSdoReply(t->sent.at(0), node, r));
-      ASSERT_EQ(r.kind, SdoMessage::Kind::kDownloadAck) << std::hex << m.index << ":" << int(m.subindex);
+      ASSERT_EQ(r.kind, SdoMessage::Kind::kDownloadAck)
+          << std::hex << m.index << ":" << int(m.subindex);
     }
   }
   t->sent.clear();
@@ -397,7 +399,8 @@ TEST(VirtualDrives, BootUpAndSyncTriggeredTpdos) {
   drives.Handle(NmtFrame(NmtCommand::kStart, 0), 0);
   for (int cycle = 0; cycle < 4; ++cycle) {
     for (std::uint8_t node : {std::uint8_t{1}, std::uint8_t{2}}) {
-      drives.Handle(RpdoFrame(node, RpdoCst{ControlwordTowardsEnabled(drives.state(node - 1), false), 0}), 0);
+      drives.Handle(
+          RpdoFrame(node, RpdoCst{ControlwordTowardsEnabled(drives.state(node - 1), false), 0}), 0);
     }
     t->sent.clear();
     drives.Handle(SyncFrame(), 0);

@@ -22,7 +22,8 @@ void ExpectRefused(const std::string& text, std::initializer_list<std::string> p
   } catch (const ConfigError& e) {
     const std::string what = e.what();
     EXPECT_NE(what.find(file), std::string::npos) << what;
-    for (const auto& p : parts) EXPECT_NE(what.find(p), std::string::npos) << what << "\nmissing: " << p;
+    for (const auto& p : parts)
+      EXPECT_NE(what.find(p), std::string::npos) << what << "\nmissing: " << p;
   }
 }
 
@@ -71,7 +72,8 @@ TEST(Scenario, RefusesAnUnknownKey) {
 }
 
 TEST(Scenario, RefusesAWrongType) {
-  ExpectRefused(kMinimal + "rate_hz: fast\n", {":4:10", "key 'rate_hz'", "expected a number, got 'fast'"});
+  ExpectRefused(kMinimal + "rate_hz: fast\n",
+                {":4:10", "key 'rate_hz'", "expected a number, got 'fast'"});
   ExpectRefused(kMinimal + "control: 3\n", {"key 'control'", "expected a mapping"});
   ExpectRefused("angles_deg: 5\nphases: [{label: free, duration_s: 1}]\n",
                 {"key 'angles_deg'", "expected a list of numbers"});
@@ -91,9 +93,10 @@ TEST(Scenario, RefusesBadPhases) {
   ExpectRefused("angles_deg: [0, 120, 240]\nphases:\n  - {label: free}\n",
                 {"phases[0]", "missing required key 'duration_s'"});
   ExpectRefused("angles_deg: [0, 120, 240]\n", {"missing required key 'phases'"});
-  ExpectRefused("angles_deg: [0, 120, 240]\nphases:\n  - {label: free, duration_s: 1, "
-                "transition_s: 2}\n",
-                {"phases[0].transition_s", "longer than the phase"});
+  ExpectRefused(
+      "angles_deg: [0, 120, 240]\nphases:\n  - {label: free, duration_s: 1, "
+      "transition_s: 2}\n",
+      {"phases[0].transition_s", "longer than the phase"});
 }
 
 TEST(Scenario, RefusesASingularLayout) {

@@ -33,8 +33,8 @@ AxisVector Wave(const std::vector<double>& angles, const AxisVector& modes) {
   for (std::size_t k = 0; k < angles.size(); ++k) {
     for (int j = 0; j < modes.size(); ++j) {
       const int order = (j + 1) / 2;
-      const double w = j == 0 ? 1.0 : (j % 2 == 1 ? std::cos(order * angles[k])
-                                                  : std::sin(order * angles[k]));
+      const double w =
+          j == 0 ? 1.0 : (j % 2 == 1 ? std::cos(order * angles[k]) : std::sin(order * angles[k]));
       r(static_cast<int>(k)) += modes(j) * w;
     }
   }

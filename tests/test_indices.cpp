@@ -48,8 +48,9 @@ TEST(ContentRate, IsNanBelowTheFloor) {
 }
 
 TEST(ModalAnalyzer, AnalysesASampleWithoutAllocating) {
-  const ModalAnalyzer analyzer(DfsTransform::FromDegrees(std::vector<double>{-100, 25, 70, 110, 150}),
-                               IndexFloors{1e-9, 0.05});
+  const ModalAnalyzer analyzer(
+      DfsTransform::FromDegrees(std::vector<double>{-100, 25, 70, 110, 150}),
+      IndexFloors{1e-9, 0.05});
   AxisVector x(5), f(5);
   x << 0.018, 0.017, 0.019, 0.016, 0.0175;
   f << 2.0, 1.0, 1.5, 0.8, 0.7;

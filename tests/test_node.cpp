@@ -84,7 +84,8 @@ TEST(Supervisor, DriveFaultAndNonFiniteCommandsLatch) {
   SupervisorOutput o = s.Step(f);
   EXPECT_TRUE(o.entered_safe);
   EXPECT_EQ(o.reason, SafeReason::kDriveFault);
-  for (int k = 0; k < 100; ++k) EXPECT_EQ(s.Step(Fresh(0.02 + k * 0.001)).state, CouplingState::kSafe);
+  for (int k = 0; k < 100; ++k)
+    EXPECT_EQ(s.Step(Fresh(0.02 + k * 0.001)).state, CouplingState::kSafe);
   CouplingSupervisor t(WatchdogConfig{});
   SupervisorInput nf = Fresh(0.0);
   nf.non_finite_command = true;
@@ -211,7 +212,8 @@ TEST(NodeConfig, RefusesBadFilesNamingFileKeyAndValue) {
     } catch (const config::ConfigError& e) {
       const std::string what = e.what();
       EXPECT_NE(what.find(f), std::string::npos) << what;
-      for (const auto& p : parts) EXPECT_NE(what.find(p), std::string::npos) << what << "\nmissing " << p;
+      for (const auto& p : parts)
+        EXPECT_NE(what.find(p), std::string::npos) << what << "\nmissing " << p;
     }
   };
   refuse("side: slave\n", control::Side::kMaster, {"key 'side'", "for the slave, not the master"});
@@ -256,9 +258,8 @@ TEST(BilateralNode, ACycleDoesNotAllocate) {
 // each (peer sample in, bilateral law, sample out) still does not allocate on the loop thread.
 TEST(BilateralNode, CoupledCyclesOverDdsDoNotAllocate) {
   auto make = [](control::Side side) {
-    NodeConfig c = LoadNodeConfig(kConfigDir + (side == control::Side::kMaster ? "/master.yaml"
-                                                                              : "/slave.yaml"),
-                                  side);
+    NodeConfig c = LoadNodeConfig(
+        kConfigDir + (side == control::Side::kMaster ? "/master.yaml" : "/slave.yaml"), side);
     c.dds.domain = 212;
     c.dds.topic_prefix = "hapnet_test_coupled_";
     c.watchdog.ramp_in_s = 0.05;

@@ -86,8 +86,7 @@ TEST_F(PaperFindings, A0AndB1LeadDuringVerticalManipulation) {
 
 TEST_F(PaperFindings, StiffBallGivesLowerPositionThdThanTheSoftOne) {
   for (const char* phase : {"grasp", "horizontal", "vertical"}) {
-    EXPECT_LT(stiff_->at(phase).slave.mean_thd_x, 0.5 * soft_->at(phase).slave.mean_thd_x)
-        << phase;
+    EXPECT_LT(stiff_->at(phase).slave.mean_thd_x, 0.5 * soft_->at(phase).slave.mean_thd_x) << phase;
   }
 }
 

@@ -29,7 +29,8 @@ void ExpectReadError(const std::string& text, std::initializer_list<std::string>
   } catch (const RecordingError& e) {
     const std::string what = e.what();
     EXPECT_NE(what.find(file), std::string::npos) << what;
-    for (const auto& p : parts) EXPECT_NE(what.find(p), std::string::npos) << what << "\nmissing " << p;
+    for (const auto& p : parts)
+      EXPECT_NE(what.find(p), std::string::npos) << what << "\nmissing " << p;
   }
 }
 
@@ -113,7 +114,8 @@ TEST(Recording, RefusesTimeGoingBackwards) {
 TEST(Offline, RefusesAnglesThatDoNotMatchN) {
   test::TempDir dir;
   analysis::OfflineOptions o;
-  o.input = dir.Write("rec.csv", "# angles_deg: 0,120,240\n" + kHeader + "0,1,1,1,1,1,1,1,1,free\n");
+  o.input =
+      dir.Write("rec.csv", "# angles_deg: 0,120,240\n" + kHeader + "0,1,1,1,1,1,1,1,1,free\n");
   o.output = dir.Path("modes.csv");
   try {
     analysis::RunOffline(o);
@@ -129,8 +131,8 @@ TEST(Offline, WritesEveryModeColumnAndNanWhereUndefined) {
   test::TempDir dir;
   analysis::OfflineOptions o;
   // Two actuators at 0 and pi: a0 = mean, a1 = half difference; forces 0: indices undefined.
-  o.input = dir.Write("rec.csv", "# angles_deg: 0,180\n" + kHeader +
-                                     "0,0.012,0.008,0.012,0.008,0,0,0,0,free\n");
+  o.input = dir.Write(
+      "rec.csv", "# angles_deg: 0,180\n" + kHeader + "0,0.012,0.008,0.012,0.008,0,0,0,0,free\n");
   o.output = dir.Path("modes.csv");
   const auto result = analysis::RunOffline(o);
   EXPECT_EQ(result.rows, 1);
@@ -142,6 +144,7 @@ TEST(Offline, WritesEveryModeColumnAndNanWhereUndefined) {
             "t,phase,m_X_a0,m_X_a1,m_F_a0,m_F_a1,m_thd_x,m_thd_f,m_cr_x_a0,m_cr_x_a1,m_cr_f_a0,"
             "m_cr_f_a1,s_X_a0,s_X_a1,s_F_a0,s_F_a1,s_thd_x,s_thd_f,s_cr_x_a0,s_cr_x_a1,"
             "s_cr_f_a0,s_cr_f_a1");
-  EXPECT_EQ(line, "0,free,0.01,0.002,0,0,0,nan,0.8333333333,0.1666666667,nan,nan,"
-                  "0.01,0.002,0,0,0,nan,0.8333333333,0.1666666667,nan,nan");
+  EXPECT_EQ(line,
+            "0,free,0.01,0.002,0,0,0,nan,0.8333333333,0.1666666667,nan,nan,"
+            "0.01,0.002,0,0,0,nan,0.8333333333,0.1666666667,nan,nan");
 }

@@ -87,8 +87,8 @@ LiveOptions LoadLiveConfig(const std::string& path) {
     scenario_angles = s.angles_deg;
     for (const auto& p : s.phases) o.phase_labels.push_back(p.label);
   }
-  o.angles_deg = root.NumberList("angles_deg", scenario_angles, 1, kMaxAxes,
-                                 config::Range{-720, 720, false});
+  o.angles_deg =
+      root.NumberList("angles_deg", scenario_angles, 1, kMaxAxes, config::Range{-720, 720, false});
   if (o.angles_deg.empty()) root.Fail("", "give 'angles_deg' or a 'scenario' to take them from");
   try {
     (void)modal::DfsTransform::FromDegrees(o.angles_deg);

@@ -133,8 +133,7 @@ OfflineResult RunOffline(const OfflineOptions& options) {
                                  ": the recording has a header but no data rows");
   }
   writer.Close();
-  result.seconds =
-      std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  result.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   return result;
 }
 
@@ -159,14 +158,15 @@ void RunPlotScript(const std::string& recording, const std::string& modes,
   const char* env_python = std::getenv("HAPNET_PYTHON");
   const std::string python = env_python ? env_python : "/usr/bin/python3";
   std::filesystem::create_directories(out_dir);
-  std::vector<std::string> args{python,    script,  "--recording", recording, "--modes",
-                                modes,     "--outdir", out_dir,     "--title",   title};
+  std::vector<std::string> args{python, script,     "--recording", recording, "--modes",
+                                modes,  "--outdir", out_dir,       "--title", title};
   std::vector<char*> argv;
   for (auto& a : args) argv.push_back(a.data());
   argv.push_back(nullptr);
   pid_t pid = 0;
   if (posix_spawn(&pid, python.c_str(), nullptr, nullptr, argv.data(), environ) != 0) {
-    throw std::runtime_error("cannot run " + python + " for the plots (install python3-matplotlib "
+    throw std::runtime_error("cannot run " + python +
+                             " for the plots (install python3-matplotlib "
                              "with deploy/setup-deps.sh, or set HAPNET_PYTHON)");
   }
   int status = 0;

@@ -36,7 +36,8 @@ void CheckBusLoad(const std::vector<BusConfig>& buses, double rate_hz, double th
                     bus.transport.c_str(), bus.nodes.size(), rate_hz, load * 100.0,
                     bus.fd ? "CAN FD" : "classic CAN", bus.bitrate_bps / 1e3,
                     bus.fd ? (" / " + std::to_string(static_cast<int>(bus.data_bitrate_bps / 1e3)) +
-                              " kbit/s data").c_str()
+                              " kbit/s data")
+                                 .c_str()
                            : "",
                     threshold * 100.0, MaxRate(bus, threshold));
       throw std::invalid_argument(msg);

@@ -22,14 +22,22 @@ std::uint32_t GetU32(const std::uint8_t* p) noexcept {
 
 const char* DecodeErrorName(DecodeError e) noexcept {
   switch (e) {
-    case DecodeError::kOk: return "ok";
-    case DecodeError::kTooShort: return "shorter than the 5-byte header";
-    case DecodeError::kBadVersion: return "unsupported version (not 2)";
-    case DecodeError::kNotData: return "op code is not DATA";
-    case DecodeError::kTruncatedFrame: return "a frame runs past the end of the packet";
-    case DecodeError::kBadLength: return "a frame has an invalid length";
-    case DecodeError::kTrailingBytes: return "bytes after the last frame";
-    case DecodeError::kTooManyFrames: return "more frames than the caller can take";
+    case DecodeError::kOk:
+      return "ok";
+    case DecodeError::kTooShort:
+      return "shorter than the 5-byte header";
+    case DecodeError::kBadVersion:
+      return "unsupported version (not 2)";
+    case DecodeError::kNotData:
+      return "op code is not DATA";
+    case DecodeError::kTruncatedFrame:
+      return "a frame runs past the end of the packet";
+    case DecodeError::kBadLength:
+      return "a frame has an invalid length";
+    case DecodeError::kTrailingBytes:
+      return "bytes after the last frame";
+    case DecodeError::kTooManyFrames:
+      return "more frames than the caller can take";
   }
   return "?";
 }
@@ -59,8 +67,7 @@ std::size_t EncodeCannelloni(std::uint8_t sequence, const CanFrame* frames, std:
 }
 
 DecodeError DecodeCannelloni(const std::uint8_t* packet, std::size_t size, CanFrame* frames,
-                             std::size_t max, std::size_t& count,
-                             std::uint8_t* sequence) noexcept {
+                             std::size_t max, std::size_t& count, std::uint8_t* sequence) noexcept {
   count = 0;
   if (size < kCannelloniHeaderSize) return DecodeError::kTooShort;
   if (packet[0] != kCannelloniVersion) return DecodeError::kBadVersion;

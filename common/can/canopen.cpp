@@ -92,9 +92,15 @@ bool DecodeEmcy(const CanFrame& f, std::uint8_t& node, Emcy& e) noexcept {
 CanFrame SdoRequestFrame(std::uint8_t node, const SdoMessage& m) noexcept {
   CanFrame f = Frame(kSdoClientToServer + node, 8);
   switch (m.kind) {
-    case SdoMessage::Kind::kDownload: FillSdo(f, DownloadCs(m.size), m, m.value); break;
-    case SdoMessage::Kind::kUpload: FillSdo(f, 0x40, m, 0); break;
-    default: FillSdo(f, 0x80, m, m.value); break;  // abort
+    case SdoMessage::Kind::kDownload:
+      FillSdo(f, DownloadCs(m.size), m, m.value);
+      break;
+    case SdoMessage::Kind::kUpload:
+      FillSdo(f, 0x40, m, 0);
+      break;
+    default:
+      FillSdo(f, 0x80, m, m.value);
+      break;  // abort
   }
   return f;
 }
@@ -102,9 +108,15 @@ CanFrame SdoRequestFrame(std::uint8_t node, const SdoMessage& m) noexcept {
 CanFrame SdoReplyFrame(std::uint8_t node, const SdoMessage& m) noexcept {
   CanFrame f = Frame(kSdoServerToClient + node, 8);
   switch (m.kind) {
-    case SdoMessage::Kind::kDownloadAck: FillSdo(f, 0x60, m, 0); break;
-    case SdoMessage::Kind::kUploadReply: FillSdo(f, UploadReplyCs(m.size), m, m.value); break;
-    default: FillSdo(f, 0x80, m, m.value); break;  // abort
+    case SdoMessage::Kind::kDownloadAck:
+      FillSdo(f, 0x60, m, 0);
+      break;
+    case SdoMessage::Kind::kUploadReply:
+      FillSdo(f, UploadReplyCs(m.size), m, m.value);
+      break;
+    default:
+      FillSdo(f, 0x80, m, m.value);
+      break;  // abort
   }
   return f;
 }
@@ -161,16 +173,26 @@ bool DecodeSdoReply(const CanFrame& f, std::uint8_t node, SdoMessage& m) noexcep
 
 const char* AbortCodeText(std::uint32_t code) noexcept {
   switch (code) {
-    case kAbortTimeout: return "SDO protocol timed out";
-    case kAbortUnsupportedCommand: return "client/server command specifier not valid or unknown";
-    case kAbortReadOnly: return "attempt to write a read only object";
-    case kAbortNoObject: return "object does not exist in the object dictionary";
-    case kAbortLengthMismatch: return "data type does not match, length of service parameter does not match";
-    case kAbortNoSubindex: return "sub-index does not exist";
-    case kAbortValueRange: return "invalid value for parameter (download only)";
-    case kAbortGeneral: return "general error";
-    case kAbortWrongState: return "data cannot be transferred because of the present device state";
-    default: return "unknown abort code";
+    case kAbortTimeout:
+      return "SDO protocol timed out";
+    case kAbortUnsupportedCommand:
+      return "client/server command specifier not valid or unknown";
+    case kAbortReadOnly:
+      return "attempt to write a read only object";
+    case kAbortNoObject:
+      return "object does not exist in the object dictionary";
+    case kAbortLengthMismatch:
+      return "data type does not match, length of service parameter does not match";
+    case kAbortNoSubindex:
+      return "sub-index does not exist";
+    case kAbortValueRange:
+      return "invalid value for parameter (download only)";
+    case kAbortGeneral:
+      return "general error";
+    case kAbortWrongState:
+      return "data cannot be transferred because of the present device state";
+    default:
+      return "unknown abort code";
   }
 }
 
@@ -206,14 +228,22 @@ bool DecodeTpdo(const CanFrame& f, std::uint8_t node, TpdoCst& p) noexcept {
 
 const char* DriveStateName(DriveState s) noexcept {
   switch (s) {
-    case DriveState::kNotReadyToSwitchOn: return "not ready to switch on";
-    case DriveState::kSwitchOnDisabled: return "switch on disabled";
-    case DriveState::kReadyToSwitchOn: return "ready to switch on";
-    case DriveState::kSwitchedOn: return "switched on";
-    case DriveState::kOperationEnabled: return "operation enabled";
-    case DriveState::kQuickStopActive: return "quick stop active";
-    case DriveState::kFaultReactionActive: return "fault reaction active";
-    case DriveState::kFault: return "fault";
+    case DriveState::kNotReadyToSwitchOn:
+      return "not ready to switch on";
+    case DriveState::kSwitchOnDisabled:
+      return "switch on disabled";
+    case DriveState::kReadyToSwitchOn:
+      return "ready to switch on";
+    case DriveState::kSwitchedOn:
+      return "switched on";
+    case DriveState::kOperationEnabled:
+      return "operation enabled";
+    case DriveState::kQuickStopActive:
+      return "quick stop active";
+    case DriveState::kFaultReactionActive:
+      return "fault reaction active";
+    case DriveState::kFault:
+      return "fault";
   }
   return "?";
 }
@@ -233,26 +263,39 @@ DriveState DecodeStatusword(std::uint16_t sw) noexcept {
 std::uint16_t EncodeStatusword(DriveState s) noexcept {
   constexpr std::uint16_t kVoltage = 0x10;
   switch (s) {
-    case DriveState::kNotReadyToSwitchOn: return 0x0000;
-    case DriveState::kSwitchOnDisabled: return 0x0040;
-    case DriveState::kReadyToSwitchOn: return 0x0021 | kVoltage;
-    case DriveState::kSwitchedOn: return 0x0023 | kVoltage;
-    case DriveState::kOperationEnabled: return 0x0027 | kVoltage;
-    case DriveState::kQuickStopActive: return 0x0007 | kVoltage;
-    case DriveState::kFaultReactionActive: return 0x000F | kVoltage;
-    case DriveState::kFault: return 0x0008 | kVoltage;
+    case DriveState::kNotReadyToSwitchOn:
+      return 0x0000;
+    case DriveState::kSwitchOnDisabled:
+      return 0x0040;
+    case DriveState::kReadyToSwitchOn:
+      return 0x0021 | kVoltage;
+    case DriveState::kSwitchedOn:
+      return 0x0023 | kVoltage;
+    case DriveState::kOperationEnabled:
+      return 0x0027 | kVoltage;
+    case DriveState::kQuickStopActive:
+      return 0x0007 | kVoltage;
+    case DriveState::kFaultReactionActive:
+      return 0x000F | kVoltage;
+    case DriveState::kFault:
+      return 0x0008 | kVoltage;
   }
   return 0;
 }
 
 std::uint16_t ControlwordTowardsEnabled(DriveState s, bool toggle) noexcept {
   switch (s) {
-    case DriveState::kSwitchOnDisabled: return kCwShutdown;
-    case DriveState::kReadyToSwitchOn: return kCwSwitchOn;
+    case DriveState::kSwitchOnDisabled:
+      return kCwShutdown;
+    case DriveState::kReadyToSwitchOn:
+      return kCwSwitchOn;
     case DriveState::kSwitchedOn:
-    case DriveState::kOperationEnabled: return kCwEnableOperation;
-    case DriveState::kFault: return toggle ? kCwFaultReset : kCwDisableVoltage;
-    default: return kCwDisableVoltage;
+    case DriveState::kOperationEnabled:
+      return kCwEnableOperation;
+    case DriveState::kFault:
+      return toggle ? kCwFaultReset : kCwDisableVoltage;
+    default:
+      return kCwDisableVoltage;
   }
 }
 
@@ -277,19 +320,28 @@ void Cia402StateMachine::ApplyControlword(std::uint16_t cw) noexcept {
       if (shutdown) state_ = DriveState::kReadyToSwitchOn;
       break;
     case DriveState::kReadyToSwitchOn:
-      if (disable_voltage || quick_stop) state_ = DriveState::kSwitchOnDisabled;
-      else if (switch_on || enable) state_ = DriveState::kSwitchedOn;
+      if (disable_voltage || quick_stop)
+        state_ = DriveState::kSwitchOnDisabled;
+      else if (switch_on || enable)
+        state_ = DriveState::kSwitchedOn;
       break;
     case DriveState::kSwitchedOn:
-      if (disable_voltage || quick_stop) state_ = DriveState::kSwitchOnDisabled;
-      else if (shutdown) state_ = DriveState::kReadyToSwitchOn;
-      else if (enable) state_ = DriveState::kOperationEnabled;
+      if (disable_voltage || quick_stop)
+        state_ = DriveState::kSwitchOnDisabled;
+      else if (shutdown)
+        state_ = DriveState::kReadyToSwitchOn;
+      else if (enable)
+        state_ = DriveState::kOperationEnabled;
       break;
     case DriveState::kOperationEnabled:
-      if (disable_voltage) state_ = DriveState::kSwitchOnDisabled;
-      else if (quick_stop) state_ = DriveState::kQuickStopActive;
-      else if (shutdown) state_ = DriveState::kReadyToSwitchOn;
-      else if (switch_on) state_ = DriveState::kSwitchedOn;
+      if (disable_voltage)
+        state_ = DriveState::kSwitchOnDisabled;
+      else if (quick_stop)
+        state_ = DriveState::kQuickStopActive;
+      else if (shutdown)
+        state_ = DriveState::kReadyToSwitchOn;
+      else if (switch_on)
+        state_ = DriveState::kSwitchedOn;
       break;
     case DriveState::kQuickStopActive:
       if (disable_voltage) state_ = DriveState::kSwitchOnDisabled;

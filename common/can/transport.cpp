@@ -232,10 +232,10 @@ class CannelloniTransport final : public Transport {
     if (pending_ == 0) return;
     std::uint8_t packet[kCannelloniMaxPacket];
     const std::size_t size = EncodeCannelloni(seq_++, tx_frames_, pending_, packet, sizeof(packet));
-    const ssize_t n = size == 0 ? -1
-                                : sendto(sock_, packet, size, 0,
-                                         reinterpret_cast<const sockaddr*>(&remote_),
-                                         sizeof(remote_));
+    const ssize_t n = size == 0
+                          ? -1
+                          : sendto(sock_, packet, size, 0,
+                                   reinterpret_cast<const sockaddr*>(&remote_), sizeof(remote_));
     if (n == static_cast<ssize_t>(size)) {
       stats_.sent += pending_;
     } else if (errno == ENOBUFS || errno == EAGAIN) {
@@ -263,13 +263,14 @@ class CannelloniTransport final : public Transport {
       timespec now{};
       clock_gettime(CLOCK_REALTIME, &now);
       std::size_t decoded = 0;
-      if (DecodeCannelloni(packet, static_cast<std::size_t>(n), rx_frames_, kMaxPending,
-                           decoded) != DecodeError::kOk) {
+      if (DecodeCannelloni(packet, static_cast<std::size_t>(n), rx_frames_, kMaxPending, decoded) !=
+          DecodeError::kOk) {
         ++stats_.malformed;
         continue;
       }
       for (std::size_t i = 0; i < decoded; ++i) {
-        rx_frames_[i].rx_time_ns = static_cast<std::int64_t>(now.tv_sec) * 1000000000LL + now.tv_nsec;
+        rx_frames_[i].rx_time_ns =
+            static_cast<std::int64_t>(now.tv_sec) * 1000000000LL + now.tv_nsec;
         if (rx_frames_[i].error) ApplyErrorFrame(rx_frames_[i], state_, stats_);
       }
       stats_.received += decoded;
@@ -314,10 +315,14 @@ int ParsePort(const std::string& spec, const std::string& text) {
 
 const char* BusStateName(BusState s) noexcept {
   switch (s) {
-    case BusState::kActive: return "error-active";
-    case BusState::kWarning: return "error-warning";
-    case BusState::kPassive: return "error-passive";
-    case BusState::kBusOff: return "bus-off";
+    case BusState::kActive:
+      return "error-active";
+    case BusState::kWarning:
+      return "error-warning";
+    case BusState::kPassive:
+      return "error-passive";
+    case BusState::kBusOff:
+      return "bus-off";
   }
   return "?";
 }

@@ -171,9 +171,8 @@ std::string MapReader::RequiredString(const std::string& key,
 }
 
 std::vector<double> MapReader::NumberList(const std::string& key,
-                                          const std::vector<double>& fallback,
-                                          std::size_t min_size, std::size_t max_size,
-                                          Range range) {
+                                          const std::vector<double>& fallback, std::size_t min_size,
+                                          std::size_t max_size, Range range) {
   YAML::Node n = Get(key);
   if (!n) return fallback;
   if (!n.IsSequence()) Fail(key, "expected a list of numbers, got '" + Scalar(n) + "'");
@@ -267,7 +266,9 @@ void AnchorPaths(YAML::Node node, const std::string& file, const std::vector<std
         YAML::Node leaf = cur[part];
         if (leaf.IsScalar() && !leaf.Scalar().empty() &&
             !std::filesystem::path(leaf.Scalar()).is_absolute()) {
-          leaf = (std::filesystem::path(file).parent_path() / leaf.Scalar()).lexically_normal().string();
+          leaf = (std::filesystem::path(file).parent_path() / leaf.Scalar())
+                     .lexically_normal()
+                     .string();
         }
         break;
       }

@@ -59,8 +59,8 @@ double LimitCurrent(double current_A, double limit_A, std::uint32_t& status) noe
 SideController::SideController(Side side, int axes, const ControlConfig& config)
     : side_(side), axes_(axes), config_(config) {
   if (axes < 1 || axes > kMaxAxes) {
-    throw std::invalid_argument("a side needs 1 to " + std::to_string(kMaxAxes) +
-                                " axes, got " + std::to_string(axes));
+    throw std::invalid_argument("a side needs 1 to " + std::to_string(kMaxAxes) + " axes, got " +
+                                std::to_string(axes));
   }
   ValidateControlConfig(config);
   ObserverParameters dob{config.nominal_mass_kg, config.nominal_force_constant_N_per_A,
@@ -111,8 +111,8 @@ std::uint32_t SideController::Command(const SideState& peer, double coupling,
     const AxisSample remote{peer.position_m(i), peer.velocity_m_per_s(i), peer.force_N(i)};
     const double a_ref = SideAccelerationReference(side_, local, remote, config_.gains, coupling);
     acceleration_ref_(i) = a_ref;
-    const double raw = mass_over_kt * a_ref +
-                       disturbance_(i) / config_.nominal_force_constant_N_per_A;
+    const double raw =
+        mass_over_kt * a_ref + disturbance_(i) / config_.nominal_force_constant_N_per_A;
     current_A(i) = LimitCurrent(raw, config_.current_limit_A, status);
   }
   state_.current_A = current_A;

@@ -41,18 +41,18 @@ Participant::Participant(const DdsSettings& settings) : settings_(settings) {
     if (!std::filesystem::exists(settings.config_file)) {
       throw DdsError("Cyclone DDS config file " + settings.config_file + " does not exist");
     }
-    const std::string uri =
-        "file://" + std::filesystem::absolute(settings.config_file).string();
-    const dds_entity_t d = dds_create_domain(static_cast<dds_domainid_t>(settings.domain), uri.c_str());
+    const std::string uri = "file://" + std::filesystem::absolute(settings.config_file).string();
+    const dds_entity_t d =
+        dds_create_domain(static_cast<dds_domainid_t>(settings.domain), uri.c_str());
     // A domain already created in this process (several participants in one test) is fine.
     if (d < 0 && d != DDS_RETCODE_PRECONDITION_NOT_MET) {
       Check(d, "creating DDS domain " + std::to_string(settings.domain) + " from " + uri);
     }
     if (d > 0) domain_ = Entity(d);
   }
-  participant_ = Entity(Check(
-      dds_create_participant(static_cast<dds_domainid_t>(settings.domain), nullptr, nullptr),
-      "creating DDS participant on domain " + std::to_string(settings.domain)));
+  participant_ = Entity(
+      Check(dds_create_participant(static_cast<dds_domainid_t>(settings.domain), nullptr, nullptr),
+            "creating DDS participant on domain " + std::to_string(settings.domain)));
 }
 
 Entity CreateTopic(const Participant& p, const dds_topic_descriptor_t* descriptor,
@@ -89,8 +89,8 @@ Reader<T>::Reader(const Participant& p, const dds_topic_descriptor_t* descriptor
   const dds_entity_t r = dds_create_reader(p.get(), topic_.get(), qos, nullptr);
   dds_delete_qos(qos);
   reader_ = Entity(Check(r, "creating DDS reader on " + p.settings().topic_prefix + name));
-  readcond_ = Entity(Check(dds_create_readcondition(reader_.get(), DDS_ANY_STATE),
-                           "creating DDS read condition"));
+  readcond_ = Entity(
+      Check(dds_create_readcondition(reader_.get(), DDS_ANY_STATE), "creating DDS read condition"));
   waitset_ = Entity(Check(dds_create_waitset(p.get()), "creating DDS waitset"));
   Check(dds_waitset_attach(waitset_.get(), readcond_.get(), 0), "attaching DDS read condition");
 }

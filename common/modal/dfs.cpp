@@ -53,8 +53,8 @@ std::string ModeName(int index) {
 AxisMatrix InverseTransformMatrix(std::span<const double> angles_rad) {
   const int n = static_cast<int>(angles_rad.size());
   if (n < 1 || n > kMaxAxes) {
-    throw std::invalid_argument("DFS needs 1 to " + std::to_string(kMaxAxes) +
-                                " actuators, got " + std::to_string(n));
+    throw std::invalid_argument("DFS needs 1 to " + std::to_string(kMaxAxes) + " actuators, got " +
+                                std::to_string(n));
   }
   AxisMatrix w(n, n);
   for (int k = 0; k < n; ++k) {
@@ -111,9 +111,8 @@ DfsTransform::DfsTransform(std::span<const double> angles_rad, DfsOptions option
     msg << "actuator arrangement refused: T_N^-1 is "
         << (std::isinf(condition_number_) || condition_number_ > 1e12 ? "singular"
                                                                       : "ill-conditioned")
-        << " (condition number " << condition_number_ << ", bound "
-        << options.max_condition_number << "). The mode combination "
-        << DescribeNullMode(svd.matrixV().col(n - 1))
+        << " (condition number " << condition_number_ << ", bound " << options.max_condition_number
+        << "). The mode combination " << DescribeNullMode(svd.matrixV().col(n - 1))
         << " is (almost) zero at every actuator angle, so it cannot be observed with this layout";
     throw std::invalid_argument(msg.str());
   }

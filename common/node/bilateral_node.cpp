@@ -58,8 +58,8 @@ BilateralNode::BilateralNode(const NodeConfig& config, std::unique_ptr<DriveInte
   }
   if (sem_init(&send_signal_, 0, 0) != 0) throw std::runtime_error("sem_init failed");
   const int n = config.axes();
-  for (AxisVector* v : {&position_, &current_, &bilateral_current_, &safe_current_,
-                        &entry_current_, &last_current_, &hold_position_, &alignment_offset_}) {
+  for (AxisVector* v : {&position_, &current_, &bilateral_current_, &safe_current_, &entry_current_,
+                        &last_current_, &hold_position_, &alignment_offset_}) {
     v->setZero(n);
   }
   peer_state_.position_m.setZero(n);
@@ -149,8 +149,7 @@ void BilateralNode::SendLoop() noexcept {
     Outgoing out;
     while (outbox_.Pop(out)) {
       const std::int64_t now = MonotonicNs();
-      out.sample.echo_hold_ns =
-          out.sample.echo_sequence != 0 ? now - out.echo_rx_monotonic_ns : 0;
+      out.sample.echo_hold_ns = out.sample.echo_sequence != 0 ? now - out.echo_rx_monotonic_ns : 0;
       send_times_[out.sample.sequence_number % kSendRing].store(now);
       if (writer_.Write(out.sample, RealtimeNs()) < 0) {
         ++stats_.send_errors;
@@ -195,16 +194,16 @@ void BilateralNode::SafeCurrent(AxisVector& current) noexcept {
     return;
   }
   const auto& st = controller_.state();
-  const double mass_over_kt = config_.control.nominal_mass_kg /
-                              config_.control.nominal_force_constant_N_per_A;
+  const double mass_over_kt =
+      config_.control.nominal_mass_kg / config_.control.nominal_force_constant_N_per_A;
   std::uint32_t status = 0;
   for (int i = 0; i < config_.axes(); ++i) {
     const double a = -config_.hold_kp_per_s2 * (st.position_m(i) - hold_position_(i)) -
                      config_.hold_kv_per_s * st.velocity_m_per_s(i);
-    current(i) = control::LimitCurrent(
-        mass_over_kt * a + controller_.disturbance_N()(i) /
-                               config_.control.nominal_force_constant_N_per_A,
-        config_.control.current_limit_A, status);
+    current(i) =
+        control::LimitCurrent(mass_over_kt * a + controller_.disturbance_N()(i) /
+                                                     config_.control.nominal_force_constant_N_per_A,
+                              config_.control.current_limit_A, status);
   }
 }
 
@@ -231,10 +230,10 @@ void BilateralNode::Cycle(double t_s, std::int64_t wake_latency_ns) noexcept {
   // time it spent on the way, so that a link whose queues hold samples back is seen as stale
   // even while samples keep arriving. No synchronised clocks are needed.
   const double peer_age_s =
-      have_peer_ ? static_cast<double>(cycle_start - peer_rx_ns_) * 1e-9 +
-                       0.5e-9 * static_cast<double>(
-                                    last_round_trip_ns_.load(std::memory_order_relaxed))
-                 : 1e9;
+      have_peer_
+          ? static_cast<double>(cycle_start - peer_rx_ns_) * 1e-9 +
+                0.5e-9 * static_cast<double>(last_round_trip_ns_.load(std::memory_order_relaxed))
+          : 1e9;
 
   SupervisorInput sin;
   sin.t_s = t_s;
@@ -371,9 +370,10 @@ void BilateralNode::DrainEvents() {
     const char* side = control::SideName(config_.side);
     switch (e.kind) {
       case NodeEvent::Kind::kStartedRampIn:
-        spdlog::info("{}: t={:.3f} s: peer seen (sample age {:.1f} ms), aligning and ramping the "
-                     "coupling in over {:.2f} s", side, e.t_s, e.peer_age_s * 1e3,
-                     config_.watchdog.ramp_in_s);
+        spdlog::info(
+            "{}: t={:.3f} s: peer seen (sample age {:.1f} ms), aligning and ramping the "
+            "coupling in over {:.2f} s",
+            side, e.t_s, e.peer_age_s * 1e3, config_.watchdog.ramp_in_s);
         break;
       case NodeEvent::Kind::kCoupled:
         spdlog::info("{}: t={:.3f} s: coupled", side, e.t_s);
@@ -381,16 +381,19 @@ void BilateralNode::DrainEvents() {
       case NodeEvent::Kind::kEnteredSafe:
         if (e.reason == SafeReason::kDriveFault) {
           // The drive wrote its text before the loop queued the event (release/acquire).
-          spdlog::error("{}: t={:.3f} s: SAFE STATE (drive fault): {}; drives quick-stopped and "
-                        "disabled", side, e.t_s, drive_->fault_text());
+          spdlog::error(
+              "{}: t={:.3f} s: SAFE STATE (drive fault): {}; drives quick-stopped and "
+              "disabled",
+              side, e.t_s, drive_->fault_text());
           break;
         }
-        spdlog::warn("{}: t={:.3f} s: SAFE STATE ({}): newest peer sample {:.1f} ms old "
-                     "(timeout {:.1f} ms, wakeup latency {:.3f} ms); drives {}", side, e.t_s,
-                     SafeReasonName(e.reason), e.peer_age_s * 1e3,
-                     config_.watchdog.peer_timeout_s * 1e3, e.wake_latency_s * 1e3,
-                     config_.watchdog.safe_action == SafeAction::kHold ? "hold position"
-                                                                        : "ramp to zero and disable");
+        spdlog::warn(
+            "{}: t={:.3f} s: SAFE STATE ({}): newest peer sample {:.1f} ms old "
+            "(timeout {:.1f} ms, wakeup latency {:.3f} ms); drives {}",
+            side, e.t_s, SafeReasonName(e.reason), e.peer_age_s * 1e3,
+            config_.watchdog.peer_timeout_s * 1e3, e.wake_latency_s * 1e3,
+            config_.watchdog.safe_action == SafeAction::kHold ? "hold position"
+                                                              : "ramp to zero and disable");
         break;
     }
   }
@@ -429,8 +432,8 @@ void BilateralNode::Run(const std::atomic<bool>& stop) {
     }
     DrainEvents();
     if (config_.status_interval_s > 0 && std::chrono::steady_clock::now() >= next_status) {
-      next_status += std::chrono::milliseconds(
-          static_cast<long>(config_.status_interval_s * 1000.0));
+      next_status +=
+          std::chrono::milliseconds(static_cast<long>(config_.status_interval_s * 1000.0));
       spdlog::info("{}: cycles {} state {} peer accepted {} lost {} rtt {:.1f} us",
                    control::SideName(config_.side), live_cycles_.load(),
                    CouplingStateName(static_cast<CouplingState>(live_state_.load())),
@@ -502,9 +505,9 @@ std::string BilateralNode::StatsText() const {
     << "  peer: received " << s.received << ", accepted " << s.accepted << ", lost " << s.lost
     << ", duplicates " << s.duplicates << ", out of order " << s.out_of_order << ", invalid "
     << s.invalid << ", sessions " << s.sessions << "\n"
-    << "  sent " << s.sent << " (errors " << s.send_errors << "), safe entries "
-    << s.safe_entries << ", ramp-ins " << s.ramp_ins << ", stale cycles " << s.stale_cycles
-    << ", saturated cycles " << s.saturated_cycles << "\n"
+    << "  sent " << s.sent << " (errors " << s.send_errors << "), safe entries " << s.safe_entries
+    << ", ramp-ins " << s.ramp_ins << ", stale cycles " << s.stale_cycles << ", saturated cycles "
+    << s.saturated_cycles << "\n"
     << "  final state " << CouplingStateName(supervisor_.state()) << " ("
     << SafeReasonName(supervisor_.reason()) << ")\n";
   return t.str();

@@ -59,7 +59,8 @@ SdoMessage CanDrive::Sdo(Axis& a, const SdoMessage& request, const char* what) {
   Transport& t = *transports_[a.bus];
   t.Send(SdoRequestFrame(a.node, request));
   t.Flush();
-  const std::int64_t deadline = MonotonicNs() + static_cast<std::int64_t>(config_.sdo_timeout_s * 1e9);
+  const std::int64_t deadline =
+      MonotonicNs() + static_cast<std::int64_t>(config_.sdo_timeout_s * 1e9);
   while (MonotonicNs() < deadline) {
     if (!t.WaitReadable(1000000)) continue;
     const int n = t.Receive(rx_, 64);
@@ -68,11 +69,11 @@ SdoMessage CanDrive::Sdo(Axis& a, const SdoMessage& request, const char* what) {
       if (!DecodeSdoReply(rx_[i], a.node, reply)) continue;
       if (reply.index != request.index || reply.subindex != request.subindex) continue;
       if (reply.kind == SdoMessage::Kind::kAbort) {
-        throw std::runtime_error(
-            "axis " + std::to_string(&a - axes_.data() + 1) + " (node " + std::to_string(a.node) +
-            " on " + t.name() + "): SDO " + what + " " + Hex(request.index, 4) + ":" +
-            Hex(request.subindex, 2) + " aborted with " + Hex(reply.value, 8) + " (" +
-            AbortCodeText(reply.value) + ")");
+        throw std::runtime_error("axis " + std::to_string(&a - axes_.data() + 1) + " (node " +
+                                 std::to_string(a.node) + " on " + t.name() + "): SDO " + what +
+                                 " " + Hex(request.index, 4) + ":" + Hex(request.subindex, 2) +
+                                 " aborted with " + Hex(reply.value, 8) + " (" +
+                                 AbortCodeText(reply.value) + ")");
       }
       return reply;
     }
@@ -180,10 +181,9 @@ void CanDrive::Activate() {
   }
   for (std::size_t i = 0; i < axes_.size(); ++i) {
     if (!axes_[i].have_tpdo) {
-      throw std::runtime_error("axis " + std::to_string(i + 1) + " (node " +
-                               std::to_string(axes_[i].node) + " on " +
-                               transports_[axes_[i].bus]->name() +
-                               "): no TPDO after NMT start and SYNC");
+      throw std::runtime_error(
+          "axis " + std::to_string(i + 1) + " (node " + std::to_string(axes_[i].node) + " on " +
+          transports_[axes_[i].bus]->name() + "): no TPDO after NMT start and SYNC");
     }
   }
   now = MonotonicNs();
@@ -266,7 +266,8 @@ DriveStatus CanDrive::Read(double t_s, AxisVector& position_m) noexcept {
       SetFault("axis %d (node %u): no TPDO (0x%03X) for %d cycles", i + 1, a.node,
                kTpdo1Base + a.node, a.missed);
     }
-    if (a.have_tpdo && (a.state == DriveState::kFault || a.state == DriveState::kFaultReactionActive)) {
+    if (a.have_tpdo &&
+        (a.state == DriveState::kFault || a.state == DriveState::kFaultReactionActive)) {
       SetFault("axis %d (node %u): drive in %s (statusword 0x%04X)", i + 1, a.node,
                DriveStateName(a.state), a.tpdo.statusword);
     }

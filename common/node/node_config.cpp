@@ -30,8 +30,8 @@ NodeConfig Parse(MapReader& root, const std::string& path, control::Side side) {
   c.side = side;
   const std::string side_text = root.String("side", control::SideName(side), {"master", "slave"});
   if (side_text != control::SideName(side)) {
-    root.Fail("side", "this config is for the " + side_text + ", not the " +
-                          control::SideName(side));
+    root.Fail("side",
+              "this config is for the " + side_text + ", not the " + control::SideName(side));
   }
   c.rate_hz = root.Number("rate_hz", c.rate_hz, Range{10.0, 20000.0, false});
   c.duration_s = root.Number("duration_s", c.duration_s, kNonNegative);
@@ -60,7 +60,8 @@ NodeConfig Parse(MapReader& root, const std::string& path, control::Side side) {
       can.Fail("heartbeat_timeout_s", "must be at least two heartbeat producer periods (" +
                                           std::to_string(2 * k.heartbeat_producer_ms) + " ms)");
     }
-    k.max_missed_tpdo = static_cast<int>(can.Integer("max_missed_tpdo", k.max_missed_tpdo, 0, 1000));
+    k.max_missed_tpdo =
+        static_cast<int>(can.Integer("max_missed_tpdo", k.max_missed_tpdo, 0, 1000));
     k.enable_timeout_s = can.Number("enable_timeout_s", k.enable_timeout_s, kPositive);
     std::size_t axes_total = 0;
     for (MapReader& b : can.MapList("buses")) {
@@ -82,7 +83,8 @@ NodeConfig Parse(MapReader& root, const std::string& path, control::Side side) {
       for (std::size_t i = 0; i < bus.nodes.size(); ++i) {
         for (std::size_t j = i + 1; j < bus.nodes.size(); ++j) {
           if (bus.nodes[i] == bus.nodes[j]) {
-            b.Fail("nodes", "node id " + std::to_string(bus.nodes[i]) + " appears twice on this bus");
+            b.Fail("nodes",
+                   "node id " + std::to_string(bus.nodes[i]) + " appears twice on this bus");
           }
         }
       }
@@ -123,24 +125,23 @@ NodeConfig Parse(MapReader& root, const std::string& path, control::Side side) {
   sim::ReadControlConfig(root.Map("control"), c.control);
   c.control.period_s = 1.0 / c.rate_hz;
   // Keep plant substeps near 25 us whatever the loop rate.
-  c.plant_substeps = std::max(c.scenario.substeps,
-                              static_cast<int>(std::ceil(c.period_s() / 25e-6)));
+  c.plant_substeps =
+      std::max(c.scenario.substeps, static_cast<int>(std::ceil(c.period_s() / 25e-6)));
 
   MapReader w = root.Map("watchdog");
-  c.watchdog.peer_timeout_s = w.Number("peer_timeout_s", c.watchdog.peer_timeout_s,
-                                       Range{0.0, 10.0, true});
+  c.watchdog.peer_timeout_s =
+      w.Number("peer_timeout_s", c.watchdog.peer_timeout_s, Range{0.0, 10.0, true});
   if (c.watchdog.peer_timeout_s < 2.0 * c.period_s()) {
     w.Fail("peer_timeout_s", "value " + std::to_string(c.watchdog.peer_timeout_s) +
                                  " is shorter than two loop periods");
   }
   c.watchdog.ramp_in_s = w.Number("ramp_in_s", c.watchdog.ramp_in_s, Range{0.0, 60.0, true});
   c.watchdog.safe_ramp_s = w.Number("safe_ramp_s", c.watchdog.safe_ramp_s, Range{0.0, 10.0, false});
-  c.watchdog.safe_action =
-      w.String("safe_action", "hold", {"hold", "disable"}) == "hold" ? SafeAction::kHold
-                                                                     : SafeAction::kDisable;
-  c.watchdog.recouple_after_samples =
-      static_cast<int>(w.Integer("recouple_after_samples", c.watchdog.recouple_after_samples, 1,
-                                 100000));
+  c.watchdog.safe_action = w.String("safe_action", "hold", {"hold", "disable"}) == "hold"
+                               ? SafeAction::kHold
+                               : SafeAction::kDisable;
+  c.watchdog.recouple_after_samples = static_cast<int>(
+      w.Integer("recouple_after_samples", c.watchdog.recouple_after_samples, 1, 100000));
   c.hold_kp_per_s2 = w.Number("hold_kp_per_s2", c.hold_kp_per_s2, kNonNegative);
   c.hold_kv_per_s = w.Number("hold_kv_per_s", c.hold_kv_per_s, kNonNegative);
   w.Finish();
@@ -156,8 +157,8 @@ NodeConfig Parse(MapReader& root, const std::string& path, control::Side side) {
   c.dds.topic_prefix = d.String("topic_prefix", c.dds.topic_prefix);
   for (char ch : c.dds.topic_prefix) {
     if (!(std::isalnum(static_cast<unsigned char>(ch)) || ch == '_' || ch == '/')) {
-      d.Fail("topic_prefix", "'" + c.dds.topic_prefix +
-                                 "' may contain only letters, digits, '_' and '/'");
+      d.Fail("topic_prefix",
+             "'" + c.dds.topic_prefix + "' may contain only letters, digits, '_' and '/'");
     }
   }
   c.dds.config_file = Relative(path, d.String("config_file", ""));
@@ -187,9 +188,9 @@ NodeConfig Parse(MapReader& root, const std::string& path, control::Side side) {
 }  // namespace
 
 NodeConfig LoadNodeConfig(const std::string& path, control::Side side) {
-  MapReader root = config::LoadWithBase(
-      path, [side](MapReader& base) { (void)Parse(base, base.file(), side); },
-      {"drive.scenario", "dds.config_file", "stats_file"});
+  MapReader root =
+      config::LoadWithBase(path, [side](MapReader& base) { (void)Parse(base, base.file(), side); },
+                           {"drive.scenario", "dds.config_file", "stats_file"});
   return Parse(root, path, side);
 }
 

@@ -1,7 +1,7 @@
 #include "hapnet/node/node_main.hpp"
 
-#include <CLI/CLI.hpp>
 #include <spdlog/spdlog.h>
+#include <CLI/CLI.hpp>
 
 #include <csignal>
 #include <fstream>
@@ -35,8 +35,7 @@ int NodeMain(control::Side side, int argc, char** argv) {
   int domain = -1;
   double duration = -1.0, rate = -1.0;
   bool no_rt = false, quiet = false;
-  app.add_option("--config,-c", config_file, "node config YAML (deploy/config/*.yaml)")
-      ->required();
+  app.add_option("--config,-c", config_file, "node config YAML (deploy/config/*.yaml)")->required();
   app.add_option("--domain", domain, "override dds.domain")->check(CLI::Range(0, 230));
   app.add_option("--topic-prefix", prefix, "override dds.topic_prefix");
   app.add_option("--dds-config", dds_config, "override dds.config_file (Cyclone XML)");
@@ -70,15 +69,17 @@ int NodeMain(control::Side side, int argc, char** argv) {
   std::signal(SIGTERM, OnSignal);
   try {
     BilateralNode node(config, MakeDrive(config));
-    spdlog::info("{}: {} axes at {} Hz, DDS domain {} prefix '{}', waiting for the peer",
-                 name, config.axes(), config.rate_hz, config.dds.domain, config.dds.topic_prefix);
+    spdlog::info("{}: {} axes at {} Hz, DDS domain {} prefix '{}', waiting for the peer", name,
+                 config.axes(), config.rate_hz, config.dds.domain, config.dds.topic_prefix);
     node.Run(g_stop);
     std::cerr << node.StatsText();
     if (!config.stats_file.empty()) {
       std::ofstream out(config.stats_file);
       out << node.StatsJson();
-      if (!out) std::cerr << name << ": cannot write " << config.stats_file << "\n";
-      else spdlog::info("{}: statistics written to {}", name, config.stats_file);
+      if (!out)
+        std::cerr << name << ": cannot write " << config.stats_file << "\n";
+      else
+        spdlog::info("{}: statistics written to {}", name, config.stats_file);
     }
   } catch (const std::exception& e) {
     std::cerr << name << ": error: " << e.what() << "\n";

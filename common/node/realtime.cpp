@@ -34,7 +34,8 @@ std::vector<std::string> ApplyRealtime(const RealtimeConfig& config) {
     const int rc = pthread_setschedparam(pthread_self(), SCHED_FIFO, &sp);
     if (rc != 0) {
       warnings.push_back("SCHED_FIFO priority " + std::to_string(config.priority) + " refused (" +
-                         std::strerror(rc) + "): running with normal scheduling; give the "
+                         std::strerror(rc) +
+                         "): running with normal scheduling; give the "
                          "process CAP_SYS_NICE or LimitRTPRIO");
     }
   }
@@ -65,7 +66,8 @@ std::int64_t LatencyHistogram::Percentile(double p) const noexcept {
   std::uint64_t seen = 0;
   for (std::size_t i = 0; i < bins_.size(); ++i) {
     seen += bins_[i];
-    if (seen > target) return i < static_cast<std::size_t>(kBins) ? static_cast<std::int64_t>(i) * 1000 : max_ns_;
+    if (seen > target)
+      return i < static_cast<std::size_t>(kBins) ? static_cast<std::int64_t>(i) * 1000 : max_ns_;
   }
   return max_ns_;
 }

@@ -4,21 +4,30 @@ namespace hapnet::node {
 
 const char* CouplingStateName(CouplingState s) noexcept {
   switch (s) {
-    case CouplingState::kWaiting: return "waiting";
-    case CouplingState::kRampingIn: return "ramping-in";
-    case CouplingState::kCoupled: return "coupled";
-    case CouplingState::kSafe: return "safe";
+    case CouplingState::kWaiting:
+      return "waiting";
+    case CouplingState::kRampingIn:
+      return "ramping-in";
+    case CouplingState::kCoupled:
+      return "coupled";
+    case CouplingState::kSafe:
+      return "safe";
   }
   return "?";
 }
 
 const char* SafeReasonName(SafeReason r) noexcept {
   switch (r) {
-    case SafeReason::kNone: return "none";
-    case SafeReason::kWaitingForPeer: return "waiting for peer";
-    case SafeReason::kPeerTimeout: return "peer timeout";
-    case SafeReason::kDriveFault: return "drive fault";
-    case SafeReason::kNonFiniteCommand: return "non-finite command";
+    case SafeReason::kNone:
+      return "none";
+    case SafeReason::kWaitingForPeer:
+      return "waiting for peer";
+    case SafeReason::kPeerTimeout:
+      return "peer timeout";
+    case SafeReason::kDriveFault:
+      return "drive fault";
+    case SafeReason::kNonFiniteCommand:
+      return "non-finite command";
   }
   return "?";
 }

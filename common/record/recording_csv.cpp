@@ -8,7 +8,8 @@ namespace {
 
 std::string_view Trim(std::string_view s) {
   while (!s.empty() && (s.front() == ' ' || s.front() == '\t')) s.remove_prefix(1);
-  while (!s.empty() && (s.back() == ' ' || s.back() == '\t' || s.back() == '\r')) s.remove_suffix(1);
+  while (!s.empty() && (s.back() == ' ' || s.back() == '\t' || s.back() == '\r'))
+    s.remove_suffix(1);
   return s;
 }
 
@@ -73,8 +74,8 @@ RecordingReader::RecordingReader(const std::string& path) : path_(path), in_(pat
   auto require = [&](const std::string& name) {
     const int c = find(name);
     if (c < 0) {
-      throw RecordingError(path + ":" + std::to_string(line_number_) +
-                           ": missing column '" + name + "' in the header");
+      throw RecordingError(path + ":" + std::to_string(line_number_) + ": missing column '" + name +
+                           "' in the header");
     }
     return c;
   };
@@ -86,9 +87,8 @@ RecordingReader::RecordingReader(const std::string& path) : path_(path), in_(pat
                          ": missing column 'm_x1' in the header (no master positions)");
   }
   if (axes_ > kMaxAxes) {
-    throw RecordingError(path + ":" + std::to_string(line_number_) + ": " +
-                         std::to_string(axes_) + " axes, more than the supported " +
-                         std::to_string(kMaxAxes));
+    throw RecordingError(path + ":" + std::to_string(line_number_) + ": " + std::to_string(axes_) +
+                         " axes, more than the supported " + std::to_string(kMaxAxes));
   }
   for (int n = 1; n <= axes_; ++n) {
     const std::string s = std::to_string(n);
@@ -97,7 +97,8 @@ RecordingReader::RecordingReader(const std::string& path) : path_(path), in_(pat
     m_f_.push_back(require("m_f" + s));
     s_f_.push_back(require("s_f" + s));
   }
-  if (find("s_x" + std::to_string(axes_ + 1)) >= 0 || find("m_f" + std::to_string(axes_ + 1)) >= 0) {
+  if (find("s_x" + std::to_string(axes_ + 1)) >= 0 ||
+      find("m_f" + std::to_string(axes_ + 1)) >= 0) {
     throw RecordingError(path + ":" + std::to_string(line_number_) + ": missing column 'm_x" +
                          std::to_string(axes_ + 1) + "' (other columns exist for axis " +
                          std::to_string(axes_ + 1) + ")");
@@ -198,11 +199,10 @@ RecordingWriter::RecordingWriter(const std::string& path, const Metadata& metada
   buffer_.reserve(1 << 16);
 }
 
-void RecordingWriter::Write(const RecordingRow& row, std::string_view phase,
-                            const double* extras) {
+void RecordingWriter::Write(const RecordingRow& row, std::string_view phase, const double* extras) {
   AppendNumber(buffer_, row.t_s);
-  for (const AxisVector* v : {&row.master_position_m, &row.slave_position_m, &row.master_force_N,
-                              &row.slave_force_N}) {
+  for (const AxisVector* v :
+       {&row.master_position_m, &row.slave_position_m, &row.master_force_N, &row.slave_force_N}) {
     for (int n = 0; n < axes_; ++n) {
       buffer_ += ',';
       AppendNumber(buffer_, (*v)(n));

@@ -21,9 +21,11 @@ void MotorArray::Measure(AxisVector& position_m) const noexcept {
 void MotorArray::Substep(const AxisVector& current_A, const AxisVector& f_ext_N,
                          double h_s) noexcept {
   for (int i = 0; i < x_.size(); ++i) {
-    const double friction = p_.coulomb_friction_N * std::tanh(v_(i) / p_.stiction_velocity_m_per_s) +
-                            p_.viscous_friction_N_s_per_m * v_(i);
-    const double a = (p_.force_constant_N_per_A * current_A(i) - f_ext_N(i) - friction) / p_.mass_kg;
+    const double friction =
+        p_.coulomb_friction_N * std::tanh(v_(i) / p_.stiction_velocity_m_per_s) +
+        p_.viscous_friction_N_s_per_m * v_(i);
+    const double a =
+        (p_.force_constant_N_per_A * current_A(i) - f_ext_N(i) - friction) / p_.mass_kg;
     v_(i) += h_s * a;
     x_(i) += h_s * v_(i);
   }

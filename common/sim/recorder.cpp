@@ -39,8 +39,7 @@ record::Metadata RecordingMetadata(const Scenario& scenario, const LinkParameter
 LockstepRecorder::LockstepRecorder(const Scenario& scenario, const LinkParameters& link,
                                    double record_rate_hz, const std::string& path)
     : n_(scenario.axes()),
-      writer_(path, RecordingMetadata(scenario, link, record_rate_hz), n_, true,
-              ExtraColumns(n_)),
+      writer_(path, RecordingMetadata(scenario, link, record_rate_hz), n_, true, ExtraColumns(n_)),
       extras_(static_cast<std::size_t>(2 * n_ + 2)) {}
 
 void LockstepRecorder::Write(const LockstepSimulation& sim) {

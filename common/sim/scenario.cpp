@@ -34,8 +34,8 @@ void ReadControlConfig(MapReader m, control::ControlConfig& c) {
   c.rfob_friction.coulomb_N = f.Number("coulomb_N", c.rfob_friction.coulomb_N, kNonNegative);
   c.rfob_friction.viscous_N_s_per_m =
       f.Number("viscous_N_s_per_m", c.rfob_friction.viscous_N_s_per_m, kNonNegative);
-  c.rfob_friction.stiction_velocity_m_per_s = f.Number(
-      "stiction_velocity_m_per_s", c.rfob_friction.stiction_velocity_m_per_s, kPositive);
+  c.rfob_friction.stiction_velocity_m_per_s =
+      f.Number("stiction_velocity_m_per_s", c.rfob_friction.stiction_velocity_m_per_s, kPositive);
   f.Finish();
   m.Finish();
 }
@@ -44,14 +44,15 @@ namespace {
 
 void ReadMotor(MapReader m, MotorParameters& p) {
   p.mass_kg = m.Number("mass_kg", p.mass_kg, kPositive);
-  p.force_constant_N_per_A = m.Number("force_constant_N_per_A", p.force_constant_N_per_A, kPositive);
+  p.force_constant_N_per_A =
+      m.Number("force_constant_N_per_A", p.force_constant_N_per_A, kPositive);
   p.coulomb_friction_N = m.Number("coulomb_friction_N", p.coulomb_friction_N, kNonNegative);
   p.viscous_friction_N_s_per_m =
       m.Number("viscous_friction_N_s_per_m", p.viscous_friction_N_s_per_m, kNonNegative);
   p.stiction_velocity_m_per_s =
       m.Number("stiction_velocity_m_per_s", p.stiction_velocity_m_per_s, kPositive);
-  p.encoder_resolution_m = m.Number("encoder_resolution_m", p.encoder_resolution_m,
-                                    Range{0.0, 1e-3, false});
+  p.encoder_resolution_m =
+      m.Number("encoder_resolution_m", p.encoder_resolution_m, Range{0.0, 1e-3, false});
   m.Finish();
 }
 
@@ -175,9 +176,8 @@ std::vector<double> Scenario::angles_rad() const {
 }
 
 Scenario LoadScenario(const std::string& path) {
-  MapReader root = config::LoadWithBase(path, [](MapReader& base) {
-    (void)Parse(base, base.file());
-  });
+  MapReader root =
+      config::LoadWithBase(path, [](MapReader& base) { (void)Parse(base, base.file()); });
   return Parse(root, path);
 }
 
@@ -210,7 +210,8 @@ void ScenarioIntent::Modal(double t_s, double out[3], double rate[3]) const noex
   const double tt = local / p->transition_s;
   const double w = 2.0 * std::numbers::pi * p->cycles;
   const double dg = p->grasp_to_m - p->grasp_from_m;
-  out[0] = p->grasp_from_m + dg * MinimumJerk(tt) + p->grasp_amplitude_m * 0.5 * (1.0 - std::cos(w * tau));
+  out[0] = p->grasp_from_m + dg * MinimumJerk(tt) +
+           p->grasp_amplitude_m * 0.5 * (1.0 - std::cos(w * tau));
   rate[0] = dg * MinimumJerkRate(tt) / p->transition_s +
             p->grasp_amplitude_m * 0.5 * w * std::sin(w * tau) / p->duration_s;
   out[1] = p->horizontal_amplitude_m * std::sin(w * tau);

@@ -48,7 +48,8 @@ VirtualDrivesConfig LoadVirtualDrivesConfig(const std::string& path) {
   if (!std::filesystem::path(scen).is_absolute()) {
     scen = (std::filesystem::path(path).parent_path() / scen).lexically_normal().string();
   }
-  if (!std::filesystem::exists(scen)) root.Fail("scenario", "scenario '" + scen + "' does not exist");
+  if (!std::filesystem::exists(scen))
+    root.Fail("scenario", "scenario '" + scen + "' does not exist");
   c.scenario = sim::LoadScenario(scen);
   c.transport = root.RequiredString("transport");
   const std::size_t n = c.scenario.angles_deg.size();
@@ -64,16 +65,18 @@ VirtualDrivesConfig LoadVirtualDrivesConfig(const std::string& path) {
     c.sign.push_back(static_cast<int>(s));
   }
   ax.Finish();
-  c.force_constant_N_per_A = root.Number("force_constant_N_per_A",
-                                         c.scenario.control.nominal_force_constant_N_per_A,
-                                         config::kPositive);
-  c.cycle_period_s = root.Number("cycle_period_s", c.cycle_period_s, config::Range{1e-5, 0.1, false});
-  c.plant_substeps = std::max(c.scenario.substeps,
-                              static_cast<int>(std::ceil(c.cycle_period_s / 25e-6)));
+  c.force_constant_N_per_A =
+      root.Number("force_constant_N_per_A", c.scenario.control.nominal_force_constant_N_per_A,
+                  config::kPositive);
+  c.cycle_period_s =
+      root.Number("cycle_period_s", c.cycle_period_s, config::Range{1e-5, 0.1, false});
+  c.plant_substeps =
+      std::max(c.scenario.substeps, static_cast<int>(std::ceil(c.cycle_period_s / 25e-6)));
   c.rpdo_timeout_s = root.Number("rpdo_timeout_s", c.rpdo_timeout_s, config::kPositive);
   config::MapReader f = root.Map("faults");
   c.faults.drive_fault_at_s = f.Number("drive_fault_at_s", -1.0);
-  c.faults.drive_fault_axis = static_cast<int>(f.Integer("drive_fault_axis", 1, 1, static_cast<long>(n)));
+  c.faults.drive_fault_axis =
+      static_cast<int>(f.Integer("drive_fault_axis", 1, 1, static_cast<long>(n)));
   c.faults.heartbeat_stop_at_s = f.Number("heartbeat_stop_at_s", -1.0);
   c.faults.stop_all_at_s = f.Number("stop_all_at_s", -1.0);
   c.faults.tpdo_drop_rate = f.Number("tpdo_drop_rate", 0.0, config::Range{0, 1, false});
@@ -223,7 +226,8 @@ void VirtualDrives::Sdo(Axis& a, const SdoMessage& m) {
       return ack();
     case kRatedTorque:
       if (write) return abort(kAbortReadOnly);
-      return value(static_cast<std::uint32_t>(config_.rated_force_N[&a - axes_.data()] * 1000.0), 4);
+      return value(static_cast<std::uint32_t>(config_.rated_force_N[&a - axes_.data()] * 1000.0),
+                   4);
     case kStatusword:
       if (write) return abort(kAbortReadOnly);
       return value(a.sm.statusword(), 2);
@@ -251,14 +255,20 @@ void VirtualDrives::Handle(const CanFrame& f, std::int64_t now_ns) {
       if (node != 0 && node != a.node) continue;
       switch (cmd) {
         case NmtCommand::kResetNode:
-        case NmtCommand::kResetCommunication: Boot(a); break;
+        case NmtCommand::kResetCommunication:
+          Boot(a);
+          break;
         case NmtCommand::kStart:
           a.nmt = NmtState::kOperational;
           a.last_rpdo_ns = now_ns;
           if (started_ns_ == 0) started_ns_ = now_ns;
           break;
-        case NmtCommand::kStop: a.nmt = NmtState::kStopped; break;
-        case NmtCommand::kPreOperational: a.nmt = NmtState::kPreOperational; break;
+        case NmtCommand::kStop:
+          a.nmt = NmtState::kStopped;
+          break;
+        case NmtCommand::kPreOperational:
+          a.nmt = NmtState::kPreOperational;
+          break;
       }
     }
     return;
@@ -303,10 +313,10 @@ void VirtualDrives::OnSync(std::int64_t now_ns) {
       a.sm.ApplyControlword(a.applied.controlword);
     }
     a.sm.Tick();
-    const double force = a.sm.torque_enabled()
-                             ? config_.sign[i] * a.applied.target_torque_permille / 1000.0 *
-                                   config_.rated_force_N[i]
-                             : 0.0;
+    const double force =
+        a.sm.torque_enabled()
+            ? config_.sign[i] * a.applied.target_torque_permille / 1000.0 * config_.rated_force_N[i]
+            : 0.0;
     current_(i) = force / config_.force_constant_N_per_A;
   }
   if (!any_ready) return;
@@ -327,7 +337,8 @@ void VirtualDrives::OnSync(std::int64_t now_ns) {
     t.torque_actual_permille = a.sm.torque_enabled() ? a.applied.target_torque_permille : 0;
     const CanFrame frame = TpdoFrame(a.node, t);
     if (config_.faults.extra_latency_s > 0) {
-      delayed_.push_back({frame, now_ns + static_cast<std::int64_t>(config_.faults.extra_latency_s * 1e9)});
+      delayed_.push_back(
+          {frame, now_ns + static_cast<std::int64_t>(config_.faults.extra_latency_s * 1e9)});
     } else {
       Send(frame);
     }
@@ -342,11 +353,12 @@ void VirtualDrives::Tick(std::int64_t now_ns) {
     if (fi.drive_fault_at_s >= 0 && since_start >= fi.drive_fault_at_s && !injected_fault_) {
       injected_fault_ = true;
       Fault(axes_[fi.drive_fault_axis - 1], 0x2310);  // continuous over-current
-      std::fprintf(stderr, "hapnet-drives: injected fault on axis %d (node %d) at monotonic %lld ns\n",
-                   fi.drive_fault_axis, axes_[fi.drive_fault_axis - 1].node,
-                   static_cast<long long>(now_ns));
+      std::fprintf(
+          stderr, "hapnet-drives: injected fault on axis %d (node %d) at monotonic %lld ns\n",
+          fi.drive_fault_axis, axes_[fi.drive_fault_axis - 1].node, static_cast<long long>(now_ns));
     }
-    if (fi.heartbeat_stop_at_s >= 0 && since_start >= fi.heartbeat_stop_at_s && !heartbeat_stopped_) {
+    if (fi.heartbeat_stop_at_s >= 0 && since_start >= fi.heartbeat_stop_at_s &&
+        !heartbeat_stopped_) {
       heartbeat_stopped_ = true;
       std::fprintf(stderr, "hapnet-drives: heartbeats stopped at monotonic %lld ns\n",
                    static_cast<long long>(now_ns));

@@ -76,13 +76,21 @@ void BM_Sim(benchmark::State& state, double duration_s, bool record) {
 // The whole 23 s scenario, once: the real-time factor of `hapnet-sim` without and with the
 // recording. The 1 s variants are quick (used by the bench_smoke test).
 BENCHMARK_CAPTURE(BM_Sim, paper, 0.0, false)
-    ->UseManualTime()->Iterations(1)->Unit(benchmark::kMillisecond);
+    ->UseManualTime()
+    ->Iterations(1)
+    ->Unit(benchmark::kMillisecond);
 BENCHMARK_CAPTURE(BM_Sim, paper_recording, 0.0, true)
-    ->UseManualTime()->Iterations(1)->Unit(benchmark::kMillisecond);
+    ->UseManualTime()
+    ->Iterations(1)
+    ->Unit(benchmark::kMillisecond);
 BENCHMARK_CAPTURE(BM_Sim, paper_first_1s, 1.0, false)
-    ->UseManualTime()->Iterations(1)->Unit(benchmark::kMillisecond);
+    ->UseManualTime()
+    ->Iterations(1)
+    ->Unit(benchmark::kMillisecond);
 BENCHMARK_CAPTURE(BM_Sim, paper_first_1s_recording, 1.0, true)
-    ->UseManualTime()->Iterations(1)->Unit(benchmark::kMillisecond);
+    ->UseManualTime()
+    ->Iterations(1)
+    ->Unit(benchmark::kMillisecond);
 
 }  // namespace
 

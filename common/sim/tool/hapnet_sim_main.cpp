@@ -40,12 +40,13 @@ int Run(const std::string& scenario_path, const std::string& output, double reco
     if (!quiet && now - last_report > std::chrono::seconds(2)) {
       last_report = now;
       std::fprintf(stderr, "hapnet-sim: %5.1f%% (t = %.2f s of %.2f s)\n",
-                   100.0 * static_cast<double>(k) / static_cast<double>(total_cycles),
-                   sim.time_s(), duration);
+                   100.0 * static_cast<double>(k) / static_cast<double>(total_cycles), sim.time_s(),
+                   duration);
     }
   }
   recorder.Close();
-  const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  const double wall =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   const auto& st = sim.stats();
   std::fprintf(stderr,
                "hapnet-sim: %s: %.2f s simulated at %.0f Hz (N = %d) in %.2f s wall, real-time "
@@ -75,13 +76,16 @@ int main(int argc, char** argv) {
       ->required()
       ->check(CLI::ExistingFile);
   app.add_option("--output,-o", output, "recording CSV to write")->required();
-  app.add_option("--record-rate", record_rate_hz, "record every k-th cycle to get this rate [Hz] "
-                 "(default: every cycle)")->check(CLI::PositiveNumber);
+  app.add_option("--record-rate", record_rate_hz,
+                 "record every k-th cycle to get this rate [Hz] "
+                 "(default: every cycle)")
+      ->check(CLI::PositiveNumber);
   app.add_option("--duration", duration_s, "stop after this time [s] (default: whole scenario)")
       ->check(CLI::PositiveNumber);
   app.add_option("--delay", delay_s, "override the link's one-way delay [s]")
       ->check(CLI::Range(0.0, 1.0));
-  app.add_option("--jitter", jitter_s, "override the link's jitter [s]")->check(CLI::Range(0.0, 1.0));
+  app.add_option("--jitter", jitter_s, "override the link's jitter [s]")
+      ->check(CLI::Range(0.0, 1.0));
   app.add_option("--loss", loss, "override the link's loss rate")->check(CLI::Range(0.0, 0.99));
   app.add_flag("--quiet,-q", quiet, "no progress lines");
   CLI11_PARSE(app, argc, argv);

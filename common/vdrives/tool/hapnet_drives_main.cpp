@@ -15,21 +15,28 @@ void OnSignal(int) { g_stop.store(true); }
 }  // namespace
 
 int main(int argc, char** argv) {
-  CLI::App app{"hapnet-drives: virtual CiA 402 drives (CST) on a CAN bus, with the simulated plant"};
+  CLI::App app{
+      "hapnet-drives: virtual CiA 402 drives (CST) on a CAN bus, with the simulated plant"};
   std::string config_file, transport;
   double fault_at = -2, hb_stop = -2, silent_at = -2, drop = -1, latency = -1, period = -1;
   int fault_axis = 0;
-  app.add_option("--config,-c", config_file, "drives YAML (deploy/config/drives-*.yaml)")->required();
-  app.add_option("--transport", transport, "override: socketcan:IFACE or cannelloni:HOST:PORT[:LOCAL]");
+  app.add_option("--config,-c", config_file, "drives YAML (deploy/config/drives-*.yaml)")
+      ->required();
+  app.add_option("--transport", transport,
+                 "override: socketcan:IFACE or cannelloni:HOST:PORT[:LOCAL]");
   app.add_option("--fault-at", fault_at, "inject a drive fault this many seconds after NMT start");
   app.add_option("--fault-axis", fault_axis, "1-based axis of the injected fault");
-  app.add_option("--heartbeat-stop-at", hb_stop, "stop heartbeats this many seconds after NMT start");
+  app.add_option("--heartbeat-stop-at", hb_stop,
+                 "stop heartbeats this many seconds after NMT start");
   app.add_option("--silent-at", silent_at, "stop sending anything (as if killed) at this time");
-  app.add_option("--tpdo-drop-rate", drop, "probability of dropping each TPDO")->check(CLI::Range(0.0, 1.0));
-  app.add_option("--extra-latency", latency, "delay every TPDO by this much [s]")->check(CLI::Range(0.0, 1.0));
+  app.add_option("--tpdo-drop-rate", drop, "probability of dropping each TPDO")
+      ->check(CLI::Range(0.0, 1.0));
+  app.add_option("--extra-latency", latency, "delay every TPDO by this much [s]")
+      ->check(CLI::Range(0.0, 1.0));
   int priority = 70;
   app.add_option("--priority", priority, "SCHED_FIFO priority (0 = normal scheduling)")
-      ->capture_default_str()->check(CLI::Range(0, 99));
+      ->capture_default_str()
+      ->check(CLI::Range(0, 99));
   app.add_option("--cycle-period", period, "plant time per SYNC [s] (the master's loop period)")
       ->check(CLI::Range(1e-5, 0.1));
   CLI11_PARSE(app, argc, argv);
@@ -39,7 +46,8 @@ int main(int argc, char** argv) {
     if (!transport.empty()) c.transport = transport;
     if (fault_at > -2) c.faults.drive_fault_at_s = fault_at;
     if (fault_axis > 0) {
-      if (fault_axis > static_cast<int>(c.nodes.size())) throw std::invalid_argument("--fault-axis out of range");
+      if (fault_axis > static_cast<int>(c.nodes.size()))
+        throw std::invalid_argument("--fault-axis out of range");
       c.faults.drive_fault_axis = fault_axis;
     }
     if (hb_stop > -2) c.faults.heartbeat_stop_at_s = hb_stop;

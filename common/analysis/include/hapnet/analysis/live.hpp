@@ -17,15 +17,15 @@ namespace hapnet::analysis {
 /// Settings of a live run (from the analyzer YAML and the command line).
 struct LiveOptions {
   dds::DdsSettings dds;
-  std::vector<double> angles_deg;            ///< Actuator angles. Unit: [deg].
-  std::vector<std::string> phase_labels;     ///< Labels of the master's phase indices.
+  std::vector<double> angles_deg;         ///< Actuator angles. Unit: [deg].
+  std::vector<std::string> phase_labels;  ///< Labels of the master's phase indices.
   modal::IndexFloors floors;
-  std::string recording;                     ///< Recording CSV to write ("" = none).
-  std::string modes;                         ///< Modes CSV to write ("" = none).
-  double duration_s = 0.0;                   ///< Stop after this long (0 = until signalled).
+  std::string recording;    ///< Recording CSV to write ("" = none).
+  std::string modes;        ///< Modes CSV to write ("" = none).
+  double duration_s = 0.0;  ///< Stop after this long (0 = until signalled).
   /// Stop this long after the master's samples stop (0 = never). Unit: [s].
   double idle_stop_s = 0.0;
-  double status_interval_s = 1.0;            ///< Unit: [s]; 0 = no status lines.
+  double status_interval_s = 1.0;  ///< Unit: [s]; 0 = no status lines.
   /// Pair a master sample with the slave sample nearest in time, waiting at most this long
   /// for a later slave sample. Unit: [s].
   double pairing_wait_s = 0.02;
@@ -48,7 +48,6 @@ LiveOptions LoadLiveConfig(const std::string& path);
 
 /// Runs until @p stop, the duration, or the idle stop. @return the statistics and the summary.
 /// @throws dds::DdsError or record::RecordingError during set-up.
-LiveStats RunLive(const LiveOptions& options, const std::atomic<bool>& stop,
-                  PhaseSummary* summary);
+LiveStats RunLive(const LiveOptions& options, const std::atomic<bool>& stop, PhaseSummary* summary);
 
 }  // namespace hapnet::analysis

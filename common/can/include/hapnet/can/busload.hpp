@@ -18,12 +18,12 @@ namespace hapnet::can {
 
 /// One bus of a side.
 struct BusConfig {
-  std::string transport;            ///< "socketcan:can0" or "cannelloni:HOST:PORT[:LOCAL]".
-  double bitrate_bps = 1e6;         ///< Nominal (arbitration) bitrate. Unit: [bit/s].
-  double data_bitrate_bps = 5e6;    ///< CAN FD data-phase bitrate. Unit: [bit/s].
-  bool fd = false;                  ///< CAN FD frames.
-  std::vector<int> nodes;           ///< Node ids of the drives on this bus, one per axis.
-  std::vector<int> axes;            ///< Axis index (0-based) of each node.
+  std::string transport;          ///< "socketcan:can0" or "cannelloni:HOST:PORT[:LOCAL]".
+  double bitrate_bps = 1e6;       ///< Nominal (arbitration) bitrate. Unit: [bit/s].
+  double data_bitrate_bps = 5e6;  ///< CAN FD data-phase bitrate. Unit: [bit/s].
+  bool fd = false;                ///< CAN FD frames.
+  std::vector<int> nodes;         ///< Node ids of the drives on this bus, one per axis.
+  std::vector<int> axes;          ///< Axis index (0-based) of each node.
 };
 
 /// Time a frame with @p data_bytes occupies the bus. Unit: [s].

@@ -68,7 +68,7 @@ bool DecodeHeartbeat(const CanFrame& f, std::uint8_t& node, NmtState& state) noe
 
 /// An emergency message.
 struct Emcy {
-  std::uint16_t error_code = 0;   ///< e.g. 0x8130 heartbeat error, 0x8250 RPDO timeout.
+  std::uint16_t error_code = 0;  ///< e.g. 0x8130 heartbeat error, 0x8250 RPDO timeout.
   std::uint8_t error_register = 0;
   std::uint8_t vendor[5]{};
 };
@@ -79,11 +79,11 @@ bool DecodeEmcy(const CanFrame& f, std::uint8_t& node, Emcy& e) noexcept;
 /// An expedited SDO transfer, as a request (client to server) or a reply.
 struct SdoMessage {
   enum class Kind : std::uint8_t {
-    kDownload,      ///< request: write value (size 1, 2 or 4 bytes)
-    kDownloadAck,   ///< reply to a download
-    kUpload,        ///< request: read
-    kUploadReply,   ///< reply with value
-    kAbort,         ///< either direction, value = abort code
+    kDownload,     ///< request: write value (size 1, 2 or 4 bytes)
+    kDownloadAck,  ///< reply to a download
+    kUpload,       ///< request: read
+    kUploadReply,  ///< reply with value
+    kAbort,        ///< either direction, value = abort code
   };
   Kind kind = Kind::kDownload;
   std::uint16_t index = 0;

@@ -9,13 +9,13 @@ namespace hapnet::can {
 
 /// One CAN or CAN FD frame.
 struct CanFrame {
-  std::uint32_t id = 0;       ///< 11-bit (or 29-bit if extended) identifier, without flags.
-  bool extended = false;      ///< 29-bit identifier.
-  bool rtr = false;           ///< Remote transmission request (classic CAN only, no data).
-  bool error = false;         ///< An error frame reported by the controller (receive only).
-  bool fd = false;            ///< CAN FD frame.
-  bool brs = false;           ///< CAN FD bit-rate switch.
-  std::uint8_t len = 0;       ///< Payload length: 0..8 (classic) or 0..64 (FD).
+  std::uint32_t id = 0;   ///< 11-bit (or 29-bit if extended) identifier, without flags.
+  bool extended = false;  ///< 29-bit identifier.
+  bool rtr = false;       ///< Remote transmission request (classic CAN only, no data).
+  bool error = false;     ///< An error frame reported by the controller (receive only).
+  bool fd = false;        ///< CAN FD frame.
+  bool brs = false;       ///< CAN FD bit-rate switch.
+  std::uint8_t len = 0;   ///< Payload length: 0..8 (classic) or 0..64 (FD).
   std::array<std::uint8_t, 64> data{};
   std::int64_t rx_time_ns = 0;  ///< Receive timestamp (CLOCK_REALTIME from the kernel), 0 if none.
 };

@@ -30,9 +30,9 @@ struct AxisSample {
 
 /// Controller gains of Table 1.
 struct BilateralGains {
-  double kp_per_s2 = 1e4;          ///< Position gain Kp. Unit: [1/s^2].
-  double kv_per_s = 200.0;         ///< Velocity gain Kv. Unit: [1/s].
-  double kf_m_per_s2_N = 1.0;      ///< Force gain Kf. Unit: [(m/s^2)/N].
+  double kp_per_s2 = 1e4;      ///< Position gain Kp. Unit: [1/s^2].
+  double kv_per_s = 200.0;     ///< Velocity gain Kv. Unit: [1/s].
+  double kf_m_per_s2_N = 1.0;  ///< Force gain Kf. Unit: [(m/s^2)/N].
 };
 
 /// Modal acceleration references of one axis.

@@ -109,8 +109,8 @@ class DisturbanceObserver {
 
 /// Friction model the RFOB removes from the disturbance: Coulomb plus viscous, as identified.
 struct FrictionModel {
-  double coulomb_N = 0.0;               ///< Unit: [N].
-  double viscous_N_s_per_m = 0.0;       ///< Unit: [N s/m].
+  double coulomb_N = 0.0;                   ///< Unit: [N].
+  double viscous_N_s_per_m = 0.0;           ///< Unit: [N s/m].
   double stiction_velocity_m_per_s = 1e-3;  ///< Smoothing of sign(v). Unit: [m/s].
   /// Friction force at velocity @p v ([m/s]). Unit: [N].
   double Force(double v) const noexcept;

@@ -24,8 +24,8 @@ struct ControlConfig {
   /// Cut-off of the pseudo-differentiation. The DOB's disturbance rejection has the time
   /// constant 1/g_dis only when this is well above g_dis (docs/control.md). Unit: [rad/s].
   double velocity_cutoff_rad_s = 20000.0;
-  double current_limit_A = 10.0;                 ///< |I_ref| limit. Unit: [A].
-  FrictionModel rfob_friction;                   ///< Friction removed by the RFOB.
+  double current_limit_A = 10.0;  ///< |I_ref| limit. Unit: [A].
+  FrictionModel rfob_friction;    ///< Friction removed by the RFOB.
 };
 
 /// Status bits of one control step.

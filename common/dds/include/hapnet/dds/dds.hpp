@@ -22,7 +22,7 @@ dds_return_t Check(dds_return_t rc, const std::string& what);
 
 /// Where and how to meet the peers.
 struct DdsSettings {
-  int domain = 0;                      ///< DDS domain id, 0..230.
+  int domain = 0;                        ///< DDS domain id, 0..230.
   std::string topic_prefix = "hapnet_";  ///< Prepended to every topic name.
   /// Cyclone DDS XML file (interfaces, peers); empty: Cyclone's default or $CYCLONEDDS_URI.
   std::string config_file;

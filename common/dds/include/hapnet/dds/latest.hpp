@@ -16,8 +16,8 @@ class LatestMailbox {
   T& back() noexcept { return slots_[back_]; }
   /// Producer: makes back() the newest value.
   void Publish() noexcept {
-    const std::uint8_t old = middle_.exchange(static_cast<std::uint8_t>(back_ | kFresh),
-                                              std::memory_order_acq_rel);
+    const std::uint8_t old =
+        middle_.exchange(static_cast<std::uint8_t>(back_ | kFresh), std::memory_order_acq_rel);
     back_ = old & kIndex;
   }
   /// Consumer: moves to the newest value if there is one. @return true if front() changed.

@@ -42,8 +42,8 @@ struct IndexFloors {
 
 /// All modal information of one side at one instant.
 struct SideModes {
-  AxisVector position_modes_m;  ///< X = T_N x. Unit: [m].
-  AxisVector force_modes_N;     ///< F = T_N f. Unit: [N].
+  AxisVector position_modes_m;       ///< X = T_N x. Unit: [m].
+  AxisVector force_modes_N;          ///< F = T_N f. Unit: [N].
   double thd_position = kUndefined;  ///< THD of X (dimensionless).
   double thd_force = kUndefined;     ///< THD of F (dimensionless).
   AxisVector content_position;       ///< Content rates of X (fractions).

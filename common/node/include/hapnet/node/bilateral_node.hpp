@@ -42,9 +42,9 @@ struct NodeEvent {
   enum class Kind : std::uint8_t { kStartedRampIn, kCoupled, kEnteredSafe };
   Kind kind = Kind::kEnteredSafe;
   SafeReason reason = SafeReason::kNone;
-  double t_s = 0.0;                  ///< Node time. Unit: [s].
-  double peer_age_s = 0.0;           ///< Age of the newest peer sample then. Unit: [s].
-  double wake_latency_s = 0.0;       ///< Wakeup latency of that cycle. Unit: [s].
+  double t_s = 0.0;             ///< Node time. Unit: [s].
+  double peer_age_s = 0.0;      ///< Age of the newest peer sample then. Unit: [s].
+  double wake_latency_s = 0.0;  ///< Wakeup latency of that cycle. Unit: [s].
 };
 
 /// Counters and histograms of a run.
@@ -59,8 +59,8 @@ struct NodeStats {
   std::uint64_t stale_cycles = 0;  ///< Cycles whose newest peer sample was older than the timeout.
   std::uint64_t safe_entries = 0;
   std::uint64_t ramp_ins = 0;
-  double max_safe_detection_s = 0.0;  ///< Max (peer age at safe entry - wake latency). Unit: [s].
-  double max_ramp_force_step_N = 0.0;     ///< Max per-cycle command change while ramping in.
+  double max_safe_detection_s = 0.0;   ///< Max (peer age at safe entry - wake latency). Unit: [s].
+  double max_ramp_force_step_N = 0.0;  ///< Max per-cycle command change while ramping in.
   double max_coupled_force_step_N = 0.0;  ///< The same while coupled, for comparison.
   std::uint64_t sent = 0, send_errors = 0, send_queue_full = 0;
   std::uint64_t received = 0, accepted = 0, lost = 0, duplicates = 0, out_of_order = 0;

@@ -20,23 +20,23 @@ namespace hapnet::node {
 
 /// Unit conversion of one axis.
 struct CanAxisConfig {
-  double counts_per_m = 1e8;            ///< Encoder counts per metre of travel.
-  double rated_force_N = 20.0;          ///< Force of 1000 per mille (object 0x6076). Unit: [N].
-  double force_constant_N_per_A = 33.0; ///< Kt used to turn the current reference into force.
-  int sign = 1;                         ///< +1 or -1: drive direction versus hapnet's.
+  double counts_per_m = 1e8;             ///< Encoder counts per metre of travel.
+  double rated_force_N = 20.0;           ///< Force of 1000 per mille (object 0x6076). Unit: [N].
+  double force_constant_N_per_A = 33.0;  ///< Kt used to turn the current reference into force.
+  int sign = 1;                          ///< +1 or -1: drive direction versus hapnet's.
 };
 
 /// The CAN side of a node.
 struct CanDriveConfig {
   std::vector<can::BusConfig> buses;
-  std::vector<CanAxisConfig> axes;      ///< One per axis, in axis order.
-  double bus_load_limit = 0.8;          ///< Refuse to start above this worst-case load.
-  double boot_timeout_s = 3.0;          ///< Boot-up heartbeat and NMT start. Unit: [s].
-  double sdo_timeout_s = 0.2;           ///< Per SDO transfer. Unit: [s].
-  int heartbeat_producer_ms = 10;       ///< Written to 0x1017 of every drive.
-  double heartbeat_timeout_s = 0.05;    ///< No heartbeat for this long: fault. Unit: [s].
-  int max_missed_tpdo = 3;              ///< Consecutive cycles without a TPDO: fault.
-  double enable_timeout_s = 1.0;        ///< Time to reach Operation Enabled. Unit: [s].
+  std::vector<CanAxisConfig> axes;    ///< One per axis, in axis order.
+  double bus_load_limit = 0.8;        ///< Refuse to start above this worst-case load.
+  double boot_timeout_s = 3.0;        ///< Boot-up heartbeat and NMT start. Unit: [s].
+  double sdo_timeout_s = 0.2;         ///< Per SDO transfer. Unit: [s].
+  int heartbeat_producer_ms = 10;     ///< Written to 0x1017 of every drive.
+  double heartbeat_timeout_s = 0.05;  ///< No heartbeat for this long: fault. Unit: [s].
+  int max_missed_tpdo = 3;            ///< Consecutive cycles without a TPDO: fault.
+  double enable_timeout_s = 1.0;      ///< Time to reach Operation Enabled. Unit: [s].
 };
 
 class CanDrive final : public DriveInterface {
@@ -75,8 +75,7 @@ class CanDrive final : public DriveInterface {
     can::canopen::DriveState state = can::canopen::DriveState::kNotReadyToSwitchOn;
   };
   void Boot(Axis& a);
-  can::canopen::SdoMessage Sdo(Axis& a, const can::canopen::SdoMessage& request,
-                               const char* what);
+  can::canopen::SdoMessage Sdo(Axis& a, const can::canopen::SdoMessage& request, const char* what);
   void Download(Axis& a, std::uint16_t index, std::uint8_t sub, std::uint32_t value,
                 std::uint8_t size, const char* what);
   void Poll(std::int64_t now_ns) noexcept;
@@ -92,7 +91,7 @@ class CanDrive final : public DriveInterface {
   bool toggle_ = false;
   double activate_time_s_ = -1.0;
   std::int64_t last_io_ns_ = 0;
-  LatencyHistogram io_time_;       ///< CAN I/O time per cycle (Read + Write).
+  LatencyHistogram io_time_;        ///< CAN I/O time per cycle (Read + Write).
   std::uint64_t missed_tpdos_ = 0;  ///< Cycles x axes without a TPDO.
   std::uint64_t cycles_ = 0;
   char fault_text_[256] = "";

@@ -20,8 +20,8 @@ namespace hapnet::node {
 struct NodeConfig {
   std::string source_file;
   control::Side side = control::Side::kMaster;
-  double rate_hz = 1000.0;      ///< Loop rate. Unit: [Hz].
-  double duration_s = 0.0;      ///< Stop after this long; 0 = until SIGINT/SIGTERM. Unit: [s].
+  double rate_hz = 1000.0;  ///< Loop rate. Unit: [Hz].
+  double duration_s = 0.0;  ///< Stop after this long; 0 = until SIGINT/SIGTERM. Unit: [s].
   /// Master with a simulated hand: stop when the scenario's intent ends.
   bool stop_at_scenario_end = true;
   std::vector<double> angles_deg;  ///< Actuator angles. Unit: [deg].
@@ -31,20 +31,21 @@ struct NodeConfig {
   dds::DdsSettings dds;
   /// "sim": the in-process plant of the scenario; "can": CiA 402 drives on CAN.
   std::string drive_backend = "sim";
-  CanDriveConfig can;                 ///< The buses and axes when drive_backend is "can".
-  sim::Scenario scenario;             ///< Plant, hand and ball of the simulated drives.
-  int plant_substeps = 1;             ///< Substeps per loop period for the simulated plant.
-  std::string stats_file;             ///< JSON statistics written at exit ("" = none).
-  double status_interval_s = 1.0;     ///< Status line period; 0 = none. Unit: [s].
-  double hold_kp_per_s2 = 1e4;        ///< Local position hold in the safe state. Unit: [1/s^2].
-  double hold_kv_per_s = 200.0;       ///< Unit: [1/s].
+  CanDriveConfig can;              ///< The buses and axes when drive_backend is "can".
+  sim::Scenario scenario;          ///< Plant, hand and ball of the simulated drives.
+  int plant_substeps = 1;          ///< Substeps per loop period for the simulated plant.
+  std::string stats_file;          ///< JSON statistics written at exit ("" = none).
+  double status_interval_s = 1.0;  ///< Status line period; 0 = none. Unit: [s].
+  double hold_kp_per_s2 = 1e4;     ///< Local position hold in the safe state. Unit: [1/s^2].
+  double hold_kv_per_s = 200.0;    ///< Unit: [1/s].
 
   int axes() const noexcept { return static_cast<int>(angles_deg.size()); }
   double period_s() const noexcept { return 1.0 / rate_hz; }
 };
 
 /// Loads and validates a node config for @p side. Relative paths (scenario, DDS XML) are taken
-/// relative to the config file. A file may start with `base: other.yaml` and override it. @throws config::ConfigError naming file, line, key and value.
+/// relative to the config file. A file may start with `base: other.yaml` and override it. @throws
+/// config::ConfigError naming file, line, key and value.
 NodeConfig LoadNodeConfig(const std::string& path, control::Side side);
 
 }  // namespace hapnet::node

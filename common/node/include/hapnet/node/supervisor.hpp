@@ -35,9 +35,9 @@ const char* SafeReasonName(SafeReason r) noexcept;
 
 /// Watchdog and coupling parameters.
 struct WatchdogConfig {
-  double peer_timeout_s = 0.05;   ///< Newest peer sample older than this: safe. Unit: [s].
-  double ramp_in_s = 1.0;         ///< Soft coupling ramp. Unit: [s].
-  double safe_ramp_s = 0.02;      ///< Ramp from the last command to the safe one. Unit: [s].
+  double peer_timeout_s = 0.05;  ///< Newest peer sample older than this: safe. Unit: [s].
+  double ramp_in_s = 1.0;        ///< Soft coupling ramp. Unit: [s].
+  double safe_ramp_s = 0.02;     ///< Ramp from the last command to the safe one. Unit: [s].
   SafeAction safe_action = SafeAction::kHold;
   int recouple_after_samples = 20;  ///< Consecutive fresh samples needed to re-couple.
 };
@@ -60,9 +60,9 @@ struct SupervisorOutput {
   double bilateral_weight = 0.0;
   /// Progress of the ramp into the safe command in [0, 1] (kSafe only).
   double safe_progress = 0.0;
-  bool entered_safe = false;      ///< This cycle entered kSafe.
-  bool started_ramp_in = false;   ///< This cycle entered kRampingIn.
-  bool became_coupled = false;    ///< This cycle entered kCoupled.
+  bool entered_safe = false;     ///< This cycle entered kSafe.
+  bool started_ramp_in = false;  ///< This cycle entered kRampingIn.
+  bool became_coupled = false;   ///< This cycle entered kCoupled.
 };
 
 class CouplingSupervisor {

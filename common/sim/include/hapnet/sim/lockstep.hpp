@@ -24,7 +24,7 @@ struct LockstepStats {
   std::uint64_t cycles = 0;
   std::uint64_t saturated_cycles_master = 0;  ///< Cycles with a current at its limit.
   std::uint64_t saturated_cycles_slave = 0;
-  std::uint64_t non_finite_cycles = 0;        ///< Cycles in which a command was not finite.
+  std::uint64_t non_finite_cycles = 0;  ///< Cycles in which a command was not finite.
   LinkStats master_to_slave;
   LinkStats slave_to_master;
 };

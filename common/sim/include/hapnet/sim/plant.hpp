@@ -18,19 +18,19 @@ namespace hapnet::sim {
 
 /// True (not nominal) parameters of one linear motor and its encoder.
 struct MotorParameters {
-  double mass_kg = 0.55;                   ///< Moving mass M. Unit: [kg].
-  double force_constant_N_per_A = 31.5;    ///< Kt. Unit: [N/A].
-  double coulomb_friction_N = 0.2;         ///< Fc. Unit: [N].
-  double viscous_friction_N_s_per_m = 1.0; ///< B. Unit: [N s/m].
-  double stiction_velocity_m_per_s = 1e-3; ///< v_s, smoothing of sign(v). Unit: [m/s].
+  double mass_kg = 0.55;                    ///< Moving mass M. Unit: [kg].
+  double force_constant_N_per_A = 31.5;     ///< Kt. Unit: [N/A].
+  double coulomb_friction_N = 0.2;          ///< Fc. Unit: [N].
+  double viscous_friction_N_s_per_m = 1.0;  ///< B. Unit: [N s/m].
+  double stiction_velocity_m_per_s = 1e-3;  ///< v_s, smoothing of sign(v). Unit: [m/s].
   /// Encoder quantum; 0 for an ideal sensor. Unit: [m].
   double encoder_resolution_m = 1e-8;
 };
 
 /// The operator's hand on the master: each fingertip is a spring-damper to an intent position.
 struct HandParameters {
-  std::vector<double> stiffness_N_per_m;   ///< Per finger. Unit: [N/m].
-  std::vector<double> damping_N_s_per_m;   ///< Per finger. Unit: [N s/m].
+  std::vector<double> stiffness_N_per_m;  ///< Per finger. Unit: [N/m].
+  std::vector<double> damping_N_s_per_m;  ///< Per finger. Unit: [N s/m].
 };
 
 /// A deformable ball grasped by the slave's fingertips.
@@ -39,12 +39,12 @@ struct BallParameters {
   double gap_m = 0.015;
   /// Hunt-Crossley contact f = k d^p (1 + c d'), d = indentation: k. Unit: [N/m^p].
   double contact_stiffness = 14000.0;
-  double contact_exponent = 1.5;                ///< p (1.5 = Hertz). Dimensionless.
-  double contact_damping_s_per_m = 0.5;         ///< c. Unit: [s/m].
-  double mass_kg = 0.05;                        ///< Ball mass. Unit: [kg].
+  double contact_exponent = 1.5;         ///< p (1.5 = Hertz). Dimensionless.
+  double contact_damping_s_per_m = 0.5;  ///< c. Unit: [s/m].
+  double mass_kg = 0.05;                 ///< Ball mass. Unit: [kg].
   /// The ball rests on a compliant stand that holds it when released. Unit: [N/m].
   double stand_stiffness_N_per_m = 150.0;
-  double stand_damping_N_s_per_m = 3.0;         ///< Unit: [N s/m].
+  double stand_damping_N_s_per_m = 3.0;  ///< Unit: [N s/m].
 };
 
 /// Operator intent per finger at time t, from the scenario.
@@ -52,8 +52,8 @@ class IntentSource {
  public:
   virtual ~IntentSource() = default;
   /// Intended positions ([m]) and velocities ([m/s]) of every finger at @p t_s.
-  virtual void Evaluate(double t_s, AxisVector& position_m, AxisVector& velocity_m_per_s)
-      const noexcept = 0;
+  virtual void Evaluate(double t_s, AxisVector& position_m,
+                        AxisVector& velocity_m_per_s) const noexcept = 0;
 };
 
 /// One side's physical system as the controller sees it: currents in, encoder positions out.

@@ -26,12 +26,12 @@ inline const std::vector<std::string> kPhaseLabels = {"free", "grasp", "horizont
 /// over transition_s, plus (1 - cos(2 pi n tau)) / 2 grasp_amplitude_m, and horizontal and
 /// vertical displacements h, v = amplitude sin(2 pi n tau), tau = (t - start) / duration.
 struct Phase {
-  std::string label;            ///< One of kPhaseLabels.
-  double start_s = 0.0;         ///< Unit: [s].
-  double duration_s = 1.0;      ///< Unit: [s].
-  double grasp_from_m = 0.0;    ///< Grasp intent at the start. Unit: [m].
-  double grasp_to_m = 0.0;      ///< Grasp intent after the transition. Unit: [m].
-  double transition_s = 1.0;    ///< Unit: [s].
+  std::string label;                    ///< One of kPhaseLabels.
+  double start_s = 0.0;                 ///< Unit: [s].
+  double duration_s = 1.0;              ///< Unit: [s].
+  double grasp_from_m = 0.0;            ///< Grasp intent at the start. Unit: [m].
+  double grasp_to_m = 0.0;              ///< Grasp intent after the transition. Unit: [m].
+  double transition_s = 1.0;            ///< Unit: [s].
   double grasp_amplitude_m = 0.0;       ///< Unit: [m].
   double horizontal_amplitude_m = 0.0;  ///< Unit: [m].
   double vertical_amplitude_m = 0.0;    ///< Unit: [m].
@@ -40,10 +40,10 @@ struct Phase {
 
 /// Link between master and slave in the lockstep simulation (each direction alike).
 struct LinkParameters {
-  double delay_s = 0.0;      ///< Fixed one-way delay. Unit: [s].
-  double jitter_s = 0.0;     ///< Extra delay, uniform in [0, jitter_s]. Unit: [s].
-  double loss_rate = 0.0;    ///< Probability that a sample is lost, in [0, 1).
-  std::uint64_t seed = 1;    ///< Random seed of jitter and loss.
+  double delay_s = 0.0;    ///< Fixed one-way delay. Unit: [s].
+  double jitter_s = 0.0;   ///< Extra delay, uniform in [0, jitter_s]. Unit: [s].
+  double loss_rate = 0.0;  ///< Probability that a sample is lost, in [0, 1).
+  std::uint64_t seed = 1;  ///< Random seed of jitter and loss.
 };
 
 /// A complete experiment.
@@ -51,16 +51,16 @@ struct Scenario {
   std::string name;
   std::string description;
   std::string source_file;
-  double rate_hz = 10000.0;  ///< Control rate. Unit: [Hz].
-  int substeps = 4;          ///< Plant integration substeps per control period.
+  double rate_hz = 10000.0;        ///< Control rate. Unit: [Hz].
+  int substeps = 4;                ///< Plant integration substeps per control period.
   std::vector<double> angles_deg;  ///< Actuator angles. Unit: [deg].
   control::ControlConfig control;  ///< Both sides use the same controller parameters.
   MotorParameters motor;           ///< True motor parameters, both sides.
   HandParameters hand;
-  std::vector<double> finger_scale;  ///< s_k, the operator's per-finger grasp scale.
+  std::vector<double> finger_scale;    ///< s_k, the operator's per-finger grasp scale.
   std::vector<double> squeeze_weight;  ///< w_k, per-finger squeeze beyond the onset.
   double squeeze_onset_m = 0.0;        ///< g_c. Unit: [m].
-  double initial_grasp_m = 0.003;    ///< Grasp intent at t = 0. Unit: [m].
+  double initial_grasp_m = 0.003;      ///< Grasp intent at t = 0. Unit: [m].
   BallParameters ball;
   LinkParameters link;
   std::vector<Phase> phases;

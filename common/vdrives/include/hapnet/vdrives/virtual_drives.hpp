@@ -21,12 +21,12 @@ namespace hapnet::vdrives {
 
 /// Faults to inject, for tests of the node's monitoring.
 struct FaultInjection {
-  double drive_fault_at_s = -1.0;  ///< Seconds after NMT start; < 0: never.
-  int drive_fault_axis = 1;        ///< 1-based axis that faults.
+  double drive_fault_at_s = -1.0;     ///< Seconds after NMT start; < 0: never.
+  int drive_fault_axis = 1;           ///< 1-based axis that faults.
   double heartbeat_stop_at_s = -1.0;  ///< Seconds after NMT start all heartbeats stop; < 0: never.
-  double stop_all_at_s = -1.0;     ///< The drives fall silent (as if killed); < 0: never.
-  double tpdo_drop_rate = 0.0;     ///< Probability of not sending a TPDO.
-  double extra_latency_s = 0.0;    ///< Delay added to every TPDO. Unit: [s].
+  double stop_all_at_s = -1.0;        ///< The drives fall silent (as if killed); < 0: never.
+  double tpdo_drop_rate = 0.0;        ///< Probability of not sending a TPDO.
+  double extra_latency_s = 0.0;       ///< Delay added to every TPDO. Unit: [s].
   std::uint64_t seed = 1;
 };
 
@@ -34,14 +34,14 @@ struct VirtualDrivesConfig {
   control::Side side = control::Side::kSlave;
   sim::Scenario scenario;
   std::string transport;
-  std::vector<int> nodes;             ///< Node id per axis.
-  std::vector<double> counts_per_m;   ///< Per axis.
-  std::vector<double> rated_force_N;  ///< Per axis.
-  std::vector<int> sign;              ///< Per axis.
+  std::vector<int> nodes;                ///< Node id per axis.
+  std::vector<double> counts_per_m;      ///< Per axis.
+  std::vector<double> rated_force_N;     ///< Per axis.
+  std::vector<int> sign;                 ///< Per axis.
   double force_constant_N_per_A = 33.0;  ///< The drive's motor constant (nominal).
-  double cycle_period_s = 1e-3;       ///< Plant time advanced per SYNC. Unit: [s].
+  double cycle_period_s = 1e-3;          ///< Plant time advanced per SYNC. Unit: [s].
   int plant_substeps = 40;
-  double rpdo_timeout_s = 0.1;        ///< Enabled drive without RPDO for this long: fault.
+  double rpdo_timeout_s = 0.1;  ///< Enabled drive without RPDO for this long: fault.
   FaultInjection faults;
 };
 

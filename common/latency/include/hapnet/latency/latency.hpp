@@ -1,0 +1,74 @@
+#pragma once
+/// @file
+/// Latency arithmetic for measurement runs, as pure functions over timestamp streams:
+/// round trip and clock offset by the NTP four-timestamp method, one-way delays when clocks are
+/// synchronised, loss / duplicate / reordering counts, RFC 3550 inter-arrival jitter, and
+/// percentile summaries.
+
+#include <cstdint>
+#include <string>
+#include <vector>
+
+namespace hapnet::latency {
+
+/// The four timestamps of one echo. Unit: [ns].
+///   t1: local send of the probe (local clock)    t2: peer receive (peer clock)
+///   t3: peer send of the echo (peer clock)       t4: local receive of the echo (local clock)
+struct EchoTimestamps {
+  std::int64_t t1 = 0, t2 = 0, t3 = 0, t4 = 0;
+};
+
+/// Results of one echo. Unit: [ns].
+struct EchoResult {
+  std::int64_t round_trip = 0;  ///< (t4 - t1) - (t3 - t2): needs no clock synchronisation.
+  std::int64_t offset = 0;      ///< ((t2 - t1) + (t3 - t4)) / 2: peer clock minus local clock.
+  std::int64_t forward = 0;     ///< t2 - t1: one-way, local to peer (synchronised clocks only).
+  std::int64_t backward = 0;    ///< t4 - t3: one-way, peer to local (synchronised clocks only).
+};
+
+EchoResult ComputeEcho(const EchoTimestamps& t) noexcept;
+
+/// Counts of a received sequence-number stream and its RFC 3550 jitter.
+class StreamStats {
+ public:
+  /// A sample with sequence @p seq sent at @p send_ns (sender clock) arrived at @p receive_ns
+  /// (receiver clock).
+  void Add(std::uint64_t seq, std::int64_t send_ns, std::int64_t receive_ns);
+  std::uint64_t received() const noexcept { return received_; }
+  std::uint64_t unique() const noexcept { return unique_; }
+  std::uint64_t duplicates() const noexcept { return duplicates_; }
+  std::uint64_t reordered() const noexcept { return reordered_; }
+  /// Sequence numbers in [first, last] never received.
+  std::uint64_t lost() const noexcept;
+  /// Loss as a fraction of the expected samples.
+  double loss_fraction() const noexcept;
+  /// RFC 3550 interarrival jitter J. Unit: [ns].
+  double jitter_ns() const noexcept { return jitter_ns_; }
+
+ private:
+  std::uint64_t received_ = 0, unique_ = 0, duplicates_ = 0, reordered_ = 0;
+  std::uint64_t first_ = 0, highest_ = 0;
+  bool any_ = false;
+  std::vector<std::uint64_t> seen_;  // bitmap over sequence numbers
+  double jitter_ns_ = 0.0;
+  std::int64_t last_transit_ = 0;
+  bool have_transit_ = false;
+};
+
+/// Percentiles of a set of durations. Unit: [ns].
+struct Summary {
+  std::size_t count = 0;
+  double mean = 0, p50 = 0, p90 = 0, p99 = 0, p999 = 0, min = 0, max = 0;
+};
+
+/// Summarises @p values (sorted in place). Percentiles use the nearest rank.
+Summary Summarize(std::vector<std::int64_t>& values);
+
+/// A histogram of @p values with @p bins equal bins from min to max, as CSV lines
+/// "bin_start_us,bin_end_us,count".
+std::string HistogramCsv(const std::vector<std::int64_t>& sorted_values, int bins);
+
+/// Summary as a JSON object with values in microseconds.
+std::string SummaryJson(const Summary& s);
+
+}  // namespace hapnet::latency
