@@ -16,6 +16,7 @@ hapnet_library(record SOURCES record/recording_csv.cpp DEPS hapnet::modal)
 hapnet_library(analysis SOURCES analysis/offline.cpp analysis/summary.cpp
                DEPS hapnet::modal hapnet::record)
 hapnet_library(sim SOURCES sim/plant.cpp sim/scenario.cpp sim/link.cpp sim/lockstep.cpp sim/recorder.cpp
+               sim/sweep.cpp
                DEPS hapnet::control hapnet::config hapnet::record)
 target_compile_definitions(hapnet_analysis PRIVATE
   HAPNET_SOURCE_PLOT_SCRIPT="${PROJECT_SOURCE_DIR}/analyzer/plot_modes.py")

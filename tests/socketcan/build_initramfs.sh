@@ -10,8 +10,9 @@
 #   SOURCE_DIR  hapnet source tree (deploy/config, deploy/scenarios, deploy/dds)
 # Environment (optional): HAPNET_VM_DURATION_S (hapnet-slave --duration, default 6),
 #   HAPNET_VM_FAULT_AT_S (default 3.0), HAPNET_VM_FAULT_AXIS (default 2), HAPNET_VM_RATE_HZ
-#   (default 500), HAPNET_VM_MAX_MISSED_TPDO (default 50), HAPNET_VM_HEARTBEAT_TIMEOUT_S
-#   (default 0.5).
+#   (default 500), HAPNET_VM_MAX_MISSED_TPDO (default 250), HAPNET_VM_HEARTBEAT_TIMEOUT_S
+#   (default 1.0), HAPNET_VM_RPDO_TIMEOUT_S (default 1.0): supervision limits widened for
+#   software emulation, see the configs written below.
 # Nothing is installed from the kernel package: it is unpacked with dpkg -x. Missing host tools
 # (qemu-system-x86, busybox-static, cpio, can-utils) are installed with apt-get when running as
 # root. Exit code 77 (CTest skip) when the tools or the kernel cannot be obtained, 1 on other
@@ -33,8 +34,9 @@ DURATION_S=${HAPNET_VM_DURATION_S:-6}
 FAULT_AT_S=${HAPNET_VM_FAULT_AT_S:-3.0}
 FAULT_AXIS=${HAPNET_VM_FAULT_AXIS:-2}
 RATE_HZ=${HAPNET_VM_RATE_HZ:-500}
-MISSED_TPDO=${HAPNET_VM_MAX_MISSED_TPDO:-50}
-HB_TIMEOUT_S=${HAPNET_VM_HEARTBEAT_TIMEOUT_S:-0.5}
+MISSED_TPDO=${HAPNET_VM_MAX_MISSED_TPDO:-250}
+HB_TIMEOUT_S=${HAPNET_VM_HEARTBEAT_TIMEOUT_S:-1.0}
+RPDO_TIMEOUT_S=${HAPNET_VM_RPDO_TIMEOUT_S:-1.0}
 
 DRIVES_BIN=$BUILD/bin/hapnet-drives
 SLAVE_BIN=$BUILD/bin/hapnet-slave
@@ -172,10 +174,10 @@ cat >"$ROOT$SLAVE_CFG" <<EOF
 # hapnet-slave inside the qemu VM of tests/socketcan: the CAN backend on a real SocketCAN
 # interface (vcan0), classic CAN at 1 Mbit/s. 5 axes at 1 kHz would need 120% of a classic bus
 # (1205 us per cycle), so the loop runs at ${RATE_HZ} Hz.
-# Under software emulation (one vCPU shared by the node, hapnet-drives and candump) the drives
-# fall several cycles behind at times; the supervision limits are widened so that only real
-# faults trip it: ${MISSED_TPDO} missed TPDOs (slave-can.yaml: 3) and ${HB_TIMEOUT_S} s without a heartbeat
-# (slave-can.yaml: 0.05 s).
+# Under software emulation (one vCPU shared by the node, hapnet-drives and candump; qemu
+# translating code on its first run stalls a process for up to ~0.1 s) a process falls several
+# cycles behind at times, so the supervision limits are widened: only the injected fault may
+# trip it. ${MISSED_TPDO} missed TPDOs (slave-can.yaml: 3), ${HB_TIMEOUT_S} s without a heartbeat (0.05 s).
 base: $SRC/deploy/config/slave-can.yaml
 rate_hz: ${RATE_HZ}
 drive:
@@ -189,7 +191,14 @@ drive:
         nodes: [1, 2, 3, 4, 5]
 EOF
 cp "$ROOT$SLAVE_CFG" "$OUT/slave-socketcan-qemu.yaml"
-DRIVES_CFG=$SRC/deploy/config/drives-slave.yaml
+# The drives: drives-slave.yaml with only rpdo_timeout_s widened (0.1 s there), for the same
+# reason: a stalled node must not make the drives fault on their own.
+DRIVES_CFG=$SRC/deploy/config/drives-slave-qemu.yaml
+grep -q '^rpdo_timeout_s:' "$SRC/deploy/config/drives-slave.yaml" ||
+  die "deploy/config/drives-slave.yaml has no top-level rpdo_timeout_s to widen"
+sed "s/^rpdo_timeout_s:.*/rpdo_timeout_s: ${RPDO_TIMEOUT_S}   # widened for qemu (tests\/socketcan)/" \
+  "$SRC/deploy/config/drives-slave.yaml" >"$ROOT$DRIVES_CFG"
+cp "$ROOT$DRIVES_CFG" "$OUT/drives-slave-qemu.yaml"
 CYCLE_S=$(awk -v r="$RATE_HZ" 'BEGIN {printf "%.6f", 1.0 / r}')
 
 # --- /init ------------------------------------------------------------------------------------

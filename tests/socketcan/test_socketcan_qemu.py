@@ -282,8 +282,19 @@ def main():
     check(len(syncs) >= MIN_CYCLES, "%d SYNCs after NMT start (at least %d)" % (len(syncs), MIN_CYCLES))
     if len(syncs) < 2:
         return report(t0)
+    # Activation: after NMT start the node sends SYNC (again every 5 ms) until every drive has
+    # answered with a TPDO; then the loop: RPDOs to every drive, then SYNC, every cycle.
+    first_rpdo = next((f for f in frames if f.id == 0x200 + NODES[0] and f.pos > first_start), None)
+    if not check(first_rpdo is not None, "RPDOs after NMT start"):
+        return report(t0)
+    activation = [s for s in syncs if s.pos < first_rpdo.pos]
+    act_other = [f for f in frames[first_start:first_rpdo.pos]
+                 if f.id in node_ids and not f.eff and f.id != 0x080 and f.id != 0]
+    check(len(activation) >= 1 and not act_other,
+          "activation: %d SYNC(s) and nothing else from the node before its first RPDO" % len(activation))
+    loop_syncs = [s for s in syncs if s.pos >= activation[-1].pos] if activation else syncs
     bad_cycles = 0
-    for a, b in zip(syncs, syncs[1:]):
+    for a, b in zip(loop_syncs, loop_syncs[1:]):
         between = [f.id for f in frames[a.pos + 1:b.pos] if f.id in node_ids and not f.eff]
         if between != [0x200 + n for n in NODES]:
             bad_cycles += 1
@@ -291,7 +302,7 @@ def main():
                 print("        between SYNCs at %.6f and %.6f the node sent %s"
                       % (a.t, b.t, [hex(i) for i in between]))
     check(bad_cycles == 0, "between consecutive SYNCs the node sends exactly RPDOs %s (%d cycles, %d not)"
-          % ("/".join("%03X" % (0x200 + n) for n in NODES), len(syncs) - 1, bad_cycles))
+          % ("/".join("%03X" % (0x200 + n) for n in NODES), len(loop_syncs) - 1, bad_cycles))
     tpdos, rpdos = {}, {}
     for n in NODES:
         tpdos[n] = [f for f in frames if f.id == 0x180 + n and not f.eff]

@@ -4,12 +4,15 @@
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <fstream>
 #include <iostream>
 
 #include "hapnet/config/yaml_reader.hpp"
 #include "hapnet/record/recording_csv.hpp"
 #include "hapnet/sim/lockstep.hpp"
 #include "hapnet/sim/recorder.hpp"
+#include "hapnet/sim/sweep.hpp"
+#include "hapnet/modal/dfs.hpp"
 
 namespace {
 
@@ -75,7 +78,12 @@ int main(int argc, char** argv) {
   app.add_option("--scenario,-s", scenario, "scenario YAML (deploy/scenarios/paper.yaml)")
       ->required()
       ->check(CLI::ExistingFile);
-  app.add_option("--output,-o", output, "recording CSV to write")->required();
+  app.add_option("--output,-o", output, "recording CSV to write");
+  std::string sweep_delays, sweep_losses, sweep_output;
+  app.add_option("--sweep-delays-ms", sweep_delays,
+                 "sweep: one-way delays in ms, comma-separated (e.g. 0,1,2,5,10,20,50)");
+  app.add_option("--sweep-losses", sweep_losses, "sweep: loss rates, comma-separated (e.g. 0,0.05,0.1,0.2)");
+  app.add_option("--sweep-output", sweep_output, "sweep: CSV to write (delay, loss, RMS errors, THD, stable)");
   app.add_option("--record-rate", record_rate_hz,
                  "record every k-th cycle to get this rate [Hz] "
                  "(default: every cycle)")
@@ -90,6 +98,36 @@ int main(int argc, char** argv) {
   app.add_flag("--quiet,-q", quiet, "no progress lines");
   CLI11_PARSE(app, argc, argv);
   try {
+    if (!sweep_output.empty() || !sweep_delays.empty() || !sweep_losses.empty()) {
+      if (sweep_output.empty() || sweep_delays.empty() || sweep_losses.empty()) {
+        throw std::invalid_argument("a sweep needs --sweep-delays-ms, --sweep-losses and --sweep-output");
+      }
+      const auto scenario_data = hapnet::sim::LoadScenario(scenario);
+      std::vector<double> delays = hapnet::modal::ParseAnglesDeg(sweep_delays);
+      for (double& d : delays) {
+        if (d < 0 || d > 1000) throw std::invalid_argument("sweep delay out of 0..1000 ms");
+        d *= 1e-3;
+      }
+      const std::vector<double> losses = hapnet::modal::ParseAnglesDeg(sweep_losses);
+      for (double l : losses) {
+        if (l < 0 || l >= 1) throw std::invalid_argument("sweep loss rates must be in [0, 1)");
+      }
+      const auto start = std::chrono::steady_clock::now();
+      const auto points = hapnet::sim::RunSweep(scenario_data, delays, losses);
+      std::ofstream out(sweep_output);
+      out << "# scenario: " << scenario_data.name << "\n# angles_deg: ";
+      for (std::size_t i = 0; i < scenario_data.angles_deg.size(); ++i) {
+        out << (i ? "," : "") << scenario_data.angles_deg[i];
+      }
+      out << "\n" << hapnet::sim::SweepCsv(points);
+      if (!out) throw std::runtime_error(sweep_output + ": cannot write");
+      std::cout << hapnet::sim::SweepCsv(points);
+      std::fprintf(stderr, "hapnet-sim: sweep of %zu points in %.1f s -> %s\n", points.size(),
+                   std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count(),
+                   sweep_output.c_str());
+      return 0;
+    }
+    if (output.empty()) throw std::invalid_argument("--output is required (or a sweep)");
     std::optional<hapnet::sim::LinkParameters> link;
     if (delay_s >= 0 || jitter_s >= 0 || loss >= 0) {
       link = hapnet::sim::LoadScenario(scenario).link;

@@ -1,0 +1,32 @@
+#pragma once
+/// @file
+/// Transparency against link delay and loss: the lockstep simulation of a scenario repeated over
+/// a grid of one-way delays and loss rates, each point summarised by the RMS of x_m - x_s and of
+/// f_m + f_s, stability, and the slave's mean position THD.
+
+#include <string>
+#include <vector>
+
+#include "hapnet/sim/scenario.hpp"
+
+namespace hapnet::sim {
+
+/// One grid point.
+struct SweepPoint {
+  double delay_s = 0.0;      ///< One-way delay, each direction. Unit: [s].
+  double loss_rate = 0.0;    ///< Fraction of samples lost, each direction.
+  double rms_position_error_m = 0.0;  ///< Over all axes and cycles. Unit: [m].
+  double rms_force_sum_N = 0.0;       ///< Unit: [N].
+  double max_position_error_m = 0.0;  ///< Unit: [m].
+  double mean_thd_x_slave = 0.0;      ///< Mean slave position THD while grasping.
+  bool stable = true;  ///< Bounded: no non-finite command, |x| < 0.1 m, |x_m - x_s| < 10 mm.
+};
+
+/// Runs the grid (delays x losses). @p analysis_stride analyses every n-th cycle.
+std::vector<SweepPoint> RunSweep(const Scenario& scenario, const std::vector<double>& delays_s,
+                                 const std::vector<double>& loss_rates, int analysis_stride = 10);
+
+/// The points as CSV with a header row.
+std::string SweepCsv(const std::vector<SweepPoint>& points);
+
+}  // namespace hapnet::sim
