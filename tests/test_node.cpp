@@ -295,3 +295,37 @@ TEST(BilateralNode, CoupledCyclesOverDdsDoNotAllocate) {
   EXPECT_GT(master->stats().accepted, 1000u);
   EXPECT_GT(master->stats().round_trip.count(), 100u);
 }
+
+TEST(DelayLine, DelaysAndLosesAsConfigured) {
+  LinkEmulatorConfig c;
+  c.delay_s = 0.005;
+  c.jitter_s = 0.002;
+  c.loss_rate = 0.1;
+  DelayLine<int> line(c, 64);
+  std::vector<double> delays;
+  std::int64_t now = 0;
+  int pushed = 0, last = -1, reordered = 0;
+  for (int k = 0; k < 20000; ++k, now += 1'000'000) {  // one sample per millisecond
+    if (line.Push(k, now)) ++pushed;
+    line.Release(now, [&](int v, std::int64_t due) {
+      delays.push_back(static_cast<double>(now - (static_cast<std::int64_t>(v) * 1'000'000)) * 1e-9);
+      if (v < last) ++reordered;
+      last = std::max(last, v);
+      EXPECT_LE(due, now);
+    });
+  }
+  EXPECT_EQ(line.overflow(), 0u);
+  EXPECT_NEAR(static_cast<double>(line.lost()) / 20000.0, 0.1, 0.01);
+  double sum = 0, lo = 1, hi = 0;
+  for (double d : delays) {
+    sum += d;
+    lo = std::min(lo, d);
+    hi = std::max(hi, d);
+  }
+  // Released at the first 1 ms tick at or after the due time: delay in [5, 8) ms.
+  EXPECT_GE(lo, 0.005);
+  EXPECT_LT(hi, 0.008);
+  EXPECT_NEAR(sum / static_cast<double>(delays.size()), 0.0065, 0.0005);
+  EXPECT_GT(reordered, 0) << "jitter larger than the sample period reorders samples";
+  EXPECT_EQ(static_cast<int>(delays.size()) + static_cast<int>(line.in_flight()), pushed);
+}

@@ -67,6 +67,12 @@ BilateralNode::BilateralNode(const NodeConfig& config, std::unique_ptr<DriveInte
   peer_state_.force_N.setZero(n);
   peer_state_.current_A.setZero(n);
   for (std::size_t i = 0; i < kSendRing; ++i) send_times_[i].store(0);
+  if (config.link_emulator.enabled()) {
+    const double in_flight_s = config.link_emulator.delay_s + config.link_emulator.jitter_s;
+    emulator_ = std::make_unique<DelayLine<Incoming>>(
+        config.link_emulator,
+        static_cast<std::size_t>(std::ceil(in_flight_s * config.rate_hz * 1.5)) + 16);
+  }
   drive_->Activate();
   drive_->Read(0.0, position_);
   controller_.Reset(position_);
@@ -95,8 +101,30 @@ void BilateralNode::ReceiveLoop() noexcept {
   hapnet_msg_StateSample samples[16];
   dds_sample_info_t infos[16];
   PeerSequenceTracker tracker;
+  // A sample reaches the loop when it arrives, or, with the link emulator, when it is released.
+  auto deliver = [&](const Incoming& in, std::int64_t arrival) {
+    const hapnet_msg_StateSample& s = in.sample;
+    if (s.echo_sequence != 0) {
+      const std::int64_t sent = send_times_[s.echo_sequence % kSendRing].load();
+      const std::int64_t rtt = arrival - sent - s.echo_hold_ns;
+      if (sent > 0 && rtt > 0 && rtt < 10000000000LL) {
+        stats_.round_trip.Add(rtt);
+        last_round_trip_ns_.store(rtt, std::memory_order_relaxed);
+      }
+    }
+    Incoming& slot = inbox_.back();
+    slot.sample = s;
+    slot.rx_monotonic_ns = arrival;
+    inbox_.Publish();
+  };
   while (!comm_stop_.load(std::memory_order_relaxed)) {
-    if (reader_.Wait(DDS_MSECS(50)) <= 0) continue;
+    if (emulator_) {
+      emulator_->Release(MonotonicNs(), deliver);
+      stats_.emulated_lost = emulator_->lost();
+    }
+    const std::int64_t wait_ns =
+        emulator_ ? emulator_->NextDueIn(MonotonicNs(), DDS_MSECS(50)) : DDS_MSECS(50);
+    if (reader_.Wait(wait_ns) <= 0) continue;
     const dds_return_t n = reader_.Take(samples, infos, 16);
     const std::int64_t rx = MonotonicNs();
     for (int i = 0; i < n; ++i) {
@@ -112,18 +140,12 @@ void BilateralNode::ReceiveLoop() noexcept {
         continue;
       }
       // Round trip: the peer echoes our sequence and how long it held it before sending.
-      if (s.echo_sequence != 0) {
-        const std::int64_t sent = send_times_[s.echo_sequence % kSendRing].load();
-        const std::int64_t rtt = rx - sent - s.echo_hold_ns;
-        if (sent > 0 && rtt > 0 && rtt < 10000000000LL) {
-          stats_.round_trip.Add(rtt);
-          last_round_trip_ns_.store(rtt, std::memory_order_relaxed);
-        }
+      const Incoming in{s, rx};
+      if (emulator_) {
+        emulator_->Push(in, rx);
+      } else {
+        deliver(in, rx);
       }
-      Incoming& in = inbox_.back();
-      in.sample = s;
-      in.rx_monotonic_ns = rx;
-      inbox_.Publish();
     }
     stats_.accepted = tracker.accepted();
     stats_.lost = tracker.lost();
@@ -484,6 +506,7 @@ std::string BilateralNode::StatsJson() const {
     << "  \"invalid\": " << s.invalid << ",\n"
     << "  \"peer_sessions\": " << s.sessions << ",\n"
     << "  \"events_dropped\": " << s.events_dropped << ",\n"
+    << "  \"emulated_lost\": " << s.emulated_lost << ",\n"
     << "  \"first_safe_monotonic_ns\": " << s.first_safe_monotonic_ns << ",\n"
     << "  \"first_safe_reason\": \"" << SafeReasonName(s.first_safe_reason) << "\",\n"
     << "  \"drive\": " << drive_->StatsJson() << "\n}\n";

@@ -146,6 +146,13 @@ NodeConfig Parse(MapReader& root, const std::string& path, control::Side side) {
   c.hold_kv_per_s = w.Number("hold_kv_per_s", c.hold_kv_per_s, kNonNegative);
   w.Finish();
 
+  MapReader em = root.Map("link_emulator");
+  c.link_emulator.delay_s = em.Number("delay_s", 0.0, Range{0.0, 1.0, false});
+  c.link_emulator.jitter_s = em.Number("jitter_s", 0.0, Range{0.0, 1.0, false});
+  c.link_emulator.loss_rate = em.Number("loss_rate", 0.0, Range{0.0, 0.99, false});
+  c.link_emulator.seed = static_cast<std::uint64_t>(em.Integer("seed", 1, 0, 1L << 62));
+  em.Finish();
+
   MapReader rt = root.Map("realtime");
   c.realtime.lock_memory = rt.Boolean("lock_memory", c.realtime.lock_memory);
   c.realtime.priority = static_cast<int>(rt.Integer("priority", c.realtime.priority, 0, 99));

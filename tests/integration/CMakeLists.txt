@@ -13,3 +13,7 @@ add_test(NAME can_system
          COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/test_can_system.py
                  --build ${PROJECT_BINARY_DIR} --source ${PROJECT_SOURCE_DIR})
 set_tests_properties(can_system PROPERTIES RUN_SERIAL TRUE LABELS "integration;can" TIMEOUT 240)
+add_test(NAME link_emulator
+         COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/test_emulator.py
+                 --build ${PROJECT_BINARY_DIR} --source ${PROJECT_SOURCE_DIR})
+set_tests_properties(link_emulator PROPERTIES RUN_SERIAL TRUE LABELS integration TIMEOUT 120)

@@ -22,6 +22,7 @@
 #include "hapnet/control/side_controller.hpp"
 #include "hapnet/dds/dds.hpp"
 #include "hapnet/dds/latest.hpp"
+#include "hapnet/node/delay_line.hpp"
 #include "hapnet/node/drive.hpp"
 #include "hapnet/node/node_config.hpp"
 #include "hapnet/node/realtime.hpp"
@@ -66,6 +67,7 @@ struct NodeStats {
   std::uint64_t received = 0, accepted = 0, lost = 0, duplicates = 0, out_of_order = 0;
   std::uint64_t invalid = 0, sessions = 0;
   std::uint64_t events_dropped = 0;
+  std::uint64_t emulated_lost = 0;  ///< Samples the link emulator dropped.
   std::int64_t first_safe_monotonic_ns = 0;  ///< CLOCK_MONOTONIC of the first safe entry.
   SafeReason first_safe_reason = SafeReason::kNone;
 };
@@ -138,6 +140,7 @@ class BilateralNode {
 
   // Cross-thread.
   dds::LatestMailbox<Incoming> inbox_;
+  std::unique_ptr<DelayLine<Incoming>> emulator_;  // receiver thread only; null when off
   SpscQueue<Outgoing, 64> outbox_;  // every sample is sent, so gaps at the peer are real loss
   sem_t send_signal_;
   SpscQueue<NodeEvent, 256> events_;

@@ -10,6 +10,7 @@
 #include "hapnet/control/side_controller.hpp"
 #include "hapnet/dds/dds.hpp"
 #include "hapnet/node/can_drive.hpp"
+#include "hapnet/node/delay_line.hpp"
 #include "hapnet/node/realtime.hpp"
 #include "hapnet/node/supervisor.hpp"
 #include "hapnet/sim/scenario.hpp"
@@ -36,6 +37,8 @@ struct NodeConfig {
   int plant_substeps = 1;          ///< Substeps per loop period for the simulated plant.
   std::string stats_file;          ///< JSON statistics written at exit ("" = none).
   double status_interval_s = 1.0;  ///< Status line period; 0 = none. Unit: [s].
+  /// Emulated delay and loss on the receive path (off by default).
+  LinkEmulatorConfig link_emulator;
   double hold_kp_per_s2 = 1e4;     ///< Local position hold in the safe state. Unit: [1/s^2].
   double hold_kv_per_s = 200.0;    ///< Unit: [1/s].
 

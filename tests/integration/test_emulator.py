@@ -1,0 +1,81 @@
+#!/usr/bin/python3
+"""The link emulator on a node's receive path, over real DDS on loopback: the slave delays every
+master sample by 5 ms (+ up to 1 ms jitter) and drops 10%. Both nodes' round trips must grow by
+the emulated delay, and the slave's emulated loss must be about 10%.
+
+Usage: test_emulator.py --build BUILD --source SOURCE. Stdlib only."""
+import argparse
+import json
+import os
+import subprocess
+import sys
+import tempfile
+
+DOMAIN = 146
+
+
+def run(args, tmp, emulate):
+    prefix = "itest_emu_%d_%d_" % (os.getpid(), int(emulate))
+    cfg = os.path.join(args.source, "deploy", "config")
+    slave_cfg = os.path.join(cfg, "slave.yaml")
+    if emulate:
+        slave_cfg = os.path.join(tmp, "slave-emu.yaml")
+        with open(slave_cfg, "w") as f:
+            f.write("base: %s\nlink_emulator: {delay_s: 0.005, jitter_s: 0.001, loss_rate: 0.1}\n"
+                    % os.path.join(cfg, "slave.yaml"))
+    common = ["--domain", str(DOMAIN + int(emulate)), "--topic-prefix", prefix, "-q"]
+    s_json, m_json = os.path.join(tmp, "s%d.json" % emulate), os.path.join(tmp, "m%d.json" % emulate)
+    slave = subprocess.Popen([os.path.join(args.build, "bin", "hapnet-slave"), "-c", slave_cfg,
+                              "--duration", "6", "--stats-file", s_json] + common,
+                             stdout=subprocess.DEVNULL, stderr=subprocess.STDOUT)
+    master = subprocess.Popen([os.path.join(args.build, "bin", "hapnet-master"), "-c",
+                               os.path.join(cfg, "master.yaml"), "--duration", "5",
+                               "--stats-file", m_json] + common,
+                              stdout=subprocess.DEVNULL, stderr=subprocess.STDOUT)
+    try:
+        master.wait(40)
+        slave.wait(40)
+    finally:
+        for p in (master, slave):
+            if p.poll() is None:
+                p.kill()
+    with open(s_json) as f:
+        s = json.load(f)
+    with open(m_json) as f:
+        m = json.load(f)
+    return m, s
+
+
+def main():
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--build", required=True)
+    ap.add_argument("--source", required=True)
+    args = ap.parse_args()
+    args.build, args.source = os.path.abspath(args.build), os.path.abspath(args.source)
+    failures = []
+
+    def check(ok, what):
+        print(("  ok    " if ok else "  FAIL  ") + what, flush=True)
+        if not ok:
+            failures.append(what)
+
+    with tempfile.TemporaryDirectory() as tmp:
+        m0, s0 = run(args, tmp, False)
+        m1, s1 = run(args, tmp, True)
+    base = m0["round_trip"]["p50_us"]
+    for name, st in (("master", m1), ("slave", s1)):
+        extra = st["round_trip"]["p50_us"] - base
+        print("  %s round trip p50: %.0f us without, %.0f us with the emulator (+%.0f us)"
+              % (name, base, st["round_trip"]["p50_us"], extra))
+        # 5 ms fixed + uniform 0..1 ms: median extra 5.5 ms; scheduling adds its own noise.
+        check(4500 <= extra <= 7000, "%s round trip grows by the emulated 5-6 ms" % name)
+    loss = s1["emulated_lost"] / max(1, s1["accepted"])
+    print("  slave emulated loss %.1f%% of %d accepted samples" % (100 * loss, s1["accepted"]))
+    check(0.08 <= loss <= 0.12, "emulated loss about 10%")
+    check(s0["emulated_lost"] == 0, "no emulated loss when the emulator is off")
+    print("%d passed, %d failed" % (4 - len(failures), len(failures)))
+    return 1 if failures else 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
