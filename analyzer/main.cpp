@@ -10,6 +10,7 @@
 
 #include "hapnet/analysis/live.hpp"
 #include "hapnet/analysis/offline.hpp"
+#include "hapnet/latency/report.hpp"
 
 namespace {
 
@@ -106,8 +107,38 @@ int main(int argc, char** argv) {
   live->add_option("--plot", live_plot, "write the figures into this folder at the end");
   live->add_flag("--quiet,-q", live_quiet, "no status lines");
 
+  hapnet::latency::ReportOptions lat;
+  std::string clocks = "auto";
+  bool lat_plot = false;
+  CLI::App* latency = app.add_subcommand(
+      "latency", "report a latency run: nodes' --latency-record CSVs (one or both sides)");
+  latency->add_option("--input,-i", lat.inputs, "latency recording(s) of the master and/or slave")
+      ->required()
+      ->expected(1, 2);
+  latency->add_option("--output-dir,-o", lat.output_dir, "where the CSV, JSON, text and PNG go")
+      ->required();
+  latency->add_option("--clocks", clocks,
+                      "auto (synchronised if one host), synchronised (PTP/chrony) or unsynchronised")
+      ->check(CLI::IsMember({"auto", "synchronised", "unsynchronised"}));
+  latency->add_option("--bins", lat.histogram_bins, "histogram bins")->capture_default_str();
+  latency->add_flag("--plot", lat_plot, "also write latency.png (histogram and time series)");
+
   CLI11_PARSE(app, argc, argv);
   try {
+    if (latency->parsed()) {
+      lat.clocks = clocks == "synchronised"     ? hapnet::latency::ClockSync::kSynchronised
+                   : clocks == "unsynchronised" ? hapnet::latency::ClockSync::kUnsynchronised
+                                                : hapnet::latency::ClockSync::kAuto;
+      std::cout << hapnet::latency::WriteReport(lat);
+      if (lat_plot) {
+        std::string script = std::filesystem::path(HAPNET_PLOT_SCRIPT_DIR) / "plot_latency.py";
+        std::string cmd = "/usr/bin/python3 " + script + " --output " + lat.output_dir + "/latency.png";
+        for (const auto& in : lat.inputs) cmd += " --input " + in;
+        if (std::system(cmd.c_str()) != 0) throw std::runtime_error("the latency plot failed");
+      }
+      std::cerr << "hapnet-analyzer: latency report in " << lat.output_dir << "/\n";
+      return 0;
+    }
     if (live->parsed()) {
       hapnet::analysis::LiveOptions o = hapnet::analysis::LoadLiveConfig(live_config);
       if (live_domain >= 0) o.dds.domain = live_domain;

@@ -27,8 +27,11 @@ std::runtime_error SysError(const std::string& what) {
 
 bool WaitFd(int fd, std::int64_t timeout_ns) noexcept {
   pollfd p{fd, POLLIN, 0};
-  const int ms = static_cast<int>(timeout_ns / 1000000);
-  return poll(&p, 1, ms < 0 ? 0 : ms) > 0;
+  if (timeout_ns < 0) timeout_ns = 0;
+  // ppoll keeps sub-millisecond timeouts (poll would round 100 us down to a busy loop).
+  const timespec ts{static_cast<time_t>(timeout_ns / 1000000000),
+                    static_cast<long>(timeout_ns % 1000000000)};
+  return ppoll(&p, 1, &ts, nullptr) > 0;
 }
 
 bool Passes(const std::vector<IdFilter>& filters, const CanFrame& f) noexcept {
@@ -77,8 +80,12 @@ class SocketCanTransport final : public Transport {
     if (!filters.empty()) {
       std::vector<can_filter> kf;
       for (const IdFilter& f : filters) kf.push_back({f.id, f.mask | CAN_EFF_FLAG | CAN_RTR_FLAG});
-      setsockopt(sock_, SOL_CAN_RAW, CAN_RAW_FILTER, kf.data(),
-                 static_cast<socklen_t>(kf.size() * sizeof(can_filter)));
+      if (setsockopt(sock_, SOL_CAN_RAW, CAN_RAW_FILTER, kf.data(),
+                     static_cast<socklen_t>(kf.size() * sizeof(can_filter))) < 0) {
+        const auto e = SysError("socketcan:" + iface + ": setting the ID filters failed");
+        close(sock_);
+        throw e;
+      }
     }
     can_err_mask_t err = CAN_ERR_BUSOFF | CAN_ERR_CRTL | CAN_ERR_TX_TIMEOUT | CAN_ERR_RESTARTED;
     setsockopt(sock_, SOL_CAN_RAW, CAN_RAW_ERR_FILTER, &err, sizeof(err));

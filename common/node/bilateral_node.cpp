@@ -2,7 +2,11 @@
 
 #include <spdlog/spdlog.h>
 
+#include <unistd.h>
+
 #include <cerrno>
+#include <filesystem>
+#include <fstream>
 #include <chrono>
 #include <cmath>
 #include <cstring>
@@ -51,7 +55,8 @@ BilateralNode::BilateralNode(const NodeConfig& config, std::unique_ptr<DriveInte
       reader_(participant_, &hapnet_msg_StateSample_desc,
               std::string(config.side == Side::kMaster ? "slave" : "master") + "_state"),
       session_id_(NewSessionId()),
-      send_times_(new std::atomic<std::int64_t>[kSendRing]) {
+      send_times_(new std::atomic<std::int64_t>[kSendRing]),
+      send_times_realtime_(new std::atomic<std::int64_t>[kSendRing]) {
   if (drive_->axes() != config.axes()) {
     throw std::runtime_error("the drives have " + std::to_string(drive_->axes()) +
                              " axes, the config " + std::to_string(config.axes()));
@@ -66,7 +71,16 @@ BilateralNode::BilateralNode(const NodeConfig& config, std::unique_ptr<DriveInte
   peer_state_.velocity_m_per_s.setZero(n);
   peer_state_.force_N.setZero(n);
   peer_state_.current_A.setZero(n);
-  for (std::size_t i = 0; i < kSendRing; ++i) send_times_[i].store(0);
+  for (std::size_t i = 0; i < kSendRing; ++i) {
+    send_times_[i].store(0);
+    send_times_realtime_[i].store(0);
+  }
+  if (!config.latency_record_file.empty()) {
+    const double seconds = config.duration_s > 0 ? config.duration_s + 5.0 : 600.0;
+    // At most 4 M rows (about 224 MB); a longer run records its first 4 M samples.
+    latency_records_.resize(std::min<std::size_t>(
+        static_cast<std::size_t>(seconds * config.rate_hz) + 1024, 4'000'000));
+  }
   if (config.link_emulator.enabled()) {
     const double in_flight_s = config.link_emulator.delay_s + config.link_emulator.jitter_s;
     emulator_ = std::make_unique<DelayLine<Incoming>>(
@@ -104,16 +118,26 @@ void BilateralNode::ReceiveLoop() noexcept {
   // A sample reaches the loop when it arrives, or, with the link emulator, when it is released.
   auto deliver = [&](const Incoming& in, std::int64_t arrival) {
     const hapnet_msg_StateSample& s = in.sample;
+    std::int64_t rtt = 0;
     if (s.echo_sequence != 0) {
       const std::int64_t sent = send_times_[s.echo_sequence % kSendRing].load();
-      const std::int64_t rtt = arrival - sent - s.echo_hold_ns;
+      rtt = arrival - sent - s.echo_hold_ns;
       if (sent > 0 && rtt > 0 && rtt < 10000000000LL) {
         stats_.round_trip.Add(rtt);
         last_round_trip_ns_.store(rtt, std::memory_order_relaxed);
+      } else {
+        rtt = 0;
       }
     }
+    if (latency_count_ < latency_records_.size()) {
+      const std::int64_t t4 = in.rx_realtime_ns + (arrival - in.rx_monotonic_ns);
+      latency_records_[latency_count_++] = {
+          s.sequence_number, s.echo_sequence,
+          s.echo_sequence ? send_times_realtime_[s.echo_sequence % kSendRing].load() : 0,
+          in.source_time_ns - s.echo_hold_ns, in.source_time_ns, t4, rtt};
+    }
     Incoming& slot = inbox_.back();
-    slot.sample = s;
+    slot = in;
     slot.rx_monotonic_ns = arrival;
     inbox_.Publish();
   };
@@ -127,6 +151,7 @@ void BilateralNode::ReceiveLoop() noexcept {
     if (reader_.Wait(wait_ns) <= 0) continue;
     const dds_return_t n = reader_.Take(samples, infos, 16);
     const std::int64_t rx = MonotonicNs();
+    const std::int64_t rx_realtime = RealtimeNs();
     for (int i = 0; i < n; ++i) {
       if (!infos[i].valid_data) continue;
       ++stats_.received;
@@ -140,7 +165,7 @@ void BilateralNode::ReceiveLoop() noexcept {
         continue;
       }
       // Round trip: the peer echoes our sequence and how long it held it before sending.
-      const Incoming in{s, rx};
+      const Incoming in{s, rx, rx_realtime, infos[i].source_timestamp};
       if (emulator_) {
         emulator_->Push(in, rx);
       } else {
@@ -173,7 +198,9 @@ void BilateralNode::SendLoop() noexcept {
       const std::int64_t now = MonotonicNs();
       out.sample.echo_hold_ns = out.sample.echo_sequence != 0 ? now - out.echo_rx_monotonic_ns : 0;
       send_times_[out.sample.sequence_number % kSendRing].store(now);
-      if (writer_.Write(out.sample, RealtimeNs()) < 0) {
+      const std::int64_t now_realtime = RealtimeNs();
+      send_times_realtime_[out.sample.sequence_number % kSendRing].store(now_realtime);
+      if (writer_.Write(out.sample, now_realtime) < 0) {
         ++stats_.send_errors;
       } else {
         ++stats_.sent;
@@ -264,6 +291,7 @@ void BilateralNode::Cycle(double t_s, std::int64_t wake_latency_ns) noexcept {
   sin.new_peer_sample = new_sample;
   sin.drive_fault = read_status != DriveStatus::kOk;
   sin.non_finite_command = (control_status_ & control::kNonFiniteCommand) != 0;
+  if (config_.standalone) sin.have_peer = false;  // measure only: never couple
   const SupervisorOutput sup = supervisor_.Step(sin);
   if (have_peer_ && peer_age_s > config_.watchdog.peer_timeout_s) ++stats_.stale_cycles;
 
@@ -511,6 +539,38 @@ std::string BilateralNode::StatsJson() const {
     << "  \"first_safe_reason\": \"" << SafeReasonName(s.first_safe_reason) << "\",\n"
     << "  \"drive\": " << drive_->StatsJson() << "\n}\n";
   return j.str();
+}
+
+void BilateralNode::WriteLatencyRecord(const std::string& path) const {
+  if (path.empty()) return;
+  std::ofstream out(path);
+  char host[256] = "";
+  gethostname(host, sizeof(host) - 1);
+  out << "# side: " << control::SideName(config_.side) << "\n# host: " << host
+      << "\n# rate_hz: " << config_.rate_hz << "\n# mode: "
+      << (config_.standalone ? "standalone" : "in situ") << "\n# sample_bytes: "
+      << sizeof(hapnet_msg_StateSample) << "\n"
+      << "peer_seq,echo_seq,t1_ns,t2_ns,t3_ns,t4_ns,rtt_ns\n";
+  for (std::size_t i = 0; i < latency_count_; ++i) {
+    const LatencyRecord& r = latency_records_[i];
+    out << r.peer_sequence << ',' << r.echo_sequence << ',' << r.t1 << ',' << r.t2 << ',' << r.t3
+        << ',' << r.t4 << ',' << r.round_trip << '\n';
+  }
+  if (!out) throw std::runtime_error(path + ": cannot write the latency recording");
+  const std::filesystem::path p(path);
+  const std::string loop_path =
+      (p.parent_path() / (p.stem().string() + "-loop" + p.extension().string())).string();
+  std::ofstream loop(loop_path);
+  loop << "# side: " << control::SideName(config_.side) << "\n# rate_hz: " << config_.rate_hz
+       << "\nbin_start_us,wakeup_latency,compute_time,peer_age\n";
+  const auto& w = stats_.wakeup_latency.bins();
+  const auto& c = stats_.compute_time.bins();
+  const auto& a = stats_.peer_age.bins();
+  for (std::size_t i = 0; i < w.size(); ++i) {
+    if (w[i] == 0 && c[i] == 0 && a[i] == 0) continue;
+    loop << i << ',' << w[i] << ',' << c[i] << ',' << a[i] << '\n';
+  }
+  if (!loop) throw std::runtime_error(loop_path + ": cannot write the loop-timing histograms");
 }
 
 std::string BilateralNode::StatsText() const {

@@ -1,5 +1,6 @@
 #include "hapnet/node/node_main.hpp"
 
+#include <spdlog/sinks/stdout_color_sinks.h>
 #include <spdlog/spdlog.h>
 #include <CLI/CLI.hpp>
 
@@ -34,7 +35,8 @@ int NodeMain(control::Side side, int argc, char** argv) {
   std::string config_file, stats_file, prefix, dds_config;
   int domain = -1;
   double duration = -1.0, rate = -1.0;
-  bool no_rt = false, quiet = false;
+  bool no_rt = false, quiet = false, standalone = false;
+  std::string latency_record;
   app.add_option("--config,-c", config_file, "node config YAML (deploy/config/*.yaml)")->required();
   app.add_option("--domain", domain, "override dds.domain")->check(CLI::Range(0, 230));
   app.add_option("--topic-prefix", prefix, "override dds.topic_prefix");
@@ -43,8 +45,15 @@ int NodeMain(control::Side side, int argc, char** argv) {
   app.add_option("--rate", rate, "override rate_hz [Hz]")->check(CLI::Range(10.0, 20000.0));
   app.add_option("--stats-file", stats_file, "write statistics JSON here at exit");
   app.add_flag("--no-realtime", no_rt, "do not ask for SCHED_FIFO or mlockall");
+  app.add_option("--latency-record", latency_record,
+                 "record every received peer sample's echo timestamps into this CSV "
+                 "(analyse with hapnet-analyzer latency)");
+  app.add_flag("--standalone", standalone,
+               "latency run only: publish and measure, never couple or move the drives");
   app.add_flag("--quiet,-q", quiet, "no status lines");
   CLI11_PARSE(app, argc, argv);
+  // Logs go to stderr with the statistics; stdout stays free for tools.
+  spdlog::set_default_logger(spdlog::stderr_color_mt("hapnet"));
   spdlog::set_pattern("[%H:%M:%S.%e] [%^%l%$] %v");
 
   NodeConfig config;
@@ -61,6 +70,8 @@ int NodeMain(control::Side side, int argc, char** argv) {
     if (!stats_file.empty()) config.stats_file = stats_file;
     if (no_rt) config.realtime = RealtimeConfig{false, 0, -1};
     if (quiet) config.status_interval_s = 0;
+    if (!latency_record.empty()) config.latency_record_file = latency_record;
+    if (standalone) config.standalone = true;
   } catch (const std::exception& e) {
     std::cerr << name << ": error: " << e.what() << "\n";
     return 2;
@@ -73,6 +84,10 @@ int NodeMain(control::Side side, int argc, char** argv) {
                  config.axes(), config.rate_hz, config.dds.domain, config.dds.topic_prefix);
     node.Run(g_stop);
     std::cerr << node.StatsText();
+    node.WriteLatencyRecord(config.latency_record_file);
+    if (!config.latency_record_file.empty()) {
+      spdlog::info("{}: latency recording written to {}", name, config.latency_record_file);
+    }
     if (!config.stats_file.empty()) {
       std::ofstream out(config.stats_file);
       out << node.StatsJson();

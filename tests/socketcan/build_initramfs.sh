@@ -139,7 +139,7 @@ copy_with_libs() {
   local src=$1 dst=$2
   mkdir -p "$ROOT$(dirname "$dst")"
   cp -L "$src" "$ROOT$dst"
-  ldd "$src" | awk '/=> \// {print $3} /^\s*\/[^ ]+ \(0x/ {print $1}' | while read -r lib; do
+  ldd "$src" | awk '/=> \// {print $3} /^[ \t]*\/[^ ]+ \(0x/ {print $1}' | while read -r lib; do
     [ -e "$ROOT$lib" ] && continue
     mkdir -p "$ROOT$(dirname "$lib")"
     cp -L "$lib" "$ROOT$lib"
@@ -212,7 +212,8 @@ mount -t proc proc /proc
 mount -t sysfs sys /sys
 mount -t devtmpfs dev /dev
 mkdir -p /dev/shm /dev/pts
-mount -t tmpfs tmpfs /tmp
+# No tmpfs on /tmp: the build tree (and its binaries) may live under /tmp, and the
+# initramfs root is already writable memory.
 mount -t tmpfs tmpfs /dev/shm
 mount -t tmpfs tmpfs /run
 echo "===VM-INIT=== \$(uname -r)"

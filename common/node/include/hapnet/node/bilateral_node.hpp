@@ -99,11 +99,27 @@ class BilateralNode {
   std::string StatsJson() const;
   /// A one-screen text summary of the statistics.
   std::string StatsText() const;
+  /// Writes the latency recording (one row per received peer sample) and the loop-timing
+  /// histograms (@p path with "-loop" before the extension) if recording was enabled.
+  /// @throws std::runtime_error on a write error.
+  void WriteLatencyRecord(const std::string& path) const;
 
  private:
   struct Incoming {
     hapnet_msg_StateSample sample;
     std::int64_t rx_monotonic_ns;
+    std::int64_t rx_realtime_ns;    ///< CLOCK_REALTIME at the take (t4 of the echo).
+    std::int64_t source_time_ns;    ///< The peer's dds_write_ts timestamp (t3).
+  };
+  /// One received peer sample of a latency recording (all times in ns).
+  struct LatencyRecord {
+    std::uint64_t peer_sequence;
+    std::uint64_t echo_sequence;  ///< our sequence the peer echoes (0: none)
+    std::int64_t t1;              ///< our CLOCK_REALTIME send time of echo_sequence
+    std::int64_t t2;              ///< peer receive of it: t3 - echo_hold
+    std::int64_t t3;              ///< peer send (source timestamp)
+    std::int64_t t4;              ///< our receive (CLOCK_REALTIME, after emulated delay)
+    std::int64_t round_trip;      ///< from the monotonic clocks, as the node measures it
   };
   struct Outgoing {
     hapnet_msg_StateSample sample;
@@ -151,6 +167,9 @@ class BilateralNode {
   std::atomic<std::uint64_t> live_accepted_{0}, live_lost_{0}, live_cycles_{0};
   static constexpr std::size_t kSendRing = 4096;
   std::unique_ptr<std::atomic<std::int64_t>[]> send_times_;
+  std::unique_ptr<std::atomic<std::int64_t>[]> send_times_realtime_;
+  std::vector<LatencyRecord> latency_records_;  // receiver thread; preallocated
+  std::size_t latency_count_ = 0;
   std::thread receiver_, sender_;
   bool comm_running_ = false;
 };

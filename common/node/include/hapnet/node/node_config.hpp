@@ -37,6 +37,10 @@ struct NodeConfig {
   int plant_substeps = 1;          ///< Substeps per loop period for the simulated plant.
   std::string stats_file;          ///< JSON statistics written at exit ("" = none).
   double status_interval_s = 1.0;  ///< Status line period; 0 = none. Unit: [s].
+  /// Latency recording: one row per received peer sample ("" = off).
+  std::string latency_record_file;
+  /// Standalone latency run: publish and measure, never couple or move the drives.
+  bool standalone = false;
   /// Emulated delay and loss on the receive path (off by default).
   LinkEmulatorConfig link_emulator;
   double hold_kp_per_s2 = 1e4;     ///< Local position hold in the safe state. Unit: [1/s^2].

@@ -1,0 +1,27 @@
+#pragma once
+/// @file
+/// `hapnet-analyzer latency`: the report of a latency recording written by a node
+/// (`--latency-record`), or of both nodes' recordings: round trip, clock offset, one-way delays
+/// when the clocks are synchronised, loss, duplicates, reordering, jitter, and the loop timing.
+
+#include <string>
+#include <vector>
+
+namespace hapnet::latency {
+
+/// Whether the two sides' clocks may be compared directly.
+enum class ClockSync { kAuto, kSynchronised, kUnsynchronised };
+
+struct ReportOptions {
+  std::vector<std::string> inputs;  ///< One or two `--latency-record` CSVs.
+  std::string output_dir;           ///< Where the CSV, JSON and text go.
+  ClockSync clocks = ClockSync::kAuto;  ///< kAuto: synchronised if both ran on one host.
+  int histogram_bins = 100;
+};
+
+/// Reads the recordings, writes latency.json, latency-percentiles.csv, rtt-histogram-<side>.csv
+/// and latency.txt into the output folder. @return the text summary.
+/// @throws std::runtime_error naming the file and line of bad input.
+std::string WriteReport(const ReportOptions& options);
+
+}  // namespace hapnet::latency
