@@ -49,4 +49,4 @@ endif()
 # Data beside the binaries: <prefix>/share/hapnet/{scenarios,plot_modes.py}, docs in share/doc.
 install(DIRECTORY deploy/scenarios deploy/config deploy/dds DESTINATION ${CMAKE_INSTALL_DATADIR}/hapnet)
 install(FILES README.md docs/control.md docs/scenarios.md DESTINATION ${CMAKE_INSTALL_DOCDIR})
-install(PROGRAMS analyzer/plot_modes.py analyzer/plot_sweep.py DESTINATION ${CMAKE_INSTALL_DATADIR}/hapnet)
+install(PROGRAMS analyzer/plot_modes.py analyzer/plot_sweep.py analyzer/plot_latency.py DESTINATION ${CMAKE_INSTALL_DATADIR}/hapnet)

@@ -81,3 +81,83 @@ TEST(Summary, NearestRankPercentiles) {
   EXPECT_NE(csv.find("1.000,100.900,100"), std::string::npos) << csv;
   EXPECT_NE(SummaryJson(s).find("\"p99_us\": 990.000"), std::string::npos);
 }
+
+#include <filesystem>
+#include <fstream>
+#include <sstream>
+
+#include "hapnet/latency/report.hpp"
+
+TEST(Report, KnownAnswersFromASyntheticRecording) {
+  const auto dir = std::filesystem::temp_directory_path() / "hapnet-latency-report-test";
+  std::filesystem::create_directories(dir);
+  const std::string path = (dir / "m.csv").string();
+  {
+    std::ofstream f(path);
+    f << "# side: master\n# host: h\n# rate_hz: 1000\n# mode: standalone\n"
+      << "peer_seq,echo_seq,t1_ns,t2_ns,t3_ns,t4_ns,rtt_ns\n";
+    // 100 samples; 10 and 20 lost; 30 out as 31,30; 40 duplicated.
+    std::vector<int> seqs;
+    for (int i = 1; i <= 100; ++i) {
+      if (i == 10 || i == 20) continue;
+      if (i == 30) {
+        seqs.push_back(31);
+        seqs.push_back(30);
+        ++i;
+        continue;
+      }
+      seqs.push_back(i);
+      if (i == 40) seqs.push_back(40);
+    }
+    for (int s : seqs) {
+      const long long t1 = s * 1'000'000LL;
+      const long long t2 = t1 + 40'000;   // 40 us out
+      const long long t3 = t2 + 300'000;  // held 300 us
+      const long long t4 = t3 + 60'000;   // 60 us back
+      f << s << ',' << s << ',' << t1 << ',' << t2 << ',' << t3 << ',' << t4 << ',' << 100'000
+        << '\n';
+    }
+  }
+  hapnet::latency::ReportOptions o;
+  o.inputs = {path};
+  o.output_dir = (dir / "out").string();
+  const std::string text = hapnet::latency::WriteReport(o);
+  std::ifstream j(o.output_dir + "/latency.json");
+  std::stringstream js;
+  js << j.rdbuf();
+  const std::string json = js.str();
+  EXPECT_NE(json.find("\"lost\": 2,"), std::string::npos) << json;
+  EXPECT_NE(json.find("\"duplicates\": 1,"), std::string::npos) << json;
+  EXPECT_NE(json.find("\"reordered\": 1,"), std::string::npos) << json;
+  EXPECT_NE(json.find("\"round_trip\": {\"count\": 99, \"mean_us\": 100.000, \"p50_us\": 100.000"),
+            std::string::npos)
+      << json;
+  EXPECT_NE(json.find("\"one_way_master_to_peer\": {\"count\": 99, \"mean_us\": 40.000"),
+            std::string::npos)
+      << json;
+  EXPECT_NE(json.find("\"one_way_peer_to_master\": {\"count\": 99, \"mean_us\": 60.000"),
+            std::string::npos)
+      << json;
+  EXPECT_NE(text.find("One-way delays: shown"), std::string::npos);
+  EXPECT_TRUE(std::filesystem::exists(o.output_dir + "/latency-percentiles.csv"));
+  EXPECT_TRUE(std::filesystem::exists(o.output_dir + "/rtt-histogram-master.csv"));
+  std::filesystem::remove_all(dir);
+}
+
+TEST(Report, RefusesBadRecordingsNamingFileAndLine) {
+  const auto dir = std::filesystem::temp_directory_path() / "hapnet-latency-bad-test";
+  std::filesystem::create_directories(dir);
+  const std::string path = (dir / "bad.csv").string();
+  std::ofstream(path) << "peer_seq,echo_seq,t1_ns,t2_ns,t3_ns,t4_ns,rtt_ns\n1,1,2,3,x,5,6\n";
+  hapnet::latency::ReportOptions o;
+  o.inputs = {path};
+  o.output_dir = (dir / "out").string();
+  try {
+    hapnet::latency::WriteReport(o);
+    FAIL();
+  } catch (const std::runtime_error& e) {
+    EXPECT_NE(std::string(e.what()).find("bad.csv:2:5: not an integer: 'x'"), std::string::npos)
+        << e.what();
+  }
+  std::filesystem::remove_all(dir);
+}

@@ -184,8 +184,8 @@ std::string WriteReport(const ReportOptions& o) {
       return Summarize(a);
     }();
     if (synced) {
-      m["one_way_to_" + side] = Summarize(r.forward);  // peer -> this side is backward
-      m["one_way_from_" + side] = Summarize(r.backward);
+      m["one_way_" + side + "_to_peer"] = Summarize(r.forward);   // t2 - t1
+      m["one_way_peer_to_" + side] = Summarize(r.backward);      // t4 - t3
     }
     const LoopHist loop = ReadLoop(r.path);
     m["loop_wakeup_latency"] = FromHistogram(loop.wakeup);

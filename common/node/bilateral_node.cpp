@@ -484,8 +484,14 @@ void BilateralNode::Run(const std::atomic<bool>& stop) {
     if (config_.status_interval_s > 0 && std::chrono::steady_clock::now() >= next_status) {
       next_status +=
           std::chrono::milliseconds(static_cast<long>(config_.status_interval_s * 1000.0));
-      spdlog::info("{}: cycles {} state {} peer accepted {} lost {} rtt {:.1f} us",
-                   control::SideName(config_.side), live_cycles_.load(),
+      const double progress =
+          config_.duration_s > 0
+              ? 100.0 * static_cast<double>(live_cycles_.load()) / (config_.duration_s * config_.rate_hz)
+              : 0.0;
+      spdlog::info("{}: {}cycles {} state {} peer accepted {} lost {} rtt {:.1f} us",
+                   control::SideName(config_.side),
+                   config_.duration_s > 0 ? fmt::format("{:5.1f}% ", progress) : std::string(),
+                   live_cycles_.load(),
                    CouplingStateName(static_cast<CouplingState>(live_state_.load())),
                    live_accepted_.load(), live_lost_.load(),
                    static_cast<double>(last_round_trip_ns_.load()) / 1000.0);

@@ -17,3 +17,7 @@ add_test(NAME link_emulator
          COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/test_emulator.py
                  --build ${PROJECT_BINARY_DIR} --source ${PROJECT_SOURCE_DIR})
 set_tests_properties(link_emulator PROPERTIES RUN_SERIAL TRUE LABELS integration TIMEOUT 120)
+add_test(NAME latency_run
+         COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/test_latency_run.py
+                 --build ${PROJECT_BINARY_DIR} --source ${PROJECT_SOURCE_DIR})
+set_tests_properties(latency_run PROPERTIES RUN_SERIAL TRUE LABELS integration TIMEOUT 120)

@@ -1,0 +1,85 @@
+#!/usr/bin/python3
+"""A short standalone latency run over loopback DDS: master and slave publish and measure
+without coupling or moving their drives, then `hapnet-analyzer latency` must produce complete
+outputs (text, JSON, percentiles CSV, histograms, PNG) with sane numbers.
+
+Usage: test_latency_run.py --build BUILD --source SOURCE. Stdlib only."""
+import argparse
+import json
+import os
+import subprocess
+import sys
+import tempfile
+
+DOMAIN = 148
+SECONDS = 3
+RATE = 1000
+
+
+def main():
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--build", required=True)
+    ap.add_argument("--source", required=True)
+    a = ap.parse_args()
+    b = os.path.join(os.path.abspath(a.build), "bin")
+    cfg = os.path.join(os.path.abspath(a.source), "deploy", "config")
+    failures = []
+
+    def check(ok, what):
+        print(("  ok    " if ok else "  FAIL  ") + what, flush=True)
+        if not ok:
+            failures.append(what)
+
+    with tempfile.TemporaryDirectory() as tmp:
+        common = ["--domain", str(DOMAIN), "--topic-prefix", "itest_lat_%d_" % os.getpid(),
+                  "--standalone", "--duration", str(SECONDS), "--rate", str(RATE), "-q"]
+        procs = []
+        try:
+            for side in ("slave", "master"):
+                procs.append(subprocess.Popen(
+                    [os.path.join(b, "hapnet-" + side), "-c", os.path.join(cfg, side + ".yaml"),
+                     "--latency-record", os.path.join(tmp, side + ".csv"),
+                     "--stats-file", os.path.join(tmp, side + ".json")] + common,
+                    stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True))
+            errs = [p.communicate(timeout=60)[1] for p in procs]
+        finally:
+            for p in procs:
+                if p.poll() is None:
+                    p.kill()
+        check(all(p.returncode == 0 for p in procs), "both nodes exit 0")
+        for side in ("master", "slave"):
+            with open(os.path.join(tmp, side + ".json")) as f:
+                st = json.load(f)
+            check(st["ramp_ins"] == 0 and st["final_state"] == "waiting",
+                  "%s never coupled (standalone)" % side)
+        out = os.path.join(tmp, "report")
+        r = subprocess.run([os.path.join(b, "hapnet-analyzer"), "latency", "-i",
+                            os.path.join(tmp, "master.csv"), "-i", os.path.join(tmp, "slave.csv"),
+                            "-o", out, "--plot"], capture_output=True, text=True, timeout=60)
+        print(r.stdout)
+        check(r.returncode == 0, "hapnet-analyzer latency exits 0 (%s)" % r.stderr.strip()[-200:])
+        for name in ("latency.json", "latency.txt", "latency-percentiles.csv", "latency.png",
+                     "rtt-histogram-master.csv", "rtt-histogram-slave.csv"):
+            path = os.path.join(out, name)
+            check(os.path.exists(path) and os.path.getsize(path) > 0, "%s written" % name)
+        with open(os.path.join(out, "latency.json")) as f:
+            rep = json.load(f)
+        check(rep["clocks_synchronised"], "one host: clocks are synchronised, one-way shown")
+        for s in rep["sides"]:
+            rtt = s["round_trip"]
+            check(rtt["count"] > 0.8 * SECONDS * RATE, "%s: %d round trips" % (s["side"], rtt["count"]))
+            check(0 < rtt["p50_us"] < 20000, "%s: round trip p50 %.0f us" % (s["side"], rtt["p50_us"]))
+            fwd = s["one_way_%s_to_peer" % s["side"]]["p50_us"]
+            back = s["one_way_peer_to_%s" % s["side"]]["p50_us"]
+            # On one clock the two one-way medians add up to about the round-trip median.
+            check(abs(fwd + back - rtt["p50_us"]) < 0.5 * rtt["p50_us"] + 50,
+                  "%s: one-way %.0f + %.0f us ~ round trip %.0f us" % (s["side"], fwd, back, rtt["p50_us"]))
+            check(s["loss_fraction"] < 0.05, "%s: loss %.2f%%" % (s["side"], 100 * s["loss_fraction"]))
+            for k in ("loop_wakeup_latency", "loop_compute_time", "sample_age_at_use"):
+                check(s[k]["count"] > 0.8 * SECONDS * RATE, "%s: %s histogram present" % (s["side"], k))
+    print("%d failed" % len(failures))
+    return 1 if failures else 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
