@@ -11,6 +11,8 @@ packages=(
   libcli11-dev libyaml-cpp-dev libspdlog-dev libfmt-dev
   python3 python3-matplotlib python3-numpy
   clang-format
+  # tests and measurements: SocketCAN under qemu, cyclictest
+  qemu-system-x86 busybox-static cpio can-utils rt-tests
 )
 
 missing=()

@@ -9,11 +9,13 @@
 namespace hapnet::sim {
 
 std::vector<SweepPoint> RunSweep(const Scenario& scenario, const std::vector<double>& delays_s,
-                                 const std::vector<double>& loss_rates, int analysis_stride) {
+                                 const std::vector<double>& loss_rates, int analysis_stride,
+                                 double duration_s) {
   const modal::ModalAnalyzer analyzer(modal::DfsTransform::FromDegrees(scenario.angles_deg),
                                       modal::IndexFloors{});
   std::vector<SweepPoint> out;
-  const auto cycles = static_cast<std::uint64_t>(scenario.duration_s() * scenario.rate_hz);
+  const double duration = duration_s > 0 ? duration_s : scenario.duration_s();
+  const auto cycles = static_cast<std::uint64_t>(duration * scenario.rate_hz);
   for (double delay : delays_s) {
     for (double loss : loss_rates) {
       LinkParameters link = scenario.link;

@@ -113,7 +113,7 @@ int main(int argc, char** argv) {
         if (l < 0 || l >= 1) throw std::invalid_argument("sweep loss rates must be in [0, 1)");
       }
       const auto start = std::chrono::steady_clock::now();
-      const auto points = hapnet::sim::RunSweep(scenario_data, delays, losses);
+      const auto points = hapnet::sim::RunSweep(scenario_data, delays, losses, 10, duration_s);
       std::ofstream out(sweep_output);
       out << "# scenario: " << scenario_data.name << "\n# angles_deg: ";
       for (std::size_t i = 0; i < scenario_data.angles_deg.size(); ++i) {

@@ -22,9 +22,11 @@ struct SweepPoint {
   bool stable = true;  ///< Bounded: no non-finite command, |x| < 0.1 m, |x_m - x_s| < 10 mm.
 };
 
-/// Runs the grid (delays x losses). @p analysis_stride analyses every n-th cycle.
+/// Runs the grid (delays x losses) over the first @p duration_s of the scenario (0: all of it).
+/// @p analysis_stride analyses every n-th cycle.
 std::vector<SweepPoint> RunSweep(const Scenario& scenario, const std::vector<double>& delays_s,
-                                 const std::vector<double>& loss_rates, int analysis_stride = 10);
+                                 const std::vector<double>& loss_rates, int analysis_stride = 10,
+                                 double duration_s = 0.0);
 
 /// The points as CSV with a header row.
 std::string SweepCsv(const std::vector<SweepPoint>& points);
