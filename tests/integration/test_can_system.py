@@ -25,6 +25,7 @@ import time
 failures = []
 PERIOD_S = 0.001
 TOLERANCE_S = 0.004  # scheduling slack on this shared 2-core VM (a wakeup can be late)
+MAX_MISSED_TPDO = 10  # deploy/config/*-can.yaml
 
 
 def check(ok, what):
@@ -249,7 +250,7 @@ def killed(args):
         text = st["drive"]["fault"]
         check("no TPDO" in text or "heartbeat lost" in text, "loss of the drives detected: %s" % text)
         delay = (st["first_safe_monotonic_ns"] - killed_at) * 1e-9 if st["first_safe_monotonic_ns"] else -1
-        bound = (3 + 1) * PERIOD_S + TOLERANCE_S  # max_missed_tpdo + 1 cycles
+        bound = (MAX_MISSED_TPDO + 1) * PERIOD_S + TOLERANCE_S
         print("  measured: kill to safe state %.2f ms (bound %.1f ms)" % (delay * 1e3, bound * 1e3))
         check(0 <= delay <= bound, "safe within max_missed_tpdo + 1 cycles (+ slack)")
     finally:
@@ -269,7 +270,7 @@ def drops(args):
         print("  measured: %d of %d TPDOs missing (%.2f%%), safe entries %d"
               % (d["missed_tpdos"], d["cycles"] * d["axes"], 100 * frac, st["safe_entries"]))
         check(0.015 < frac < 0.06, "the drops are counted (about 3%)")
-        check(d["fault"] == "", "isolated drops are tolerated (max_missed_tpdo 3)")
+        check(d["fault"] == "", "isolated drops are tolerated (max_missed_tpdo %d)" % MAX_MISSED_TPDO)
     finally:
         s.stop_all()
 

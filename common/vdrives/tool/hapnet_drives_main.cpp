@@ -33,7 +33,7 @@ int main(int argc, char** argv) {
       ->check(CLI::Range(0.0, 1.0));
   app.add_option("--extra-latency", latency, "delay every TPDO by this much [s]")
       ->check(CLI::Range(0.0, 1.0));
-  int priority = 70;
+  int priority = 85;
   app.add_option("--priority", priority, "SCHED_FIFO priority (0 = normal scheduling)")
       ->capture_default_str()
       ->check(CLI::Range(0, 99));
@@ -59,7 +59,8 @@ int main(int argc, char** argv) {
     std::cerr << "hapnet-drives: error: " << e.what() << "\n";
     return 2;
   }
-  // A drive answers every SYNC within the cycle: run like one, where the system allows it.
+  // A drive is hardware that answers every SYNC within the cycle: run above the nodes (80)
+  // where the system allows it, so that a busy host delays the nodes, not the "bus".
   if (priority > 0) {
     sched_param sp{};
     sp.sched_priority = priority;
