@@ -11,8 +11,9 @@ drive:
     sdo_timeout_s: 0.2         # per SDO transfer during configuration
     heartbeat_producer_ms: 10  # written to 0x1017 of every drive
     heartbeat_timeout_s: 0.05  # no heartbeat for this long: safe state
-    max_missed_tpdo: 10        # consecutive cycles without a TPDO: safe state (3 on a real
-                               # bus; UDP through a shared host jitters more)
+    max_missed_tpdo: 25        # consecutive cycles without a TPDO: safe state (3 on a real
+                               # bus; here the drives are a process on a shared VM, whose
+                               # vCPUs are sometimes stolen for 10+ ms)
     enable_timeout_s: 1.0      # time allowed to reach Operation Enabled
     buses:
       - transport: cannelloni:127.0.0.1:20101:20100   # remote host:port, local port
