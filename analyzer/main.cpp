@@ -117,8 +117,9 @@ int main(int argc, char** argv) {
       ->expected(1, 2);
   latency->add_option("--output-dir,-o", lat.output_dir, "where the CSV, JSON, text and PNG go")
       ->required();
-  latency->add_option("--clocks", clocks,
-                      "auto (synchronised if one host), synchronised (PTP/chrony) or unsynchronised")
+  latency
+      ->add_option("--clocks", clocks,
+                   "auto (synchronised if one host), synchronised (PTP/chrony) or unsynchronised")
       ->check(CLI::IsMember({"auto", "synchronised", "unsynchronised"}));
   latency->add_option("--bins", lat.histogram_bins, "histogram bins")->capture_default_str();
   latency->add_flag("--plot", lat_plot, "also write latency.png (histogram and time series)");
@@ -132,7 +133,8 @@ int main(int argc, char** argv) {
       std::cout << hapnet::latency::WriteReport(lat);
       if (lat_plot) {
         std::string script = std::filesystem::path(HAPNET_PLOT_SCRIPT_DIR) / "plot_latency.py";
-        std::string cmd = "/usr/bin/python3 " + script + " --output " + lat.output_dir + "/latency.png";
+        std::string cmd =
+            "/usr/bin/python3 " + script + " --output " + lat.output_dir + "/latency.png";
         for (const auto& in : lat.inputs) cmd += " --input " + in;
         if (std::system(cmd.c_str()) != 0) throw std::runtime_error("the latency plot failed");
       }

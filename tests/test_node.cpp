@@ -308,7 +308,8 @@ TEST(DelayLine, DelaysAndLosesAsConfigured) {
   for (int k = 0; k < 20000; ++k, now += 1'000'000) {  // one sample per millisecond
     if (line.Push(k, now)) ++pushed;
     line.Release(now, [&](int v, std::int64_t due) {
-      delays.push_back(static_cast<double>(now - (static_cast<std::int64_t>(v) * 1'000'000)) * 1e-9);
+      delays.push_back(static_cast<double>(now - (static_cast<std::int64_t>(v) * 1'000'000)) *
+                       1e-9);
       if (v < last) ++reordered;
       last = std::max(last, v);
       EXPECT_LE(due, now);

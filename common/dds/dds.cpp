@@ -112,5 +112,7 @@ template class Writer<hapnet_msg_StateSample>;
 template class Reader<hapnet_msg_StateSample>;
 template class Writer<hapnet_msg_ModesSample>;
 template class Reader<hapnet_msg_ModesSample>;
+template class Writer<hapnet_msg_LatencyProbe>;
+template class Reader<hapnet_msg_LatencyProbe>;
 
 }  // namespace hapnet::dds

@@ -140,8 +140,8 @@ Summary FromHistogram(const std::vector<std::pair<std::int64_t, std::uint64_t>>&
 
 std::string Row(const std::string& name, const Summary& s) {
   char b[256];
-  std::snprintf(b, sizeof(b), "%-34s %8zu %9.1f %9.1f %9.1f %9.1f %10.1f\n", name.c_str(),
-                s.count, s.p50 / 1e3, s.p90 / 1e3, s.p99 / 1e3, s.p999 / 1e3, s.max / 1e3);
+  std::snprintf(b, sizeof(b), "%-34s %8zu %9.1f %9.1f %9.1f %9.1f %10.1f\n", name.c_str(), s.count,
+                s.p50 / 1e3, s.p90 / 1e3, s.p99 / 1e3, s.p999 / 1e3, s.max / 1e3);
   return b;
 }
 
@@ -166,10 +166,11 @@ std::string WriteReport(const ReportOptions& o) {
   }
   std::filesystem::create_directories(o.output_dir);
   std::ostringstream text, json, pct;
-  text << "Latency report (" << recs.size() << " recording" << (recs.size() > 1 ? "s" : "")
-       << ", " << recs[0].mode << ")\n"
+  text << "Latency report (" << recs.size() << " recording" << (recs.size() > 1 ? "s" : "") << ", "
+       << recs[0].mode << ")\n"
        << "One-way delays: " << (synced ? "shown" : "not shown") << ": " << sync_reason << "\n\n";
-  text << "metric [us]                           count       p50       p90       p99     p99.9        max\n";
+  text << "metric [us]                           count       p50       p90       p99     p99.9     "
+          "   max\n";
   pct << "side,metric,count,p50_us,p90_us,p99_us,p999_us,max_us,mean_us\n";
   json << "{\n  \"clocks_synchronised\": " << (synced ? "true" : "false")
        << ",\n  \"clock_sync_reason\": \"" << sync_reason << "\",\n  \"sides\": [\n";
@@ -184,7 +185,7 @@ std::string WriteReport(const ReportOptions& o) {
       return Summarize(a);
     }();
     if (synced) {
-      m["one_way_" + side + "_to_peer"] = Summarize(r.forward);   // t2 - t1
+      m["one_way_" + side + "_to_peer"] = Summarize(r.forward);  // t2 - t1
       m["one_way_peer_to_" + side] = Summarize(r.backward);      // t4 - t3
     }
     const LoopHist loop = ReadLoop(r.path);
@@ -194,27 +195,28 @@ std::string WriteReport(const ReportOptions& o) {
     json << "    {\"side\": \"" << side << "\", \"file\": \"" << r.path
          << "\", \"rate_hz\": " << r.rate_hz << ", \"received\": " << r.stream.received()
          << ", \"lost\": " << r.stream.lost() << ", \"loss_fraction\": " << r.stream.loss_fraction()
-         << ", \"duplicates\": " << r.stream.duplicates() << ", \"reordered\": "
-         << r.stream.reordered() << ", \"jitter_us\": " << r.stream.jitter_ns() / 1e3;
+         << ", \"duplicates\": " << r.stream.duplicates()
+         << ", \"reordered\": " << r.stream.reordered()
+         << ", \"jitter_us\": " << r.stream.jitter_ns() / 1e3;
     for (auto& [name, s] : m) {
       json << ",\n      \"" << name << "\": " << SummaryJson(s);
       char line[256];
-      std::snprintf(line, sizeof(line), "%s,%s,%zu,%.3f,%.3f,%.3f,%.3f,%.3f,%.3f\n",
-                    side.c_str(), name.c_str(), s.count, s.p50 / 1e3, s.p90 / 1e3, s.p99 / 1e3,
-                    s.p999 / 1e3, s.max / 1e3, s.mean / 1e3);
+      std::snprintf(line, sizeof(line), "%s,%s,%zu,%.3f,%.3f,%.3f,%.3f,%.3f,%.3f\n", side.c_str(),
+                    name.c_str(), s.count, s.p50 / 1e3, s.p90 / 1e3, s.p99 / 1e3, s.p999 / 1e3,
+                    s.max / 1e3, s.mean / 1e3);
       pct << line;
       text << Row(side + " " + name, s);
     }
     json << "}" << (k + 1 < recs.size() ? "," : "") << "\n";
     char line[256];
-    std::snprintf(line, sizeof(line),
-                  "%s: %llu samples received, %llu lost (%.3f%%), %llu duplicates, %llu "
-                  "reordered, RFC 3550 jitter %.1f us\n",
-                  side.c_str(), static_cast<unsigned long long>(r.stream.received()),
-                  static_cast<unsigned long long>(r.stream.lost()),
-                  100.0 * r.stream.loss_fraction(),
-                  static_cast<unsigned long long>(r.stream.duplicates()),
-                  static_cast<unsigned long long>(r.stream.reordered()), r.stream.jitter_ns() / 1e3);
+    std::snprintf(
+        line, sizeof(line),
+        "%s: %llu samples received, %llu lost (%.3f%%), %llu duplicates, %llu "
+        "reordered, RFC 3550 jitter %.1f us\n",
+        side.c_str(), static_cast<unsigned long long>(r.stream.received()),
+        static_cast<unsigned long long>(r.stream.lost()), 100.0 * r.stream.loss_fraction(),
+        static_cast<unsigned long long>(r.stream.duplicates()),
+        static_cast<unsigned long long>(r.stream.reordered()), r.stream.jitter_ns() / 1e3);
     text << line;
     std::ofstream hist(o.output_dir + "/rtt-histogram-" + side + ".csv");
     hist << HistogramCsv(r.rtt, o.histogram_bins);

@@ -5,11 +5,11 @@
 #include <unistd.h>
 
 #include <cerrno>
-#include <filesystem>
-#include <fstream>
 #include <chrono>
 #include <cmath>
 #include <cstring>
+#include <filesystem>
+#include <fstream>
 #include <random>
 #include <sstream>
 
@@ -62,6 +62,19 @@ BilateralNode::BilateralNode(const NodeConfig& config, std::unique_ptr<DriveInte
                              " axes, the config " + std::to_string(config.axes()));
   }
   if (sem_init(&send_signal_, 0, 0) != 0) throw std::runtime_error("sem_init failed");
+  if (config.payload_bytes > 0) {
+    if (!config.standalone) {
+      throw std::runtime_error("--payload-bytes needs --standalone (probe samples carry no state)");
+    }
+    const std::string own = std::string(control::SideName(config.side)) + "_probe";
+    const std::string peer =
+        std::string(config.side == Side::kMaster ? "slave" : "master") + "_probe";
+    probe_writer_ = std::make_unique<dds::Writer<hapnet_msg_LatencyProbe>>(
+        participant_, &hapnet_msg_LatencyProbe_desc, own);
+    probe_reader_ = std::make_unique<dds::Reader<hapnet_msg_LatencyProbe>>(
+        participant_, &hapnet_msg_LatencyProbe_desc, peer);
+    probe_payload_.assign(static_cast<std::size_t>(config.payload_bytes), 0xA5);
+  }
   const int n = config.axes();
   for (AxisVector* v : {&position_, &current_, &bilateral_current_, &safe_current_, &entry_current_,
                         &last_current_, &hold_position_, &alignment_offset_}) {
@@ -132,9 +145,13 @@ void BilateralNode::ReceiveLoop() noexcept {
     if (latency_count_ < latency_records_.size()) {
       const std::int64_t t4 = in.rx_realtime_ns + (arrival - in.rx_monotonic_ns);
       latency_records_[latency_count_++] = {
-          s.sequence_number, s.echo_sequence,
+          s.sequence_number,
+          s.echo_sequence,
           s.echo_sequence ? send_times_realtime_[s.echo_sequence % kSendRing].load() : 0,
-          in.source_time_ns - s.echo_hold_ns, in.source_time_ns, t4, rtt};
+          in.source_time_ns - s.echo_hold_ns,
+          in.source_time_ns,
+          t4,
+          rtt};
     }
     Incoming& slot = inbox_.back();
     slot = in;
@@ -148,6 +165,51 @@ void BilateralNode::ReceiveLoop() noexcept {
     }
     const std::int64_t wait_ns =
         emulator_ ? emulator_->NextDueIn(MonotonicNs(), DDS_MSECS(50)) : DDS_MSECS(50);
+    if (probe_reader_) {
+      // Probe samples become state samples at the peer's rest position: only the sequence
+      // and echo fields matter to a latency run.
+      if (probe_reader_->Wait(wait_ns) <= 0) continue;
+      void* loans[16];
+      const dds_return_t k = probe_reader_->TakeLoan(loans, infos, 16);
+      const std::int64_t prx = MonotonicNs();
+      const std::int64_t prx_realtime = RealtimeNs();
+      for (int i = 0; i < k; ++i) {
+        if (!infos[i].valid_data) continue;
+        const auto* p = static_cast<const hapnet_msg_LatencyProbe*>(loans[i]);
+        hapnet_msg_StateSample& s = samples[i];
+        s = hapnet_msg_StateSample{};
+        s.side = p->side;
+        s.axes = static_cast<std::uint8_t>(config_.axes());
+        s.session_id = p->session_id;
+        s.sequence_number = p->sequence_number;
+        s.echo_sequence = p->echo_sequence;
+        s.echo_hold_ns = p->echo_hold_ns;
+        ++stats_.received;
+        if (!ValidPeer(s)) {
+          ++stats_.invalid;
+          continue;
+        }
+        if (tracker.Offer(s.session_id, s.sequence_number) !=
+            PeerSequenceTracker::Verdict::kAccepted) {
+          continue;
+        }
+        const Incoming in{s, prx, prx_realtime, infos[i].source_timestamp};
+        if (emulator_) {
+          emulator_->Push(in, prx);
+        } else {
+          deliver(in, prx);
+        }
+      }
+      if (k > 0) probe_reader_->ReturnLoan(loans, k);
+      stats_.accepted = tracker.accepted();
+      stats_.lost = tracker.lost();
+      stats_.duplicates = tracker.duplicates();
+      stats_.out_of_order = tracker.out_of_order();
+      stats_.sessions = tracker.sessions();
+      live_accepted_.store(tracker.accepted(), std::memory_order_relaxed);
+      live_lost_.store(tracker.lost(), std::memory_order_relaxed);
+      continue;
+    }
     if (reader_.Wait(wait_ns) <= 0) continue;
     const dds_return_t n = reader_.Take(samples, infos, 16);
     const std::int64_t rx = MonotonicNs();
@@ -200,7 +262,23 @@ void BilateralNode::SendLoop() noexcept {
       send_times_[out.sample.sequence_number % kSendRing].store(now);
       const std::int64_t now_realtime = RealtimeNs();
       send_times_realtime_[out.sample.sequence_number % kSendRing].store(now_realtime);
-      if (writer_.Write(out.sample, now_realtime) < 0) {
+      dds_return_t rc = 0;
+      if (probe_writer_) {
+        hapnet_msg_LatencyProbe probe{};
+        probe.side = out.sample.side;
+        probe.session_id = out.sample.session_id;
+        probe.sequence_number = out.sample.sequence_number;
+        probe.echo_sequence = out.sample.echo_sequence;
+        probe.echo_hold_ns = out.sample.echo_hold_ns;
+        probe.payload._maximum = static_cast<std::uint32_t>(probe_payload_.size());
+        probe.payload._length = static_cast<std::uint32_t>(probe_payload_.size());
+        probe.payload._buffer = probe_payload_.data();
+        probe.payload._release = false;
+        rc = probe_writer_->Write(probe, now_realtime);
+      } else {
+        rc = writer_.Write(out.sample, now_realtime);
+      }
+      if (rc < 0) {
         ++stats_.send_errors;
       } else {
         ++stats_.sent;
@@ -484,10 +562,10 @@ void BilateralNode::Run(const std::atomic<bool>& stop) {
     if (config_.status_interval_s > 0 && std::chrono::steady_clock::now() >= next_status) {
       next_status +=
           std::chrono::milliseconds(static_cast<long>(config_.status_interval_s * 1000.0));
-      const double progress =
-          config_.duration_s > 0
-              ? 100.0 * static_cast<double>(live_cycles_.load()) / (config_.duration_s * config_.rate_hz)
-              : 0.0;
+      const double progress = config_.duration_s > 0
+                                  ? 100.0 * static_cast<double>(live_cycles_.load()) /
+                                        (config_.duration_s * config_.rate_hz)
+                                  : 0.0;
       spdlog::info("{}: {}cycles {} state {} peer accepted {} lost {} rtt {:.1f} us",
                    control::SideName(config_.side),
                    config_.duration_s > 0 ? fmt::format("{:5.1f}% ", progress) : std::string(),
@@ -553,9 +631,12 @@ void BilateralNode::WriteLatencyRecord(const std::string& path) const {
   char host[256] = "";
   gethostname(host, sizeof(host) - 1);
   out << "# side: " << control::SideName(config_.side) << "\n# host: " << host
-      << "\n# rate_hz: " << config_.rate_hz << "\n# mode: "
-      << (config_.standalone ? "standalone" : "in situ") << "\n# sample_bytes: "
-      << sizeof(hapnet_msg_StateSample) << "\n"
+      << "\n# rate_hz: " << config_.rate_hz
+      << "\n# mode: " << (config_.standalone ? "standalone" : "in situ") << "\n# sample_bytes: "
+      << (config_.payload_bytes > 0
+              ? 36 + config_.payload_bytes  // probe header (side .. echo_hold, length) + payload
+              : static_cast<int>(sizeof(hapnet_msg_StateSample)))
+      << "\n"
       << "peer_seq,echo_seq,t1_ns,t2_ns,t3_ns,t4_ns,rtt_ns\n";
   for (std::size_t i = 0; i < latency_count_; ++i) {
     const LatencyRecord& r = latency_records_[i];

@@ -48,6 +48,11 @@ int NodeMain(control::Side side, int argc, char** argv) {
   app.add_option("--latency-record", latency_record,
                  "record every received peer sample's echo timestamps into this CSV "
                  "(analyse with hapnet-analyzer latency)");
+  int payload_bytes = 0;
+  app.add_option("--payload-bytes", payload_bytes,
+                 "with --standalone: exchange probe samples of this payload instead of the "
+                 "580-byte state sample")
+      ->check(CLI::Range(1, 65000));
   app.add_flag("--standalone", standalone,
                "latency run only: publish and measure, never couple or move the drives");
   app.add_flag("--quiet,-q", quiet, "no status lines");
@@ -72,6 +77,10 @@ int NodeMain(control::Side side, int argc, char** argv) {
     if (quiet) config.status_interval_s = 0;
     if (!latency_record.empty()) config.latency_record_file = latency_record;
     if (standalone) config.standalone = true;
+    if (payload_bytes > 0) {
+      if (!standalone) throw std::invalid_argument("--payload-bytes needs --standalone");
+      config.payload_bytes = payload_bytes;
+    }
   } catch (const std::exception& e) {
     std::cerr << name << ": error: " << e.what() << "\n";
     return 2;

@@ -77,6 +77,26 @@ def main():
             check(s["loss_fraction"] < 0.05, "%s: loss %.2f%%" % (s["side"], 100 * s["loss_fraction"]))
             for k in ("loop_wakeup_latency", "loop_compute_time", "sample_age_at_use"):
                 check(s[k]["count"] > 0.8 * SECONDS * RATE, "%s: %s histogram present" % (s["side"], k))
+        # The same with a 4000-byte payload (probe topics in place of the state topics).
+        procs = []
+        try:
+            for side in ("slave", "master"):
+                procs.append(subprocess.Popen(
+                    [os.path.join(b, "hapnet-" + side), "-c", os.path.join(cfg, side + ".yaml"),
+                     "--payload-bytes", "4000",
+                     "--latency-record", os.path.join(tmp, side + "-4k.csv")] + common,
+                    stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL))
+            for p in procs:
+                p.wait(60)
+        finally:
+            for p in procs:
+                if p.poll() is None:
+                    p.kill()
+        with open(os.path.join(tmp, "master-4k.csv")) as f:
+            text = f.read()
+        check("# sample_bytes: 4036" in text, "the 4000-byte run records its sample size")
+        rows = [l for l in text.splitlines() if l and l[0].isdigit() and int(l.split(",")[6]) > 0]
+        check(len(rows) > 0.8 * SECONDS * RATE, "4000-byte probes: %d round trips" % len(rows))
     print("%d failed" % len(failures))
     return 1 if failures else 0
 

@@ -8,11 +8,11 @@
 #include <iostream>
 
 #include "hapnet/config/yaml_reader.hpp"
+#include "hapnet/modal/dfs.hpp"
 #include "hapnet/record/recording_csv.hpp"
 #include "hapnet/sim/lockstep.hpp"
 #include "hapnet/sim/recorder.hpp"
 #include "hapnet/sim/sweep.hpp"
-#include "hapnet/modal/dfs.hpp"
 
 namespace {
 
@@ -82,8 +82,10 @@ int main(int argc, char** argv) {
   std::string sweep_delays, sweep_losses, sweep_output;
   app.add_option("--sweep-delays-ms", sweep_delays,
                  "sweep: one-way delays in ms, comma-separated (e.g. 0,1,2,5,10,20,50)");
-  app.add_option("--sweep-losses", sweep_losses, "sweep: loss rates, comma-separated (e.g. 0,0.05,0.1,0.2)");
-  app.add_option("--sweep-output", sweep_output, "sweep: CSV to write (delay, loss, RMS errors, THD, stable)");
+  app.add_option("--sweep-losses", sweep_losses,
+                 "sweep: loss rates, comma-separated (e.g. 0,0.05,0.1,0.2)");
+  app.add_option("--sweep-output", sweep_output,
+                 "sweep: CSV to write (delay, loss, RMS errors, THD, stable)");
   app.add_option("--record-rate", record_rate_hz,
                  "record every k-th cycle to get this rate [Hz] "
                  "(default: every cycle)")
@@ -100,7 +102,8 @@ int main(int argc, char** argv) {
   try {
     if (!sweep_output.empty() || !sweep_delays.empty() || !sweep_losses.empty()) {
       if (sweep_output.empty() || sweep_delays.empty() || sweep_losses.empty()) {
-        throw std::invalid_argument("a sweep needs --sweep-delays-ms, --sweep-losses and --sweep-output");
+        throw std::invalid_argument(
+            "a sweep needs --sweep-delays-ms, --sweep-losses and --sweep-output");
       }
       const auto scenario_data = hapnet::sim::LoadScenario(scenario);
       std::vector<double> delays = hapnet::modal::ParseAnglesDeg(sweep_delays);

@@ -92,6 +92,17 @@ class Reader {
   dds_return_t Wait(dds_duration_t timeout_ns) noexcept;
   /// Takes up to @p max samples into caller-owned buffers. @return the count or a negative code.
   dds_return_t Take(T* samples, dds_sample_info_t* infos, int max) noexcept;
+  /// Takes up to @p max samples as loans from Cyclone (for types with sequences); the caller
+  /// hands them back with ReturnLoan(). @return the count or a negative code.
+  dds_return_t TakeLoan(void** samples, dds_sample_info_t* infos, int max) noexcept {
+    for (int i = 0; i < max; ++i) samples[i] = nullptr;
+    return dds_take(reader_.get(), samples, infos, static_cast<size_t>(max),
+                    static_cast<uint32_t>(max));
+  }
+  /// Returns @p count loaned samples.
+  void ReturnLoan(void** samples, int count) noexcept {
+    dds_return_loan(reader_.get(), samples, count);
+  }
   dds_entity_t get() const noexcept { return reader_.get(); }
 
  private:

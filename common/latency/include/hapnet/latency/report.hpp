@@ -13,8 +13,8 @@ namespace hapnet::latency {
 enum class ClockSync { kAuto, kSynchronised, kUnsynchronised };
 
 struct ReportOptions {
-  std::vector<std::string> inputs;  ///< One or two `--latency-record` CSVs.
-  std::string output_dir;           ///< Where the CSV, JSON and text go.
+  std::vector<std::string> inputs;      ///< One or two `--latency-record` CSVs.
+  std::string output_dir;               ///< Where the CSV, JSON and text go.
   ClockSync clocks = ClockSync::kAuto;  ///< kAuto: synchronised if both ran on one host.
   int histogram_bins = 100;
 };

@@ -67,7 +67,7 @@ struct NodeStats {
   std::uint64_t received = 0, accepted = 0, lost = 0, duplicates = 0, out_of_order = 0;
   std::uint64_t invalid = 0, sessions = 0;
   std::uint64_t events_dropped = 0;
-  std::uint64_t emulated_lost = 0;  ///< Samples the link emulator dropped.
+  std::uint64_t emulated_lost = 0;           ///< Samples the link emulator dropped.
   std::int64_t first_safe_monotonic_ns = 0;  ///< CLOCK_MONOTONIC of the first safe entry.
   SafeReason first_safe_reason = SafeReason::kNone;
 };
@@ -108,8 +108,8 @@ class BilateralNode {
   struct Incoming {
     hapnet_msg_StateSample sample;
     std::int64_t rx_monotonic_ns;
-    std::int64_t rx_realtime_ns;    ///< CLOCK_REALTIME at the take (t4 of the echo).
-    std::int64_t source_time_ns;    ///< The peer's dds_write_ts timestamp (t3).
+    std::int64_t rx_realtime_ns;  ///< CLOCK_REALTIME at the take (t4 of the echo).
+    std::int64_t source_time_ns;  ///< The peer's dds_write_ts timestamp (t3).
   };
   /// One received peer sample of a latency recording (all times in ns).
   struct LatencyRecord {
@@ -140,6 +140,10 @@ class BilateralNode {
   dds::Participant participant_;
   dds::Writer<hapnet_msg_StateSample> writer_;
   dds::Reader<hapnet_msg_StateSample> reader_;
+  // Latency runs with a payload: probe topics in place of the state topics.
+  std::unique_ptr<dds::Writer<hapnet_msg_LatencyProbe>> probe_writer_;
+  std::unique_ptr<dds::Reader<hapnet_msg_LatencyProbe>> probe_reader_;
+  std::vector<std::uint8_t> probe_payload_;
 
   // Loop state (loop thread only).
   AxisVector position_, current_, bilateral_current_, safe_current_, entry_current_, last_current_;

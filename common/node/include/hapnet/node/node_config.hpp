@@ -41,10 +41,13 @@ struct NodeConfig {
   std::string latency_record_file;
   /// Standalone latency run: publish and measure, never couple or move the drives.
   bool standalone = false;
+  /// Standalone runs only: exchange LatencyProbe samples of this many payload bytes instead of
+  /// StateSample (0 = StateSample).
+  int payload_bytes = 0;
   /// Emulated delay and loss on the receive path (off by default).
   LinkEmulatorConfig link_emulator;
-  double hold_kp_per_s2 = 1e4;     ///< Local position hold in the safe state. Unit: [1/s^2].
-  double hold_kv_per_s = 200.0;    ///< Unit: [1/s].
+  double hold_kp_per_s2 = 1e4;   ///< Local position hold in the safe state. Unit: [1/s^2].
+  double hold_kv_per_s = 200.0;  ///< Unit: [1/s].
 
   int axes() const noexcept { return static_cast<int>(angles_deg.size()); }
   double period_s() const noexcept { return 1.0 / rate_hz; }

@@ -13,8 +13,8 @@ namespace hapnet::sim {
 
 /// One grid point.
 struct SweepPoint {
-  double delay_s = 0.0;      ///< One-way delay, each direction. Unit: [s].
-  double loss_rate = 0.0;    ///< Fraction of samples lost, each direction.
+  double delay_s = 0.0;               ///< One-way delay, each direction. Unit: [s].
+  double loss_rate = 0.0;             ///< Fraction of samples lost, each direction.
   double rms_position_error_m = 0.0;  ///< Over all axes and cycles. Unit: [m].
   double rms_force_sum_N = 0.0;       ///< Unit: [N].
   double max_position_error_m = 0.0;  ///< Unit: [m].
