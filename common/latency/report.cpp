@@ -1,5 +1,6 @@
 #include "hapnet/latency/report.hpp"
 
+#include <algorithm>
 #include <charconv>
 #include <cstdio>
 #include <filesystem>
@@ -207,7 +208,27 @@ std::string WriteReport(const ReportOptions& o) {
       pct << line;
       text << Row(side + " " + name, s);
     }
-    json << "}" << (k + 1 < recs.size() ? "," : "") << "\n";
+    // The round-trip histogram, as in rtt-histogram-<side>.csv.
+    json << ",\n      \"round_trip_histogram\": [";
+    {
+      std::vector<std::int64_t> sorted = r.rtt;
+      std::sort(sorted.begin(), sorted.end());
+      std::istringstream h(HistogramCsv(sorted, o.histogram_bins));
+      std::string hl;
+      std::getline(h, hl);  // header
+      bool first = true;
+      while (std::getline(h, hl)) {
+        double lo = 0, hi = 0;
+        unsigned long long count = 0;
+        if (std::sscanf(hl.c_str(), "%lf,%lf,%llu", &lo, &hi, &count) != 3) continue;
+        char b[96];
+        std::snprintf(b, sizeof(b), "%s{\"from_us\": %.3f, \"to_us\": %.3f, \"count\": %llu}",
+                      first ? "" : ", ", lo, hi, count);
+        json << b;
+        first = false;
+      }
+    }
+    json << "]}" << (k + 1 < recs.size() ? "," : "") << "\n";
     char line[256];
     std::snprintf(
         line, sizeof(line),
@@ -218,8 +239,10 @@ std::string WriteReport(const ReportOptions& o) {
         static_cast<unsigned long long>(r.stream.duplicates()),
         static_cast<unsigned long long>(r.stream.reordered()), r.stream.jitter_ns() / 1e3);
     text << line;
+    std::vector<std::int64_t> sorted = r.rtt;
+    std::sort(sorted.begin(), sorted.end());
     std::ofstream hist(o.output_dir + "/rtt-histogram-" + side + ".csv");
-    hist << HistogramCsv(r.rtt, o.histogram_bins);
+    hist << HistogramCsv(sorted, o.histogram_bins);
   }
   json << "  ]\n}\n";
   std::ofstream(o.output_dir + "/latency.json") << json.str();

@@ -49,6 +49,9 @@ int NodeMain(control::Side side, int argc, char** argv) {
                  "record every received peer sample's echo timestamps into this CSV "
                  "(analyse with hapnet-analyzer latency)");
   int payload_bytes = 0;
+  long samples = 0;
+  app.add_option("--samples", samples, "stop after this many cycles (samples sent)")
+      ->check(CLI::PositiveNumber);
   app.add_option("--payload-bytes", payload_bytes,
                  "with --standalone: exchange probe samples of this payload instead of the "
                  "580-byte state sample")
@@ -77,6 +80,7 @@ int NodeMain(control::Side side, int argc, char** argv) {
     if (quiet) config.status_interval_s = 0;
     if (!latency_record.empty()) config.latency_record_file = latency_record;
     if (standalone) config.standalone = true;
+    if (samples > 0) config.duration_s = static_cast<double>(samples) / config.rate_hz;
     if (payload_bytes > 0) {
       if (!standalone) throw std::invalid_argument("--payload-bytes needs --standalone");
       config.payload_bytes = payload_bytes;
