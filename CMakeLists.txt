@@ -50,3 +50,19 @@ endif()
 install(DIRECTORY deploy/scenarios deploy/config deploy/dds DESTINATION ${CMAKE_INSTALL_DATADIR}/hapnet)
 install(FILES README.md docs/control.md docs/scenarios.md DESTINATION ${CMAKE_INSTALL_DOCDIR})
 install(PROGRAMS analyzer/plot_modes.py analyzer/plot_sweep.py analyzer/plot_latency.py DESTINATION ${CMAKE_INSTALL_DATADIR}/hapnet)
+
+# systemd units (real-time settings, restart policy, ordering after network and CAN).
+install(FILES deploy/systemd/hapnet-master.service deploy/systemd/hapnet-slave.service
+              deploy/systemd/hapnet-analyzer.service
+        DESTINATION lib/systemd/system)
+install(DIRECTORY deploy/two-host DESTINATION ${CMAKE_INSTALL_DATADIR}/hapnet)
+
+# A .deb: cpack -G DEB in the build folder (installs under /usr).
+set(CPACK_PACKAGE_NAME hapnet)
+set(CPACK_PACKAGE_CONTACT "hapnet developers <hapnet@invalid>")
+set(CPACK_PACKAGE_DESCRIPTION_SUMMARY "${PROJECT_DESCRIPTION}")
+set(CPACK_PACKAGING_INSTALL_PREFIX /usr)
+set(CPACK_DEBIAN_PACKAGE_SHLIBDEPS ON)
+set(CPACK_DEBIAN_PACKAGE_DEPENDS "python3-matplotlib, python3-numpy")
+set(CPACK_DEBIAN_FILE_NAME DEB-DEFAULT)
+include(CPack)
