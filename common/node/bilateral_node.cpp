@@ -158,6 +158,23 @@ void BilateralNode::ReceiveLoop() noexcept {
     slot.rx_monotonic_ns = arrival;
     inbox_.Publish();
   };
+  // Every taken sample: validate, track its sequence, then hand it on (through the emulator
+  // when one is configured).
+  auto accept = [&](const hapnet_msg_StateSample& s, const Incoming& in) {
+    ++stats_.received;
+    if (!ValidPeer(s)) {
+      ++stats_.invalid;
+      return;
+    }
+    if (tracker.Offer(s.session_id, s.sequence_number) != PeerSequenceTracker::Verdict::kAccepted) {
+      return;
+    }
+    if (emulator_) {
+      emulator_->Push(in, in.rx_monotonic_ns);
+    } else {
+      deliver(in, in.rx_monotonic_ns);
+    }
+  };
   while (!comm_stop_.load(std::memory_order_relaxed)) {
     if (emulator_) {
       emulator_->Release(MonotonicNs(), deliver);
@@ -168,70 +185,33 @@ void BilateralNode::ReceiveLoop() noexcept {
     if (probe_reader_) {
       // Probe samples become state samples at the peer's rest position: only the sequence
       // and echo fields matter to a latency run.
-      if (probe_reader_->Wait(wait_ns) <= 0) continue;
-      void* loans[16];
-      const dds_return_t k = probe_reader_->TakeLoan(loans, infos, 16);
-      const std::int64_t prx = MonotonicNs();
-      const std::int64_t prx_realtime = RealtimeNs();
-      for (int i = 0; i < k; ++i) {
+      if (probe_reader_->Wait(wait_ns) > 0) {
+        void* loans[16];
+        const dds_return_t k = probe_reader_->TakeLoan(loans, infos, 16);
+        const std::int64_t rx = MonotonicNs();
+        const std::int64_t rx_realtime = RealtimeNs();
+        for (int i = 0; i < k; ++i) {
+          if (!infos[i].valid_data) continue;
+          const auto* p = static_cast<const hapnet_msg_LatencyProbe*>(loans[i]);
+          hapnet_msg_StateSample& st = samples[i];
+          st = hapnet_msg_StateSample{};
+          st.side = p->side;
+          st.axes = static_cast<std::uint8_t>(config_.axes());
+          st.session_id = p->session_id;
+          st.sequence_number = p->sequence_number;
+          st.echo_sequence = p->echo_sequence;
+          st.echo_hold_ns = p->echo_hold_ns;
+          accept(st, Incoming{st, rx, rx_realtime, infos[i].source_timestamp});
+        }
+        if (k > 0) probe_reader_->ReturnLoan(loans, k);
+      }
+    } else if (reader_.Wait(wait_ns) > 0) {
+      const dds_return_t n = reader_.Take(samples, infos, 16);
+      const std::int64_t rx = MonotonicNs();
+      const std::int64_t rx_realtime = RealtimeNs();
+      for (int i = 0; i < n; ++i) {
         if (!infos[i].valid_data) continue;
-        const auto* p = static_cast<const hapnet_msg_LatencyProbe*>(loans[i]);
-        hapnet_msg_StateSample& s = samples[i];
-        s = hapnet_msg_StateSample{};
-        s.side = p->side;
-        s.axes = static_cast<std::uint8_t>(config_.axes());
-        s.session_id = p->session_id;
-        s.sequence_number = p->sequence_number;
-        s.echo_sequence = p->echo_sequence;
-        s.echo_hold_ns = p->echo_hold_ns;
-        ++stats_.received;
-        if (!ValidPeer(s)) {
-          ++stats_.invalid;
-          continue;
-        }
-        if (tracker.Offer(s.session_id, s.sequence_number) !=
-            PeerSequenceTracker::Verdict::kAccepted) {
-          continue;
-        }
-        const Incoming in{s, prx, prx_realtime, infos[i].source_timestamp};
-        if (emulator_) {
-          emulator_->Push(in, prx);
-        } else {
-          deliver(in, prx);
-        }
-      }
-      if (k > 0) probe_reader_->ReturnLoan(loans, k);
-      stats_.accepted = tracker.accepted();
-      stats_.lost = tracker.lost();
-      stats_.duplicates = tracker.duplicates();
-      stats_.out_of_order = tracker.out_of_order();
-      stats_.sessions = tracker.sessions();
-      live_accepted_.store(tracker.accepted(), std::memory_order_relaxed);
-      live_lost_.store(tracker.lost(), std::memory_order_relaxed);
-      continue;
-    }
-    if (reader_.Wait(wait_ns) <= 0) continue;
-    const dds_return_t n = reader_.Take(samples, infos, 16);
-    const std::int64_t rx = MonotonicNs();
-    const std::int64_t rx_realtime = RealtimeNs();
-    for (int i = 0; i < n; ++i) {
-      if (!infos[i].valid_data) continue;
-      ++stats_.received;
-      const hapnet_msg_StateSample& s = samples[i];
-      if (!ValidPeer(s)) {
-        ++stats_.invalid;
-        continue;
-      }
-      if (tracker.Offer(s.session_id, s.sequence_number) !=
-          PeerSequenceTracker::Verdict::kAccepted) {
-        continue;
-      }
-      // Round trip: the peer echoes our sequence and how long it held it before sending.
-      const Incoming in{s, rx, rx_realtime, infos[i].source_timestamp};
-      if (emulator_) {
-        emulator_->Push(in, rx);
-      } else {
-        deliver(in, rx);
+        accept(samples[i], Incoming{samples[i], rx, rx_realtime, infos[i].source_timestamp});
       }
     }
     stats_.accepted = tracker.accepted();
