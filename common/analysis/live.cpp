@@ -21,17 +21,6 @@ namespace {
 
 using config::MapReader;
 
-std::string Join(const std::vector<double>& v) {
-  std::ostringstream s;
-  for (std::size_t i = 0; i < v.size(); ++i) s << (i ? "," : "") << v[i];
-  return s.str();
-}
-
-std::string Relative(const std::string& file, const std::string& p) {
-  if (p.empty() || std::filesystem::path(p).is_absolute()) return p;
-  return (std::filesystem::path(file).parent_path() / p).lexically_normal().string();
-}
-
 bool Valid(const hapnet_msg_StateSample& s, std::uint8_t side, int axes) {
   if (s.side != side || s.axes != axes) return false;
   for (int i = 0; i < axes; ++i) {
@@ -72,12 +61,12 @@ LiveOptions LoadLiveConfig(const std::string& path) {
   MapReader d = root.Map("dds");
   o.dds.domain = static_cast<int>(d.Integer("domain", 0, 0, 230));
   o.dds.topic_prefix = d.String("topic_prefix", o.dds.topic_prefix);
-  o.dds.config_file = Relative(path, d.String("config_file", ""));
+  o.dds.config_file = config::RelativeTo(path, d.String("config_file", ""));
   if (!o.dds.config_file.empty() && !std::filesystem::exists(o.dds.config_file)) {
     d.Fail("config_file", "Cyclone DDS config '" + o.dds.config_file + "' does not exist");
   }
   d.Finish();
-  const std::string scenario = Relative(path, root.String("scenario", ""));
+  const std::string scenario = config::RelativeTo(path, root.String("scenario", ""));
   std::vector<double> scenario_angles;
   if (!scenario.empty()) {
     if (!std::filesystem::exists(scenario)) {
@@ -100,8 +89,8 @@ LiveOptions LoadLiveConfig(const std::string& path) {
   o.floors.force_N = f.Number("force_N", o.floors.force_N, config::kPositive);
   f.Finish();
   MapReader out = root.Map("output");
-  o.recording = Relative(path, out.String("recording", ""));
-  o.modes = Relative(path, out.String("modes", ""));
+  o.recording = config::RelativeTo(path, out.String("recording", ""));
+  o.modes = config::RelativeTo(path, out.String("modes", ""));
   out.Finish();
   o.duration_s = root.Number("duration_s", 0.0, config::kNonNegative);
   o.idle_stop_s = root.Number("idle_stop_s", 0.0, config::kNonNegative);
@@ -125,7 +114,7 @@ LiveStats RunLive(const LiveOptions& o, const std::atomic<bool>& stop, PhaseSumm
   std::optional<record::RecordingWriter> rec;
   if (!o.recording.empty()) {
     rec.emplace(o.recording,
-                record::Metadata{{"angles_deg", Join(o.angles_deg)},
+                record::Metadata{{"angles_deg", record::JoinNumbers(o.angles_deg)},
                                  {"generator", "hapnet-analyzer live"},
                                  {"dds_domain", std::to_string(o.dds.domain)},
                                  {"topic_prefix", o.dds.topic_prefix}},

@@ -235,6 +235,11 @@ void MapReader::Finish() const {
   }
 }
 
+std::string RelativeTo(const std::string& config_file, const std::string& path) {
+  if (path.empty() || std::filesystem::path(path).is_absolute()) return path;
+  return (std::filesystem::path(config_file).parent_path() / path).lexically_normal().string();
+}
+
 namespace {
 
 // Nodes are shared, not cloned, so that every value keeps its file position.
@@ -264,12 +269,7 @@ void AnchorPaths(YAML::Node node, const std::string& file, const std::vector<std
       if (!cur.IsMap() || !cur[part]) break;
       if (dot == std::string::npos) {
         YAML::Node leaf = cur[part];
-        if (leaf.IsScalar() && !leaf.Scalar().empty() &&
-            !std::filesystem::path(leaf.Scalar()).is_absolute()) {
-          leaf = (std::filesystem::path(file).parent_path() / leaf.Scalar())
-                     .lexically_normal()
-                     .string();
-        }
+        if (leaf.IsScalar()) leaf = RelativeTo(file, leaf.Scalar());
         break;
       }
       cur.reset(cur[part]);  // rebind; plain assignment would overwrite the parent's content

@@ -13,13 +13,6 @@ using config::kPositive;
 using config::MapReader;
 using config::Range;
 
-std::string Relative(const std::string& config_file, const std::string& path) {
-  if (path.empty()) return path;
-  const std::filesystem::path p(path);
-  if (p.is_absolute()) return path;
-  return (std::filesystem::path(config_file).parent_path() / p).lexically_normal().string();
-}
-
 }  // namespace
 
 namespace {
@@ -36,13 +29,13 @@ NodeConfig Parse(MapReader& root, const std::string& path, control::Side side) {
   c.rate_hz = root.Number("rate_hz", c.rate_hz, Range{10.0, 20000.0, false});
   c.duration_s = root.Number("duration_s", c.duration_s, kNonNegative);
   c.stop_at_scenario_end = root.Boolean("stop_at_scenario_end", c.stop_at_scenario_end);
-  c.stats_file = Relative(path, root.String("stats_file", ""));
+  c.stats_file = config::RelativeTo(path, root.String("stats_file", ""));
   c.status_interval_s = root.Number("status_interval_s", c.status_interval_s, kNonNegative);
 
   MapReader drive = root.Map("drive");
   c.drive_backend = drive.String("backend", "sim", {"sim", "can"});
   const std::string scenario_file = drive.String("scenario", "../scenarios/paper.yaml");
-  const std::string scenario_path = Relative(path, scenario_file);
+  const std::string scenario_path = config::RelativeTo(path, scenario_file);
   if (!std::filesystem::exists(scenario_path)) {
     drive.Fail("scenario", "scenario file '" + scenario_path + "' does not exist");
   }
@@ -168,7 +161,7 @@ NodeConfig Parse(MapReader& root, const std::string& path, control::Side side) {
              "'" + c.dds.topic_prefix + "' may contain only letters, digits, '_' and '/'");
     }
   }
-  c.dds.config_file = Relative(path, d.String("config_file", ""));
+  c.dds.config_file = config::RelativeTo(path, d.String("config_file", ""));
   if (!c.dds.config_file.empty() && !std::filesystem::exists(c.dds.config_file)) {
     d.Fail("config_file", "Cyclone DDS config '" + c.dds.config_file + "' does not exist");
   }

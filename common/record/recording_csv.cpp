@@ -2,6 +2,7 @@
 
 #include <charconv>
 #include <cmath>
+#include <sstream>
 
 namespace hapnet::record {
 namespace {
@@ -14,6 +15,12 @@ std::string_view Trim(std::string_view s) {
 }
 
 }  // namespace
+
+std::string JoinNumbers(const std::vector<double>& values) {
+  std::ostringstream s;
+  for (std::size_t i = 0; i < values.size(); ++i) s << (i ? "," : "") << values[i];
+  return s.str();
+}
 
 void SplitCsv(std::string_view line, std::vector<std::string_view>& cells) {
   cells.clear();

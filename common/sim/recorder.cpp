@@ -5,12 +5,6 @@
 namespace hapnet::sim {
 namespace {
 
-std::string Join(const std::vector<double>& v) {
-  std::ostringstream s;
-  for (std::size_t i = 0; i < v.size(); ++i) s << (i ? "," : "") << v[i];
-  return s.str();
-}
-
 std::vector<std::string> ExtraColumns(int n) {
   std::vector<std::string> extras;
   for (const char* q : {"m_i", "s_i"}) {
@@ -27,7 +21,7 @@ record::Metadata RecordingMetadata(const Scenario& scenario, const LinkParameter
                                    double record_rate_hz) {
   return {{"scenario", scenario.name},
           {"source", scenario.source_file},
-          {"angles_deg", Join(scenario.angles_deg)},
+          {"angles_deg", record::JoinNumbers(scenario.angles_deg)},
           {"rate_hz", std::to_string(scenario.rate_hz)},
           {"record_rate_hz", std::to_string(record_rate_hz)},
           {"link_delay_s", std::to_string(link.delay_s)},

@@ -44,10 +44,8 @@ VirtualDrivesConfig LoadVirtualDrivesConfig(const std::string& path) {
   VirtualDrivesConfig c;
   c.side = root.RequiredString("side", {"master", "slave"}) == "master" ? control::Side::kMaster
                                                                         : control::Side::kSlave;
-  std::string scen = root.String("scenario", "../scenarios/paper.yaml");
-  if (!std::filesystem::path(scen).is_absolute()) {
-    scen = (std::filesystem::path(path).parent_path() / scen).lexically_normal().string();
-  }
+  const std::string scen =
+      config::RelativeTo(path, root.String("scenario", "../scenarios/paper.yaml"));
   if (!std::filesystem::exists(scen))
     root.Fail("scenario", "scenario '" + scen + "' does not exist");
   c.scenario = sim::LoadScenario(scen);

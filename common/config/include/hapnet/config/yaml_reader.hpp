@@ -99,6 +99,10 @@ class MapReader {
   std::set<std::string> read_;
 };
 
+/// @p path as written in @p config_file: absolute or empty paths unchanged, relative ones taken
+/// relative to the folder of @p config_file.
+std::string RelativeTo(const std::string& config_file, const std::string& path);
+
 /// Loads @p path; if it starts with `base: other.yaml` (relative to it), loads that first, calls
 /// @p validate_base on it (so that an error in a base names the base file), then overrides it
 /// key by key with this file (mappings merge, lists and scalars replace). Every value keeps the

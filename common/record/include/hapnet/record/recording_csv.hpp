@@ -104,6 +104,9 @@ class RecordingWriter {
 /// Appends @p value to @p out with 10 significant digits (%g style); NaN as `nan`.
 void AppendNumber(std::string& out, double value);
 
+/// "a,b,c" from numbers, as in the `# angles_deg:` metadata.
+std::string JoinNumbers(const std::vector<double>& values);
+
 /// Splits @p line at commas into @p cells (views into @p line), without allocation once warm.
 void SplitCsv(std::string_view line, std::vector<std::string_view>& cells);
 
