@@ -1,5 +1,7 @@
 // hapnet-analyzer: DFS spatial modes, THD and content rates of a bilateral run.
 #include <CLI/CLI.hpp>
+#include <spdlog/sinks/stdout_color_sinks.h>
+#include <spdlog/spdlog.h>
 
 #include <cstdio>
 #include <filesystem>
@@ -10,6 +12,7 @@
 
 #include "hapnet/analysis/live.hpp"
 #include "hapnet/analysis/offline.hpp"
+#include "hapnet/dds/dds_config.hpp"
 #include "hapnet/latency/report.hpp"
 
 namespace {
@@ -99,6 +102,12 @@ int main(int argc, char** argv) {
   live->add_option("--domain", live_domain, "override dds.domain")->check(CLI::Range(0, 230));
   live->add_option("--topic-prefix", live_prefix, "override dds.topic_prefix");
   live->add_option("--dds-config", live_dds, "override dds.config_file");
+  std::string live_security;
+  bool live_no_security = false;
+  live->add_option("--security-dir", live_security,
+                   "turn DDS Security on with the analyzer credentials in this folder "
+                   "(deploy/security/make-credentials.sh)");
+  live->add_flag("--no-security", live_no_security, "turn DDS Security off (override)");
   live->add_option("--recording", live_recording, "recording CSV to write (override)");
   live->add_option("--output,-o", live_modes, "modes CSV to write (override)");
   live->add_option("--duration", live_duration, "stop after this long [s]");
@@ -146,6 +155,11 @@ int main(int argc, char** argv) {
       if (live_domain >= 0) o.dds.domain = live_domain;
       if (!live_prefix.empty()) o.dds.topic_prefix = live_prefix;
       if (!live_dds.empty()) o.dds.config_file = live_dds;
+      if (!live_security.empty()) hapnet::dds::EnableSecurity(o.dds, live_security, "analyzer");
+      if (live_no_security) o.dds.security.enabled = false;
+      spdlog::set_default_logger(spdlog::stderr_color_mt("hapnet"));
+      spdlog::set_pattern("[%H:%M:%S.%e] [%^%l%$] %v");
+      hapnet::dds::RouteCycloneLog();
       if (!live_recording.empty()) o.recording = live_recording;
       if (!live_modes.empty()) o.modes = live_modes;
       if (live_duration >= 0) o.duration_s = live_duration;
@@ -160,7 +174,8 @@ int main(int argc, char** argv) {
       std::signal(SIGTERM, OnSignal);
       hapnet::analysis::PhaseSummary summary_acc;
       std::cerr << "hapnet-analyzer: live on DDS domain " << o.dds.domain << ", prefix '"
-                << o.dds.topic_prefix << "', N = " << o.angles_deg.size() << "\n";
+                << o.dds.topic_prefix << "', N = " << o.angles_deg.size() << ", DDS Security "
+                << (o.dds.security.enabled ? "on" : "off") << "\n";
       const auto st = hapnet::analysis::RunLive(o, g_stop, &summary_acc);
       std::cerr << "hapnet-analyzer: live run " << st.seconds << " s: " << st.rows
                 << " paired rows; master samples " << st.master_samples << " (lost "

@@ -11,6 +11,10 @@ packages=(
   libcli11-dev libyaml-cpp-dev libspdlog-dev libfmt-dev
   python3 python3-matplotlib python3-numpy
   clang-format
+  # DDS Security: credential checks (libcrypto) and make-credentials.sh (openssl)
+  libssl-dev openssl
+  # two-host test in network namespaces (ip netns, bridge)
+  iproute2
   # tests and measurements: SocketCAN under qemu, cyclictest
   qemu-system-x86 busybox-static cpio can-utils rt-tests
 )

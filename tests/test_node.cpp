@@ -9,6 +9,7 @@
 #include "hapnet/config/yaml_reader.hpp"
 #include "hapnet/dds/latest.hpp"
 #include "hapnet/node/bilateral_node.hpp"
+#include "hapnet/node/delay_variation.hpp"
 #include "hapnet/node/node_config.hpp"
 #include "hapnet/node/realtime.hpp"
 #include "hapnet/node/supervisor.hpp"
@@ -120,6 +121,60 @@ TEST(PeerSequenceTracker, CountsLossDuplicatesReorderingAndRestarts) {
   EXPECT_EQ(t.Offer(9, 1), V::kAccepted);  // the peer restarted: new session
   EXPECT_EQ(t.sessions(), 2u);
   EXPECT_EQ(t.accepted(), 4u);
+}
+
+// A peer clock 3.7 s off ours, 150 us base delay with 0-40 us jitter at 1 kHz; then a 1.5 s
+// outage whose samples were queued (ARP queue) and arrive in one burst when the link is back.
+TEST(DelayVariation, ExcessIsTheQueueingDelayEvenAfterAnOutage) {
+  hapnet::node::DelayVariation dv;
+  const std::int64_t offset = 3'700'000'000, base = 150'000, ms = 1'000'000;
+  std::int64_t max_normal = 0;
+  for (int k = 0; k < 5000; ++k) {
+    const std::int64_t sent = k * ms;
+    const std::int64_t jitter = (k * 7919) % 40'000;
+    max_normal = std::max(max_normal, dv.Add(sent - offset, sent + base + jitter));
+  }
+  EXPECT_LT(max_normal, 40'000);  // within the jitter: a steady link has no queueing delay
+  const std::int64_t back = 6500 * ms;  // the link comes back at 6.5 s
+  for (int k = 5000; k < 6500; ++k) {
+    const std::int64_t sent = k * ms;
+    const std::int64_t excess = dv.Add(sent - offset, back + base + (k - 5000) * 1000);
+    // The burst's samples waited from their sending until the link was back.
+    EXPECT_NEAR(static_cast<double>(excess), static_cast<double>(back - sent + (k - 5000) * 1000),
+                1000.0 + 40'000.0);
+  }
+  // Fresh samples after the burst: back to the baseline at once.
+  EXPECT_LT(dv.Add(6600 * ms - offset, 6600 * ms + base), 40'000);
+  // A new session (another clock origin) starts a new baseline.
+  dv.Reset();
+  EXPECT_EQ(dv.Add(0, 123'456'789), 0);
+  EXPECT_EQ(dv.Add(ms, 123'456'789 + ms + 20'000), 20'000);
+}
+
+TEST(WindowedMinimum, KeepsTheMinimumOfTheLastTenSecondsOfValuesAcrossPauses) {
+  hapnet::node::WindowedMinimum m;
+  const std::int64_t s = 1'000'000'000;
+  EXPECT_EQ(m.Add(500, 0), 500);
+  EXPECT_EQ(m.Add(200, s / 2), 200);
+  EXPECT_EQ(m.Add(900, 3 * s), 200);
+  EXPECT_EQ(m.Add(900, 100 * s), 200);  // a pause does not age the window
+  for (int k = 0; k < 9; ++k) EXPECT_EQ(m.Add(900, (101 + k) * s), k < 7 ? 200 : 900) << k;
+  m.Reset();
+  EXPECT_EQ(m.Add(1000, 200 * s), 1000);
+}
+
+// A baseline that rose for good (a longer route) stops counting as queueing after ten buckets.
+TEST(DelayVariation, ForgetsAnOldBaselineAfterTenSecondsOfSamples) {
+  hapnet::node::DelayVariation dv;
+  const std::int64_t ms = 1'000'000;
+  for (int k = 0; k < 2000; ++k) dv.Add(k * ms, k * ms + 100'000);
+  std::int64_t first = -1, last = -1;
+  for (int k = 2000; k < 14000; ++k) {
+    last = dv.Add(k * ms, k * ms + 5 * ms);
+    if (first < 0) first = last;
+  }
+  EXPECT_EQ(first, 4'900'000);  // at first the longer route looks like queueing ...
+  EXPECT_EQ(last, 0);           // ... until the old buckets have been replaced
 }
 
 TEST(LatestMailbox, ConsumerSeesOnlyWholeValuesAndTheNewest) {

@@ -13,6 +13,7 @@
 
 #include "hapnet.h"
 #include "hapnet/config/yaml_reader.hpp"
+#include "hapnet/dds/dds_config.hpp"
 #include "hapnet/node/supervisor.hpp"
 #include "hapnet/sim/scenario.hpp"
 
@@ -59,13 +60,7 @@ LiveOptions LoadLiveConfig(const std::string& path) {
   MapReader root = MapReader::LoadFile(path);
   LiveOptions o;
   MapReader d = root.Map("dds");
-  o.dds.domain = static_cast<int>(d.Integer("domain", 0, 0, 230));
-  o.dds.topic_prefix = d.String("topic_prefix", o.dds.topic_prefix);
-  o.dds.config_file = config::RelativeTo(path, d.String("config_file", ""));
-  if (!o.dds.config_file.empty() && !std::filesystem::exists(o.dds.config_file)) {
-    d.Fail("config_file", "Cyclone DDS config '" + o.dds.config_file + "' does not exist");
-  }
-  d.Finish();
+  o.dds = dds::ReadDdsSettings(d, path, "analyzer");
   const std::string scenario = config::RelativeTo(path, root.String("scenario", ""));
   std::vector<double> scenario_angles;
   if (!scenario.empty()) {

@@ -50,9 +50,21 @@ Participant::Participant(const DdsSettings& settings) : settings_(settings) {
     }
     if (d > 0) domain_ = Entity(d);
   }
-  participant_ = Entity(
-      Check(dds_create_participant(static_cast<dds_domainid_t>(settings.domain), nullptr, nullptr),
-            "creating DDS participant on domain " + std::to_string(settings.domain)));
+  dds_qos_t* qos = dds_create_qos();
+  if (settings.security.enabled) {
+    VerifyCredentials(settings.security);
+    SetSecurityQos(settings.security, qos);
+  }
+  const dds_entity_t p = dds_create_participant(static_cast<dds_domainid_t>(settings.domain), qos,
+                                                nullptr);
+  dds_delete_qos(qos);
+  std::string what = "creating DDS participant on domain " + std::to_string(settings.domain);
+  if (settings.security.enabled) {
+    what += " with DDS Security (identity " + settings.security.identity_certificate +
+            ", permissions " + settings.security.permissions +
+            "; Cyclone's messages above say which check failed)";
+  }
+  participant_ = Entity(Check(p, what));
 }
 
 Entity CreateTopic(const Participant& p, const dds_topic_descriptor_t* descriptor,

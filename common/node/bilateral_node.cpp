@@ -128,9 +128,23 @@ void BilateralNode::ReceiveLoop() noexcept {
   hapnet_msg_StateSample samples[16];
   dds_sample_info_t infos[16];
   PeerSequenceTracker tracker;
+  DelayVariation delay_variation;
+  WindowedMinimum rtt_floor;
+  std::uint32_t delay_session = 0;
   // A sample reaches the loop when it arrives, or, with the link emulator, when it is released.
   auto deliver = [&](const Incoming& in, std::int64_t arrival) {
     const hapnet_msg_StateSample& s = in.sample;
+    if (s.session_id != delay_session) {
+      delay_variation.Reset();
+      delay_session = s.session_id;
+    }
+    // The peer's monotonic clock where the sample has it (never stepped); probes carry only the
+    // realtime source timestamp.
+    const std::int64_t excess =
+        s.monotonic_time_ns != 0
+            ? delay_variation.Add(s.monotonic_time_ns, arrival)
+            : delay_variation.Add(in.source_time_ns,
+                                  in.rx_realtime_ns + (arrival - in.rx_monotonic_ns));
     std::int64_t rtt = 0;
     if (s.echo_sequence != 0) {
       const std::int64_t sent = send_times_[s.echo_sequence % kSendRing].load();
@@ -138,6 +152,7 @@ void BilateralNode::ReceiveLoop() noexcept {
       if (sent > 0 && rtt > 0 && rtt < 10000000000LL) {
         stats_.round_trip.Add(rtt);
         last_round_trip_ns_.store(rtt, std::memory_order_relaxed);
+        round_trip_floor_ns_.store(rtt_floor.Add(rtt, arrival), std::memory_order_relaxed);
       } else {
         rtt = 0;
       }
@@ -156,6 +171,7 @@ void BilateralNode::ReceiveLoop() noexcept {
     Incoming& slot = inbox_.back();
     slot = in;
     slot.rx_monotonic_ns = arrival;
+    slot.excess_delay_ns = excess;
     inbox_.Publish();
   };
   // Every taken sample: validate, track its sequence, then hand it on (through the emulator
@@ -330,17 +346,21 @@ void BilateralNode::Cycle(double t_s, std::int64_t wake_latency_ns) noexcept {
     }
     peer_sequence_ = in.sample.sequence_number;
     peer_rx_ns_ = in.rx_monotonic_ns;
+    peer_excess_ns_ = in.excess_delay_ns;
     have_peer_ = true;
     new_sample = true;
   }
-  // Age of the peer's data: time since it arrived, plus half the measured round trip for the
-  // time it spent on the way, so that a link whose queues hold samples back is seen as stale
-  // even while samples keep arriving. No synchronised clocks are needed.
+  // Age of the peer's data: time since it arrived, plus the time it spent on the way: half the
+  // smallest recent round trip for the base delay, plus this very sample's queueing delay. So a
+  // link whose queues hold samples back is seen as stale even while samples keep arriving, and
+  // samples that queued up during an outage and arrive in a burst once the link is back are
+  // stale on arrival. A single long round trip (an old echo released by the outage on the way
+  // out) does not age fresh incoming samples. No synchronised clocks are needed.
+  const double transit_s =
+      1e-9 * static_cast<double>(round_trip_floor_ns_.load(std::memory_order_relaxed) / 2 +
+                                 peer_excess_ns_);
   const double peer_age_s =
-      have_peer_
-          ? static_cast<double>(cycle_start - peer_rx_ns_) * 1e-9 +
-                0.5e-9 * static_cast<double>(last_round_trip_ns_.load(std::memory_order_relaxed))
-          : 1e9;
+      have_peer_ ? static_cast<double>(cycle_start - peer_rx_ns_) * 1e-9 + transit_s : 1e9;
 
   SupervisorInput sin;
   sin.t_s = t_s;
@@ -358,8 +378,9 @@ void BilateralNode::Cycle(double t_s, std::int64_t wake_latency_ns) noexcept {
     alignment_offset_ = config_.side == Side::kMaster ? local.position_m - peer_state_.position_m
                                                       : local.position_m - peer_state_.position_m;
     ++stats_.ramp_ins;
+    ramp_step_N_ = 0.0;
     events_.Push({NodeEvent::Kind::kStartedRampIn, SafeReason::kNone, t_s, peer_age_s,
-                  static_cast<double>(wake_latency_ns) * 1e-9});
+                  static_cast<double>(wake_latency_ns) * 1e-9, cycle_start, 0.0});
   }
   if (sup.became_coupled) {
     // The operator's scenario starts once the coupling is complete.
@@ -369,7 +390,7 @@ void BilateralNode::Cycle(double t_s, std::int64_t wake_latency_ns) noexcept {
       drive_->OnCoupled(t_s);
     }
     events_.Push({NodeEvent::Kind::kCoupled, SafeReason::kNone, t_s, peer_age_s,
-                  static_cast<double>(wake_latency_ns) * 1e-9});
+                  static_cast<double>(wake_latency_ns) * 1e-9, cycle_start, ramp_step_N_});
   }
   if (sup.entered_safe) {
     entry_current_ = last_current_;
@@ -384,7 +405,7 @@ void BilateralNode::Cycle(double t_s, std::int64_t wake_latency_ns) noexcept {
       stats_.max_safe_detection_s = detection;
     }
     events_.Push({NodeEvent::Kind::kEnteredSafe, sup.reason, t_s, peer_age_s,
-                  static_cast<double>(wake_latency_ns) * 1e-9});
+                  static_cast<double>(wake_latency_ns) * 1e-9, cycle_start, 0.0});
   }
   if (sup.state == CouplingState::kWaiting) hold_position_ = local.position_m;
 
@@ -424,6 +445,7 @@ void BilateralNode::Cycle(double t_s, std::int64_t wake_latency_ns) noexcept {
                         config_.control.nominal_force_constant_N_per_A;
   if (sup.state == CouplingState::kRampingIn && !sup.started_ramp_in) {
     stats_.max_ramp_force_step_N = std::max(stats_.max_ramp_force_step_N, step_N);
+    ramp_step_N_ = std::max(ramp_step_N_, step_N);
   } else if (sup.state == CouplingState::kCoupled && !sup.became_coupled) {
     stats_.max_coupled_force_step_N = std::max(stats_.max_coupled_force_step_N, step_N);
   }
@@ -472,9 +494,22 @@ void BilateralNode::Cycle(double t_s, std::int64_t wake_latency_ns) noexcept {
   stats_.compute_time.Add(MonotonicNs() - cycle_start);
 }
 
+const char* NodeEventName(NodeEvent::Kind k) noexcept {
+  switch (k) {
+    case NodeEvent::Kind::kStartedRampIn:
+      return "ramp_in";
+    case NodeEvent::Kind::kCoupled:
+      return "coupled";
+    case NodeEvent::Kind::kEnteredSafe:
+      return "safe";
+  }
+  return "unknown";
+}
+
 void BilateralNode::DrainEvents() {
   NodeEvent e;
   while (events_.Pop(e)) {
+    if (event_log_.size() < kMaxEventLog) event_log_.push_back(e);
     const char* side = control::SideName(config_.side);
     switch (e.kind) {
       case NodeEvent::Kind::kStartedRampIn:
@@ -599,8 +634,20 @@ std::string BilateralNode::StatsJson() const {
     << "  \"peer_sessions\": " << s.sessions << ",\n"
     << "  \"events_dropped\": " << s.events_dropped << ",\n"
     << "  \"emulated_lost\": " << s.emulated_lost << ",\n"
+    << "  \"security\": " << (config_.dds.security.enabled ? "true" : "false") << ",\n"
+    << "  \"security_messages\": " << dds::SecurityMessageCount() << ",\n"
     << "  \"first_safe_monotonic_ns\": " << s.first_safe_monotonic_ns << ",\n"
     << "  \"first_safe_reason\": \"" << SafeReasonName(s.first_safe_reason) << "\",\n"
+    << "  \"events\": [";
+  for (std::size_t i = 0; i < event_log_.size(); ++i) {
+    const NodeEvent& e = event_log_[i];
+    j << (i ? ",\n" : "\n") << "    {\"kind\": \"" << NodeEventName(e.kind) << "\", \"reason\": \""
+      << SafeReasonName(e.reason) << "\", \"t_s\": " << e.t_s
+      << ", \"monotonic_ns\": " << e.monotonic_ns << ", \"peer_age_ms\": " << e.peer_age_s * 1e3
+      << ", \"wake_latency_ms\": " << e.wake_latency_s * 1e3
+      << ", \"ramp_force_step_N\": " << e.ramp_force_step_N << "}";
+  }
+  j << (event_log_.empty() ? "],\n" : "\n  ],\n")
     << "  \"drive\": " << drive_->StatsJson() << "\n}\n";
   return j.str();
 }

@@ -4,6 +4,7 @@
 #include <filesystem>
 
 #include "hapnet/config/yaml_reader.hpp"
+#include "hapnet/dds/dds_config.hpp"
 
 namespace hapnet::node {
 namespace {
@@ -153,19 +154,7 @@ NodeConfig Parse(MapReader& root, const std::string& path, control::Side side) {
   rt.Finish();
 
   MapReader d = root.Map("dds");
-  c.dds.domain = static_cast<int>(d.Integer("domain", c.dds.domain, 0, 230));
-  c.dds.topic_prefix = d.String("topic_prefix", c.dds.topic_prefix);
-  for (char ch : c.dds.topic_prefix) {
-    if (!(std::isalnum(static_cast<unsigned char>(ch)) || ch == '_' || ch == '/')) {
-      d.Fail("topic_prefix",
-             "'" + c.dds.topic_prefix + "' may contain only letters, digits, '_' and '/'");
-    }
-  }
-  c.dds.config_file = config::RelativeTo(path, d.String("config_file", ""));
-  if (!c.dds.config_file.empty() && !std::filesystem::exists(c.dds.config_file)) {
-    d.Fail("config_file", "Cyclone DDS config '" + c.dds.config_file + "' does not exist");
-  }
-  d.Finish();
+  c.dds = dds::ReadDdsSettings(d, path, control::SideName(side));
   root.Finish();
   try {
     control::ValidateControlConfig(c.control);
@@ -185,12 +174,19 @@ NodeConfig Parse(MapReader& root, const std::string& path, control::Side side) {
   return c;
 }
 
+std::vector<std::string> PathKeys() {
+  std::vector<std::string> keys = dds::DdsPathKeys();
+  keys.push_back("drive.scenario");
+  keys.push_back("stats_file");
+  return keys;
+}
+
 }  // namespace
 
 NodeConfig LoadNodeConfig(const std::string& path, control::Side side) {
   MapReader root =
       config::LoadWithBase(path, [side](MapReader& base) { (void)Parse(base, base.file(), side); },
-                           {"drive.scenario", "dds.config_file", "stats_file"});
+                           PathKeys());
   return Parse(root, path, side);
 }
 

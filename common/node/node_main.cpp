@@ -9,6 +9,7 @@
 #include <iostream>
 
 #include "hapnet/config/yaml_reader.hpp"
+#include "hapnet/dds/dds_config.hpp"
 #include "hapnet/node/bilateral_node.hpp"
 #include "hapnet/node/node_config.hpp"
 #include "hapnet/sim/recorder.hpp"
@@ -41,6 +42,12 @@ int NodeMain(control::Side side, int argc, char** argv) {
   app.add_option("--domain", domain, "override dds.domain")->check(CLI::Range(0, 230));
   app.add_option("--topic-prefix", prefix, "override dds.topic_prefix");
   app.add_option("--dds-config", dds_config, "override dds.config_file (Cyclone XML)");
+  std::string security_dir;
+  bool no_security = false;
+  app.add_option("--security-dir", security_dir,
+                 "turn DDS Security on with this side's credentials in this folder "
+                 "(deploy/security/make-credentials.sh)");
+  app.add_flag("--no-security", no_security, "turn DDS Security off (override)");
   app.add_option("--duration", duration, "override duration_s [s]")->check(CLI::NonNegativeNumber);
   app.add_option("--rate", rate, "override rate_hz [Hz]")->check(CLI::Range(10.0, 20000.0));
   app.add_option("--stats-file", stats_file, "write statistics JSON here at exit");
@@ -63,6 +70,7 @@ int NodeMain(control::Side side, int argc, char** argv) {
   // Logs go to stderr with the statistics; stdout stays free for tools.
   spdlog::set_default_logger(spdlog::stderr_color_mt("hapnet"));
   spdlog::set_pattern("[%H:%M:%S.%e] [%^%l%$] %v");
+  dds::RouteCycloneLog();
 
   NodeConfig config;
   try {
@@ -70,6 +78,8 @@ int NodeMain(control::Side side, int argc, char** argv) {
     if (domain >= 0) config.dds.domain = domain;
     if (!prefix.empty()) config.dds.topic_prefix = prefix;
     if (!dds_config.empty()) config.dds.config_file = dds_config;
+    if (!security_dir.empty()) dds::EnableSecurity(config.dds, security_dir, control::SideName(side));
+    if (no_security) config.dds.security.enabled = false;
     if (duration >= 0) config.duration_s = duration;
     if (rate > 0) {
       config.rate_hz = rate;
@@ -93,8 +103,10 @@ int NodeMain(control::Side side, int argc, char** argv) {
   std::signal(SIGTERM, OnSignal);
   try {
     BilateralNode node(config, MakeDrive(config));
-    spdlog::info("{}: {} axes at {} Hz, DDS domain {} prefix '{}', waiting for the peer", name,
-                 config.axes(), config.rate_hz, config.dds.domain, config.dds.topic_prefix);
+    spdlog::info(
+        "{}: {} axes at {} Hz, DDS domain {} prefix '{}', DDS Security {}, waiting for the peer",
+        name, config.axes(), config.rate_hz, config.dds.domain, config.dds.topic_prefix,
+        config.dds.security.enabled ? "on" : "off");
     node.Run(g_stop);
     std::cerr << node.StatsText();
     node.WriteLatencyRecord(config.latency_record_file);

@@ -21,3 +21,9 @@ add_test(NAME latency_run
          COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/test_latency_run.py
                  --build ${PROJECT_BINARY_DIR} --source ${PROJECT_SOURCE_DIR})
 set_tests_properties(latency_run PROPERTIES RUN_SERIAL TRUE LABELS integration TIMEOUT 120)
+# Two hosts on one machine: network namespaces and veth (root); skipped (77) where impossible.
+add_test(NAME two_host_netns
+         COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/test_two_host.py
+                 --build ${PROJECT_BINARY_DIR} --source ${PROJECT_SOURCE_DIR})
+set_tests_properties(two_host_netns PROPERTIES RUN_SERIAL TRUE LABELS "integration;two-host"
+                     TIMEOUT 200 SKIP_RETURN_CODE 77)

@@ -9,6 +9,8 @@
 #include <stdexcept>
 #include <string>
 
+#include "hapnet/dds/security.hpp"
+
 namespace hapnet::dds {
 
 /// A Cyclone DDS call failed during setup.
@@ -26,6 +28,7 @@ struct DdsSettings {
   std::string topic_prefix = "hapnet_";  ///< Prepended to every topic name.
   /// Cyclone DDS XML file (interfaces, peers); empty: Cyclone's default or $CYCLONEDDS_URI.
   std::string config_file;
+  SecuritySettings security;  ///< DDS Security credentials; off unless security.enabled.
 };
 
 /// Owns one DDS entity handle; deletes it on destruction.

@@ -23,6 +23,7 @@
 #include "hapnet/dds/dds.hpp"
 #include "hapnet/dds/latest.hpp"
 #include "hapnet/node/delay_line.hpp"
+#include "hapnet/node/delay_variation.hpp"
 #include "hapnet/node/drive.hpp"
 #include "hapnet/node/node_config.hpp"
 #include "hapnet/node/realtime.hpp"
@@ -46,7 +47,13 @@ struct NodeEvent {
   double t_s = 0.0;             ///< Node time. Unit: [s].
   double peer_age_s = 0.0;      ///< Age of the newest peer sample then. Unit: [s].
   double wake_latency_s = 0.0;  ///< Wakeup latency of that cycle. Unit: [s].
+  std::int64_t monotonic_ns = 0;  ///< CLOCK_MONOTONIC at the start of that cycle. Unit: [ns].
+  /// Max per-cycle command change [N] of the ramp-in that ended here (kCoupled only).
+  double ramp_force_step_N = 0.0;
 };
+
+/// Name of an event kind as written in the statistics JSON ("ramp_in", "coupled", "safe").
+const char* NodeEventName(NodeEvent::Kind k) noexcept;
 
 /// Counters and histograms of a run.
 struct NodeStats {
@@ -110,6 +117,7 @@ class BilateralNode {
     std::int64_t rx_monotonic_ns;
     std::int64_t rx_realtime_ns;  ///< CLOCK_REALTIME at the take (t4 of the echo).
     std::int64_t source_time_ns;  ///< The peer's dds_write_ts timestamp (t3).
+    std::int64_t excess_delay_ns = 0;  ///< Queueing delay on the way (DelayVariation).
   };
   /// One received peer sample of a latency recording (all times in ns).
   struct LatencyRecord {
@@ -130,6 +138,11 @@ class BilateralNode {
   bool ValidPeer(const hapnet_msg_StateSample& s) const noexcept;
   void SafeCurrent(AxisVector& current) noexcept;
   void DrainEvents();
+  /// Max per-cycle command change of the ramp-in under way (loop thread). Unit: [N].
+  double ramp_step_N_ = 0.0;
+  /// Events of the run for the statistics JSON, oldest first; capped at kMaxEventLog.
+  std::vector<NodeEvent> event_log_;
+  static constexpr std::size_t kMaxEventLog = 1000;
 
   NodeConfig config_;
   std::unique_ptr<DriveInterface> drive_;
@@ -152,6 +165,7 @@ class BilateralNode {
   bool have_peer_ = false;
   std::uint64_t peer_sequence_ = 0;
   std::int64_t peer_rx_ns_ = 0;
+  std::int64_t peer_excess_ns_ = 0;  ///< Queueing delay of the newest peer sample. Unit: [ns].
   std::uint64_t sequence_ = 0;
   std::uint32_t session_id_;
   std::uint32_t control_status_ = 0;
@@ -167,6 +181,7 @@ class BilateralNode {
   std::atomic<bool> comm_stop_{false};
   std::atomic<bool> loop_done_{false};
   std::atomic<std::int64_t> last_round_trip_ns_{0};
+  std::atomic<std::int64_t> round_trip_floor_ns_{0};  ///< Windowed minimum round trip [ns].
   std::atomic<int> live_state_{0};
   std::atomic<std::uint64_t> live_accepted_{0}, live_lost_{0}, live_cycles_{0};
   static constexpr std::size_t kSendRing = 4096;

@@ -1,0 +1,64 @@
+#pragma once
+/// @file
+/// Transit-time estimates for peer samples without synchronised clocks.
+
+#include <algorithm>
+#include <array>
+#include <cstdint>
+
+namespace hapnet::node {
+
+/// Minimum of a value over its last kBuckets one-second buckets of samples. Buckets advance only
+/// when values arrive, so the minimum of before a pause in the stream survives the pause.
+/// Pure and allocation-free.
+class WindowedMinimum {
+ public:
+  static constexpr int kBuckets = 10;
+  static constexpr std::int64_t kBucketNs = 1'000'000'000;
+
+  /// Adds @p value seen at local time @p now_ns. @return the minimum over the window.
+  std::int64_t Add(std::int64_t value, std::int64_t now_ns) noexcept {
+    if (count_ == 0 || now_ns - start_ns_[head_] >= kBucketNs) {
+      head_ = (head_ + 1) % kBuckets;
+      start_ns_[head_] = now_ns;
+      min_[head_] = value;
+      count_ = std::min(count_ + 1, kBuckets);
+    } else {
+      min_[head_] = std::min(min_[head_], value);
+    }
+    std::int64_t m = min_[head_];
+    for (int i = 1; i < count_; ++i) m = std::min(m, min_[(head_ - i + kBuckets) % kBuckets]);
+    return m;
+  }
+  /// Forgets every value.
+  void Reset() noexcept { count_ = 0; }
+
+ private:
+  std::array<std::int64_t, kBuckets> min_{};
+  std::array<std::int64_t, kBuckets> start_ns_{};
+  int head_ = 0;
+  int count_ = 0;
+};
+
+/// For each sample, (local arrival - peer send time) is the clock offset plus the one-way delay.
+/// Its windowed minimum stands for the offset plus the smallest delay, so the excess over it is
+/// the time the sample spent waiting in queues on the way in: a saturated link, or the ARP queue
+/// that flushes samples held during a link outage once the link is back. Unlike half a round
+/// trip, it concerns only the direction the sample came, and this very sample. A clock drift of
+/// d ppm between the hosts biases it by at most d * 10 us.
+class DelayVariation {
+ public:
+  /// Adds a sample sent at @p peer_send_ns (peer's clock) and received at @p local_rx_ns (local
+  /// clock). @return its excess delay over the baseline, >= 0. Unit: [ns].
+  std::int64_t Add(std::int64_t peer_send_ns, std::int64_t local_rx_ns) noexcept {
+    const std::int64_t d = local_rx_ns - peer_send_ns;
+    return d - baseline_.Add(d, local_rx_ns);
+  }
+  /// Forgets the baseline (a new peer session: another clock origin).
+  void Reset() noexcept { baseline_.Reset(); }
+
+ private:
+  WindowedMinimum baseline_;
+};
+
+}  // namespace hapnet::node

@@ -1,0 +1,30 @@
+<?xml version="1.0" encoding="UTF-8"?>
+<!-- Cyclone DDS on the analyzer host of a two-host deployment (192.0.2.3 here): the network
+     interface by name and unicast discovery of the other hosts by address, so no multicast is
+     needed. Replace the interface name and the documentation-range addresses with yours; the
+     network-namespace test (netns.sh) uses these files as they are. -->
+<CycloneDDS xmlns="https://cdds.io/config">
+  <Domain Id="any">
+    <General>
+      <Interfaces>
+        <NetworkInterface name="eth0"/>   <!-- the interface that reaches the other hosts -->
+      </Interfaces>
+      <AllowMulticast>false</AllowMulticast>   <!-- true on a network that passes multicast -->
+    </General>
+    <Threads>
+      <!-- Cyclone's receive thread below the control loop (80) and above everything else. -->
+      <Thread Name="recv"><Scheduling><Class>realtime</Class><Priority>78</Priority></Scheduling></Thread>
+    </Threads>
+    <Discovery>
+      <ParticipantIndex>auto</ParticipantIndex>   <!-- unicast discovery needs fixed ports -->
+      <!-- Announce every second (default 30 s), so that a host that was cut off for longer than
+           the lease is found again within about a second once the link is back. -->
+      <SPDPInterval>1s</SPDPInterval>
+      <LeaseDuration>10s</LeaseDuration>   <!-- a peer silent this long is forgotten -->
+      <Peers>
+        <Peer Address="192.0.2.1"/>   <!-- the master host -->
+        <Peer Address="192.0.2.2"/>   <!-- the slave host -->
+      </Peers>
+    </Discovery>
+  </Domain>
+</CycloneDDS>

@@ -1,0 +1,45 @@
+# hapnet-slave on the slave host of a two-host deployment, with simulated drives (the ball of the paper scenario).
+# For real drives, write a file with 'base: slave.yaml' and the 'drive:' and 'control:' sections
+# of ../config/hardware-slave.yaml. Installed as /etc/hapnet/slave.yaml. Paths are relative to
+# this file; units are SI.
+side: slave                 # which side of the bilateral pair this node is
+rate_hz: 1000                 # control loop rate [Hz]; the same on both hosts
+duration_s: 0                 # 0: run until SIGINT/SIGTERM (systemctl stop)
+stop_at_scenario_end: false   # keep running after the simulated scenario has been played
+status_interval_s: 1.0        # status line period on stderr/journal [s] (0: none)
+stats_file: ""                # statistics JSON written at exit ("": none; the unit sets one)
+
+drive:
+  backend: sim                # sim: simulated plant in the process; can: CiA 402 drives
+  scenario: ../scenarios/paper.yaml   # plant, hand and intent; also the angles and gains
+
+control: {}                   # overrides of the scenario's gains (Table 1 of the paper)
+
+watchdog:
+  peer_timeout_s: 0.05        # newest master sample older than this (plus half the round trip): safe [s]
+  ramp_in_s: 1.0              # soft coupling when the master appears or comes back [s]
+  safe_ramp_s: 0.02           # from the last command to the safe command [s]
+  safe_action: hold           # hold: keep position locally; disable: ramp to zero, then off
+  recouple_after_samples: 20  # consecutive fresh samples before coupling again
+  hold_kp_per_s2: 1.0e4       # local position hold in the safe state [1/s^2]
+  hold_kv_per_s: 200.0        # [1/s]
+
+link_emulator:                # off (all zero) on a real network
+  delay_s: 0.0                # extra one-way delay on received samples [s]
+  jitter_s: 0.0               # uniform extra delay on top, up to this [s]
+  loss_rate: 0.0              # fraction of received samples dropped
+  seed: 1                     # random seed of jitter and loss
+
+realtime:
+  lock_memory: true           # mlockall (systemd: LimitMEMLOCK=infinity)
+  priority: 80                # SCHED_FIFO priority of the loop (systemd: LimitRTPRIO=90)
+  cpu: -1                     # pin the loop to this CPU (an isolated one, e.g. 1); -1: any
+
+dds:
+  domain: 0                   # the same on master, slave and analyzer
+  topic_prefix: hapnet_       # one prefix per master/slave pair sharing a network
+  config_file: cyclonedds-slave-host.xml   # interface and peer addresses of this host
+  security:
+    enabled: true             # DDS Security: authenticated, access-controlled, encrypted
+    directory: security       # credentials from ../security/make-credentials.sh --out <this>
+    identity: slave           # uses <identity>.pem, <identity>.key, <identity>-permissions.p7s

@@ -1,0 +1,313 @@
+#!/usr/bin/python3
+"""Two-host test on one machine: master, slave and analyzer each on its own network stack.
+
+deploy/two-host/netns.sh makes a "master host" (192.0.2.1), a "slave host" (.2) and an
+"analyzer host" (.3), network namespaces cabled by veth pairs to a bridge. The three programs run
+there with the two-host configs of deploy/two-host/ as shipped: the per-host Cyclone XML
+(interface eth0 by name, unicast peers by address), real-time settings, and DDS Security with
+credentials made by deploy/security/make-credentials.sh for this run's topic prefix. Then:
+
+  1. the paper scenario starts once the pair is coupled;
+  2. at scenario time CUT_AT_S the slave host's cable is pulled (its switch port down):
+     both nodes must enter their safe state within peer timeout + one cycle of the cut;
+  3. after CUT_S the cable is plugged back in: both must ramp in again (soft re-coupling) and
+     couple;
+  4. the scenario runs to its end; then tracking (steady grasp), the analyzer's recording and
+     modes (THD in grasp against free motion) and the node statistics are checked.
+
+Needs root (network namespaces). Exits 77 (CTest: skipped) where namespaces cannot be made,
+0 on success, 1 on a failed check, 2 on a set-up error. The namespaces are removed on every exit.
+Usage: test_two_host.py --build BUILD_DIR --source SOURCE_DIR [--keep] [--insecure]
+"""
+
+import argparse
+import math
+import os
+import re
+import shutil
+import signal
+import subprocess
+import sys
+import tempfile
+import time
+
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+import itest  # noqa: E402
+from itest import check  # noqa: E402
+
+DOMAIN = 151                      # this test's own DDS domain
+PREFIX = "itest_twohost_%d_" % os.getpid()
+NAME = "hn%d" % (os.getpid() % 100000)   # namespace names: <NAME>-master, ...
+DEADLINE_S = 150.0                # whole test, below the CTest TIMEOUT
+COUPLE_TIMEOUT_S = 40.0           # discovery, authentication handshakes and the 1 s ramp-in
+CUT_AT_S = 6.2                    # scenario time of the cut: free motion after the first grasp
+CUT_S = 1.5                       # longer than the 50 ms peer timeout, shorter than the lease
+RECOUPLE_TIMEOUT_S = 15.0
+SCENARIO_S = 23.0                 # deploy/scenarios/paper.yaml
+# Detection: the loop sees the timeout at its first cycle after it expired, so the safe entry
+# (taken at that cycle's start, less its wakeup latency) lies within peer timeout + one period
+# of the last sample, hence of the cut; 0.2 ms for the 1 us resolution of the stored clock
+# readings and the time `ip link set` takes to return.
+DETECTION_TOLERANCE_MS = 0.2
+MAX_RAMP_STEP_N = 0.5             # as in the watchdog test: no rougher than coupled operation
+# Steady grasp tracking, as on loopback (measured there 0.02-0.12 um, 0.006-0.007 N).
+GRASP_STEADY_AFTER_S = 2.0
+GRASP_END_MARGIN_S = 0.25
+GRASP_MAX_DX_M = 0.5e-6
+GRASP_MAX_FSUM_N = 0.025
+THD_GRASP_OVER_FREE = 2.0         # lockstep simulation: 0.062 against 0.0039
+AXES = 5
+
+
+def coupled_count(path, side):
+    pat = re.compile(r"%s: t=[0-9.]+ s: coupled\s*$" % side)
+    return sum(1 for line in itest.read_text(path).splitlines() if pat.search(line))
+
+
+def safe_count(path):
+    return itest.read_text(path).count("SAFE STATE (peer timeout)")
+
+
+def netns(script, *args):
+    return subprocess.run(["bash", script] + list(args) + ["--name", NAME],
+                          stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+
+
+def events_after(stats, t_ns, kind):
+    return [e for e in stats.get("events", []) if e.get("kind") == kind and
+            e.get("monotonic_ns", 0) >= t_ns]
+
+
+def main():
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--build", required=True)
+    ap.add_argument("--source", required=True)
+    ap.add_argument("--keep", action="store_true", help="keep the work dir")
+    ap.add_argument("--insecure", action="store_true", help="run without DDS Security")
+    args = ap.parse_args()
+    t_begin = time.monotonic()
+    src = os.path.abspath(args.source)
+    bindir = os.path.join(os.path.abspath(args.build), "bin")
+    exe = {n: os.path.join(bindir, "hapnet-" + n) for n in ("master", "slave", "analyzer")}
+    for n, p in exe.items():
+        if not os.access(p, os.X_OK):
+            print("setup error: %s not built (%s)" % (n, p))
+            return 2
+    if os.geteuid() != 0:
+        print("SKIP: network namespaces need root")
+        return 77
+    script = os.path.join(src, "deploy", "two-host", "netns.sh")
+    cfg = os.path.join(src, "deploy", "two-host")
+    work = tempfile.mkdtemp(prefix="hapnet-itest-twohost-")
+    f = lambda name: os.path.join(work, name)
+    print("work dir:", work, " domain", DOMAIN, " prefix", PREFIX, " namespaces", NAME + "-*",
+          flush=True)
+
+    up = netns(script, "up")
+    print(up.stdout.strip())
+    if up.returncode == 77:
+        print("SKIP: network namespaces cannot be made here")
+        return 77
+    if up.returncode != 0:
+        print("setup error: netns.sh up failed (%d)" % up.returncode)
+        return 2
+    env = dict(os.environ)
+    env.pop("CYCLONEDDS_URI", None)
+    procs = itest.Processes(work, env)
+    rc = {}
+    cut = restore = None
+    stopping = None
+
+    def on_signal(signum, _frame):
+        raise KeyboardInterrupt("signal %d" % signum)
+
+    signal.signal(signal.SIGTERM, on_signal)
+    try:
+        common = ["--domain", str(DOMAIN), "--topic-prefix", PREFIX, "-q"]
+        if args.insecure:
+            common.append("--no-security")
+        else:
+            cred = subprocess.run(
+                ["bash", os.path.join(src, "deploy", "security", "make-credentials.sh"),
+                 "--out", f("security"), "--prefix", PREFIX, "--domains", str(DOMAIN)],
+                stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+            if cred.returncode != 0:
+                print(cred.stdout)
+                raise RuntimeError("make-credentials.sh failed (%d)" % cred.returncode)
+            common += ["--security-dir", f("security")]
+        host = lambda h: ["ip", "netns", "exec", "%s-%s" % (NAME, h)]
+        procs.start("analyzer", host("analyzer") + [exe["analyzer"], "live", "-c",
+                    os.path.join(cfg, "analyzer.yaml")] + common +
+                    ["--recording", f("rec.csv"), "--output", f("modes.csv")])
+        slave = procs.start("slave", host("slave") + [exe["slave"], "-c",
+                            os.path.join(cfg, "slave.yaml"), "--stats-file",
+                            f("slave-stats.json")] + common)
+        time.sleep(0.5)
+        master = procs.start("master", host("master") + [exe["master"], "-c",
+                             os.path.join(cfg, "master.yaml"), "--stats-file",
+                             f("master-stats.json")] + common)
+        mlog, slog = procs.log("master"), procs.log("slave")
+        ok = itest.wait_for(lambda: coupled_count(mlog, "master") >= 1 and
+                            coupled_count(slog, "slave") >= 1, COUPLE_TIMEOUT_S, (master, slave))
+        t_coupled = time.monotonic()
+        check(ok, "master and slave coupled across hosts (%.1f s after start)"
+              % (t_coupled - t_begin))
+        if not ok:
+            raise RuntimeError("no coupling")
+
+        time.sleep(max(0.0, CUT_AT_S - (time.monotonic() - t_coupled)))
+        cut = (time.monotonic_ns(), None)
+        r = netns(script, "cut", "slave")
+        cut = (cut[0], time.monotonic_ns())
+        check(r.returncode == 0, "slave host's cable pulled (ip link set p-slave down)")
+        time.sleep(CUT_S)
+        check(safe_count(mlog) >= 1 and safe_count(slog) >= 1,
+              "both logs show 'SAFE STATE (peer timeout)' during the cut")
+        restore = (time.monotonic_ns(), None)
+        r = netns(script, "restore", "slave")
+        restore = (restore[0], time.monotonic_ns())
+        check(r.returncode == 0, "slave host's cable plugged back in")
+        ok = itest.wait_for(lambda: coupled_count(mlog, "master") >= 2 and
+                            coupled_count(slog, "slave") >= 2, RECOUPLE_TIMEOUT_S,
+                            (master, slave))
+        check(ok, "both coupled again %.1f s after the restore"
+              % ((time.monotonic_ns() - restore[0]) * 1e-9))
+        time.sleep(max(0.0, SCENARIO_S + 0.5 - (time.monotonic() - t_coupled)))
+        check(master.poll() is None and slave.poll() is None, "both nodes ran the whole scenario")
+        stopping = time.monotonic_ns()
+        rc["master"] = procs.stop("master")
+        rc["slave"] = procs.stop("slave")
+        time.sleep(0.3)
+        rc["analyzer"] = procs.stop("analyzer")
+    except (RuntimeError, KeyboardInterrupt) as e:
+        print("  aborted:", e)
+        check(False, "test ran to the end (%s)" % e)
+    finally:
+        procs.close()
+        down = netns(script, "down")
+        check(down.returncode == 0, "namespaces removed")
+    left = subprocess.run(["ip", "netns", "list"], stdout=subprocess.PIPE, text=True).stdout
+    check(NAME + "-" not in left, "no namespace of this run is left")
+
+    print("== exit codes:", rc)
+    for n in ("master", "slave", "analyzer"):
+        check(rc.get(n) == 0, "%s exit code 0 after SIGTERM (%s)" % (n, rc.get(n)))
+        if rc.get(n) != 0:
+            print(itest.tail(procs.log(n)))
+    if cut is None or restore is None:
+        return finish(args, work)
+
+    print("== cut and restore (monotonic clock, both nodes)")
+    for side in ("master", "slave"):
+        st = itest.load_json(f(side + "-stats.json"), side + " stats JSON")
+        if not st:
+            continue
+        check(st.get("security") is (not args.insecure),
+              "%s: DDS Security %s" % (side, "on" if st.get("security") else "off"))
+        timeout_ms, period_ms = st.get("peer_timeout_ms", 0), st.get("period_ms", 0)
+        before = [e for e in st.get("events", []) if e.get("kind") == "safe" and
+                  e.get("monotonic_ns", 0) < cut[0]]
+        check(not before, "%s: no safe entry before the cut (%d)" % (side, len(before)))
+        safe = [e for e in events_after(st, cut[0], "safe") if e["monotonic_ns"] < restore[1]]
+        if not check(len(safe) >= 1, "%s: entered the safe state during the cut" % side):
+            continue
+        e = safe[0]
+        check(e.get("reason") == "peer timeout", "%s: reason %s" % (side, e.get("reason")))
+        detected_ms = (e["monotonic_ns"] - cut[1]) * 1e-6 - e.get("wake_latency_ms", 0)
+        limit = timeout_ms + period_ms + DETECTION_TOLERANCE_MS
+        print("  %s: safe %.2f ms after the cut command returned (%.2f ms after it started; "
+              "that cycle woke %.3f ms late); peer sample %.1f ms old"
+              % (side, (e["monotonic_ns"] - cut[1]) * 1e-6, (e["monotonic_ns"] - cut[0]) * 1e-6,
+                 e.get("wake_latency_ms", 0), e.get("peer_age_ms", 0)))
+        check(detected_ms <= limit, "%s: safe within timeout %g + one cycle %g ms of the cut "
+              "(%.2f ms, bound %.2f)" % (side, timeout_ms, period_ms, detected_ms, limit))
+        own = st.get("max_safe_detection_ms", 1e9)
+        check(0 < own <= limit, "%s: own detection time %.2f ms <= %.2f ms" % (side, own, limit))
+        late = [e for e in events_after(st, restore[0], "safe")
+                if stopping is None or e["monotonic_ns"] < stopping]
+        check(not late, "%s: no safe entry after the restore (%s): the samples that queued up "
+              "during the cut are seen as stale on arrival" % (side, [
+                  "%.1f ms old" % e.get("peer_age_ms", 0) for e in late]))
+        ramps = events_after(st, restore[0], "ramp_in")
+        coupled = events_after(st, restore[0], "coupled")
+        if check(ramps and coupled, "%s: ramped in and coupled after the restore" % side):
+            rt = (ramps[0]["monotonic_ns"] - restore[0]) * 1e-9
+            ct = (coupled[0]["monotonic_ns"] - restore[0]) * 1e-9
+            step = coupled[0].get("ramp_force_step_N", 1e9)
+            print("  %s: ramp-in %.2f s and coupled %.2f s after the restore; largest force step "
+                  "of that ramp %.4f N per cycle" % (side, rt, ct, step))
+            check(step <= MAX_RAMP_STEP_N, "%s: soft re-coupling, step %.4f N <= %.2f N"
+                  % (side, step, MAX_RAMP_STEP_N))
+        print("  %s: cycles %s overruns %s lost %s received %s safe_entries %s ramp_ins %s, "
+              "round trip p50 %s us p99 %s us" % (
+                  side, st.get("cycles"), st.get("overruns"), st.get("lost"), st.get("received"),
+                  st.get("safe_entries"), st.get("ramp_ins"),
+                  st.get("round_trip", {}).get("p50_us"), st.get("round_trip", {}).get("p99_us")))
+
+    check_recording(f)
+    return finish(args, work)
+
+
+def check_recording(f):
+    print("== tracking and analyzer output (analyzer host)")
+    try:
+        _, header, rows = itest.read_recording(f("rec.csv"))
+        _, mheader, mrows = itest.read_recording(f("modes.csv"))
+    except (OSError, StopIteration) as e:
+        check(False, "analyzer recording and modes readable: %s" % e)
+        return
+    col = {c: i for i, c in enumerate(header)}
+    mcol = {c: i for i, c in enumerate(mheader)}
+    need = ["t", "phase"] + ["%s_%s%d" % (s, q, k) for s in "ms" for q in "xf"
+                             for k in range(1, AXES + 1)]
+    missing = [c for c in need if c not in col] + [c for c in ("s_thd_x", "phase")
+                                                   if c not in mcol]
+    if not check(not missing, "recording and modes have their columns (missing %s)" % missing):
+        return
+    check(len(rows) > 15000, "recording rows %d > 15000" % len(rows))
+    check(len(mrows) == len(rows), "modes rows %d == recording rows %d" % (len(mrows), len(rows)))
+    num = lambda r, c: float(r[col[c]])
+    times = [num(r, "t") for r in rows]
+    phases = [r[col["phase"]] for r in rows]
+    starts = itest.segments(phases, times, "grasp")
+    ends = list(reversed(itest.segments(list(reversed(phases)), list(reversed(times)), "grasp")))
+    # Steady: the grasp has settled, and the manipulation that follows has not begun (a row's
+    # phase label is the master's, its slave sample up to a few cycles older).
+    steady = [i for i, (t, s0, e0) in enumerate(zip(times, starts, ends))
+              if s0 is not None and t - s0 > GRASP_STEADY_AFTER_S and e0 - t > GRASP_END_MARGIN_S]
+    check(len(steady) >= 1000, "steady grasp rows %d >= 1000 (both grasps)" % len(steady))
+    if steady:
+        dx = max(max(abs(num(rows[i], "m_x%d" % k) - num(rows[i], "s_x%d" % k))
+                     for k in range(1, AXES + 1)) for i in steady)
+        fs = max(max(abs(num(rows[i], "m_f%d" % k) + num(rows[i], "s_f%d" % k))
+                     for k in range(1, AXES + 1)) for i in steady)
+        check(dx < GRASP_MAX_DX_M, "steady grasp max|m_x-s_x| %.3f um < %.2f um"
+              % (dx * 1e6, GRASP_MAX_DX_M * 1e6))
+        check(fs < GRASP_MAX_FSUM_N, "steady grasp max|m_f+s_f| %.4f N < %.3f N"
+              % (fs, GRASP_MAX_FSUM_N))
+
+    def median_thd(idx):
+        v = sorted(x for x in (float(mrows[i][mcol["s_thd_x"]]) for i in idx) if math.isfinite(x))
+        return v[len(v) // 2] if v else float("nan")
+
+    # Free motion before the cut (the second free phase holds the cut and the re-coupling).
+    fstarts = itest.segments(phases, times, "free")
+    first = next((s0 for s0 in fstarts if s0 is not None), None)
+    free = [i for i, s0 in enumerate(fstarts) if s0 is not None and s0 == first]
+    g, fr = median_thd(steady), median_thd(free)
+    print("  slave position THD, median: steady grasp %.4f, first free motion %.4f" % (g, fr))
+    check(g > THD_GRASP_OVER_FREE * fr, "THD in grasp %.4f > %.1f x THD in free motion %.4f"
+          % (g, THD_GRASP_OVER_FREE, fr))
+
+
+def finish(args, work):
+    code = itest.exit_code()
+    if args.keep or code:
+        print("work dir kept:", work)
+    else:
+        shutil.rmtree(work, ignore_errors=True)
+    return code
+
+
+if __name__ == "__main__":
+    sys.exit(main())
