@@ -130,8 +130,7 @@ bool IsSecurityMessage(const char* m) noexcept {
 }
 
 void CycloneLogSink(void*, const dds_log_data_t* d) {
-  const std::size_t skip = d->hdrsize < d->size ? d->hdrsize : 0;
-  std::string_view text(d->message + skip, d->size - skip);
+  std::string_view text(d->message, d->size);
   while (!text.empty() && (text.back() == '\n' || text.back() == ' ')) text.remove_suffix(1);
   if (text.empty()) return;
   const std::string line(text);

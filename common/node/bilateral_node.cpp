@@ -335,6 +335,9 @@ void BilateralNode::Cycle(double t_s, std::int64_t wake_latency_ns) noexcept {
   const int n = config_.axes();
   const DriveStatus read_status = drive_->Read(t_s, position_);
   const control::SideState& local = controller_.Observe(position_);
+  if (stats_.cycles == 0) start_position_ = position_;
+  stats_.max_excursion_m =
+      std::max(stats_.max_excursion_m, (position_ - start_position_).cwiseAbs().maxCoeff());
 
   bool new_sample = false;
   if (inbox_.Update()) {
@@ -634,6 +637,7 @@ std::string BilateralNode::StatsJson() const {
     << "  \"peer_sessions\": " << s.sessions << ",\n"
     << "  \"events_dropped\": " << s.events_dropped << ",\n"
     << "  \"emulated_lost\": " << s.emulated_lost << ",\n"
+    << "  \"max_excursion_m\": " << s.max_excursion_m << ",\n"
     << "  \"security\": " << (config_.dds.security.enabled ? "true" : "false") << ",\n"
     << "  \"security_messages\": " << dds::SecurityMessageCount() << ",\n"
     << "  \"first_safe_monotonic_ns\": " << s.first_safe_monotonic_ns << ",\n"

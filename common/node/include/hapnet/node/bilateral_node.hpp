@@ -76,6 +76,8 @@ struct NodeStats {
   std::uint64_t events_dropped = 0;
   std::uint64_t emulated_lost = 0;           ///< Samples the link emulator dropped.
   std::int64_t first_safe_monotonic_ns = 0;  ///< CLOCK_MONOTONIC of the first safe entry.
+  /// Largest distance of any axis from where it was at the first cycle. Unit: [m].
+  double max_excursion_m = 0.0;
   SafeReason first_safe_reason = SafeReason::kNone;
 };
 
@@ -160,7 +162,7 @@ class BilateralNode {
 
   // Loop state (loop thread only).
   AxisVector position_, current_, bilateral_current_, safe_current_, entry_current_, last_current_;
-  AxisVector hold_position_, alignment_offset_;
+  AxisVector hold_position_, alignment_offset_, start_position_;
   control::SideState peer_state_;
   bool have_peer_ = false;
   std::uint64_t peer_sequence_ = 0;

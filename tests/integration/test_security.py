@@ -1,0 +1,167 @@
+#!/usr/bin/python3
+"""DDS Security on the loopback: who may drive the slave.
+
+Credentials for this run's topic prefix come from deploy/security/make-credentials.sh, a second
+set from another CA. For each case a secured slave runs alone while hapnet-test-intruder tries
+to publish master samples at it (valid samples, 5 mm of motion at 1 Hz):
+
+  no credentials             (no DDS Security at all)
+  another CA                 (master credentials of the second set)
+  analyzer permissions       (right CA, but the analyzer may not publish master state)
+  control: master credentials of this set, which must get through (or the test could not fail)
+
+The slave's statistics must show no sample received and no motion except in the control case,
+and each attempt must be reported: by the slave's log (failed handshakes), or by the intruder
+(its writer refused, or no reader ever matched). Then the slave is started with a tampered
+governance and a tampered permissions document: it must refuse to start (exit code 2) with a
+message naming the file.
+
+Usage: test_security.py --build BUILD_DIR --source SOURCE_DIR [--keep]
+Exit code 0 on success, 1 on a failed check, 2 on a set-up error. Stdlib only.
+"""
+
+import argparse
+import os
+import shutil
+import subprocess
+import sys
+import tempfile
+import time
+
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+import itest  # noqa: E402
+from itest import check  # noqa: E402
+
+DOMAIN = 152
+PREFIX = "itest_security_%d_" % os.getpid()
+INTRUDE_S = 4.0
+MOTION_M = 1e-4      # the intruder's samples would move a following slave by millimetres
+
+
+def main():
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--build", required=True)
+    ap.add_argument("--source", required=True)
+    ap.add_argument("--keep", action="store_true")
+    args = ap.parse_args()
+    src = os.path.abspath(args.source)
+    bindir = os.path.join(os.path.abspath(args.build), "bin")
+    slave_exe = os.path.join(bindir, "hapnet-slave")
+    intruder_exe = os.path.join(bindir, "hapnet-test-intruder")
+    for p in (slave_exe, intruder_exe):
+        if not os.access(p, os.X_OK):
+            print("setup error: %s not built" % p)
+            return 2
+    work = tempfile.mkdtemp(prefix="hapnet-itest-security-")
+    f = lambda name: os.path.join(work, name)
+    print("work dir:", work, " domain", DOMAIN, " prefix", PREFIX, flush=True)
+    make = os.path.join(src, "deploy", "security", "make-credentials.sh")
+    for d, extra in (("creds", []), ("foreign", ["--cn-suffix", " foreign"])):
+        r = subprocess.run(["bash", make, "--out", f(d), "--prefix", PREFIX, "--domains",
+                            str(DOMAIN)] + extra, stdout=subprocess.PIPE,
+                           stderr=subprocess.STDOUT, text=True)
+        if r.returncode != 0:
+            print(r.stdout)
+            print("setup error: make-credentials.sh failed")
+            return 2
+    env = dict(os.environ)
+    env.pop("CYCLONEDDS_URI", None)
+    xml = os.path.join(src, "deploy", "dds", "cyclonedds-loopback.xml")
+    slave_cfg = os.path.join(src, "deploy", "config", "slave.yaml")
+    common = ["--domain", str(DOMAIN), "--topic-prefix", PREFIX]
+    slave_cmd = [slave_exe, "-c", slave_cfg, "--no-realtime", "-q"] + common
+
+    cases = [
+        ("no-credentials", [], False),
+        ("another-ca", ["--security-dir", f("foreign"), "--identity", "master"], False),
+        ("analyzer-permissions", ["--security-dir", f("creds"), "--identity", "analyzer"], False),
+        ("control-master", ["--security-dir", f("creds"), "--identity", "master"], True),
+    ]
+    procs = itest.Processes(work, env)
+    try:
+        for name, creds, allowed in cases:
+            print("== %s" % name, flush=True)
+            stats = f("slave-%s.json" % name)
+            slave = procs.start("slave-" + name, slave_cmd + ["--security-dir", f("creds"),
+                                                              "--stats-file", stats])
+            time.sleep(1.0)
+            intr = subprocess.run([intruder_exe, "--dds-config", xml, "--duration",
+                                   str(INTRUDE_S)] + common + creds, stdout=subprocess.PIPE,
+                                  stderr=subprocess.STDOUT, text=True, env=env,
+                                  timeout=INTRUDE_S + 30)
+            out = intr.stdout
+            with open(f("intruder-%s.log" % name), "w") as log:
+                log.write(out)
+            for line in out.splitlines():
+                if not line.startswith("["):
+                    print("  intruder:", line)
+            check(slave.poll() is None, "%s: slave still running" % name)
+            rc = procs.stop("slave-" + name)
+            check(rc == 0, "%s: slave exit code 0 (%s)" % (name, rc))
+            st = itest.load_json(stats, "slave stats (%s)" % name)
+            slave_log = itest.read_text(procs.log("slave-" + name))
+            check(st.get("security") is True, "%s: the slave ran with DDS Security" % name)
+            received, excursion = st.get("received", -1), st.get("max_excursion_m", -1.0)
+            print("  slave: received %s, accepted %s, moved %.1f um at most, final state %s, "
+                  "security messages %s" % (received, st.get("accepted"), excursion * 1e6,
+                                            st.get("final_state"), st.get("security_messages")))
+            if allowed:
+                check(received > 100, "%s: slave received the legitimate master's samples (%s)"
+                      % (name, received))
+                check(excursion > MOTION_M, "%s: and followed them (%.1f um)"
+                      % (name, excursion * 1e6))
+                continue
+            check(received == 0, "%s: slave received no sample (%s)" % (name, received))
+            check(0 <= excursion < 1e-6, "%s: slave did not move (%.3f um)"
+                  % (name, excursion * 1e6))
+            check(st.get("final_state") == "waiting", "%s: slave still waiting for its master (%s)"
+                  % (name, st.get("final_state")))
+            if name == "another-ca":
+                # The participant that answers the handshake logs it (GUID order decides which).
+                by_slave = st.get("security_messages", 0) > 0 and "Certificate not valid" in slave_log
+                by_intruder = "cyclone security" in out and "Certificate not valid" in out
+                check(by_slave or by_intruder, "another-ca: the failed handshakes are reported "
+                      "(slave %s, intruder %s)" % (by_slave, by_intruder))
+            elif name == "analyzer-permissions":
+                check(intr.returncode == 4 and "writer refused" in out and
+                      "Not Allowed By Security" in out,
+                      "analyzer-permissions: the intruder's writer was refused by access control")
+            else:
+                check(intr.returncode == 0 and "matched readers at most 0" in out,
+                      "no-credentials: the intruder published, and no reader ever matched")
+
+        print("== tampered documents at start-up")
+        for what, key in (("governance", "governance.p7s"),
+                          ("permissions", "slave-permissions.p7s")):
+            bad = f("tampered-" + what)
+            shutil.copytree(f("creds"), bad)
+            with open(os.path.join(bad, key)) as fh:
+                text = fh.read()
+            marker = "ENCRYPT" if what == "governance" else PREFIX + "master_state"
+            text = text.replace(marker, "NONE" if what == "governance" else PREFIX + "modes", 1)
+            with open(os.path.join(bad, key), "w") as fh:
+                fh.write(text)
+            r = subprocess.run(slave_cmd + ["--security-dir", bad, "--duration", "2"],
+                               stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
+                               env=env, timeout=30)
+            err = [line for line in r.stdout.splitlines() if "error" in line]
+            print("  %s:" % what, err[-1] if err else r.stdout[-300:])
+            check(r.returncode == 2, "tampered %s: slave refuses to start (exit %d)"
+                  % (what, r.returncode))
+            check(os.path.join(bad, key) in r.stdout and "signature does not verify" in r.stdout,
+                  "tampered %s: the message names the file and the bad signature" % what)
+            check("axes at" not in r.stdout, "tampered %s: no loop was started" % what)
+    except subprocess.TimeoutExpired as e:
+        check(False, "a step finished in time (%s)" % e)
+    finally:
+        procs.close()
+    code = itest.exit_code()
+    if args.keep or code:
+        print("work dir kept:", work)
+    else:
+        shutil.rmtree(work, ignore_errors=True)
+    return code
+
+
+if __name__ == "__main__":
+    sys.exit(main())
