@@ -52,18 +52,35 @@ install(DIRECTORY deploy/scenarios deploy/config deploy/dds DESTINATION ${CMAKE_
 install(FILES README.md docs/control.md docs/scenarios.md DESTINATION ${CMAKE_INSTALL_DOCDIR})
 install(PROGRAMS analyzer/plot_modes.py analyzer/plot_sweep.py analyzer/plot_latency.py DESTINATION ${CMAKE_INSTALL_DATADIR}/hapnet)
 
-# systemd units (real-time settings, restart policy, ordering after network and CAN).
-install(FILES deploy/systemd/hapnet-master.service deploy/systemd/hapnet-slave.service
-              deploy/systemd/hapnet-analyzer.service
-        DESTINATION lib/systemd/system)
-install(DIRECTORY deploy/two-host DESTINATION ${CMAKE_INSTALL_DATADIR}/hapnet)
+# Prefix-dependent files, generated into the build folder with absolute paths
+# (cmake/HapnetDeploy.cmake): the per-host configs for /etc/hapnet, the systemd units, and the
+# .deb's conffiles. For prefix /usr: /usr/bin, /etc/hapnet, /usr/share/hapnet.
+list(APPEND CMAKE_MODULE_PATH ${PROJECT_SOURCE_DIR}/cmake)
+include(HapnetDeploy)
 
-# A .deb: cpack -G DEB in the build folder (installs under /usr).
+# systemd units (real-time settings, restart policy, ordering after network and CAN).
+install(FILES ${HAPNET_SYSTEMD_UNITS} DESTINATION lib/systemd/system)
+# Per-host configs (deploy/two-host/ with the scenario path made absolute): absolute DESTINATION,
+# so that prefix /usr gives /etc/hapnet. Credentials go beside them, into security/.
+install(FILES ${HAPNET_ETC_FILES} DESTINATION ${HAPNET_ETC_DIR})
+install(DIRECTORY deploy/two-host DESTINATION ${CMAKE_INSTALL_DATADIR}/hapnet)
+install(PROGRAMS deploy/security/make-credentials.sh DESTINATION ${CMAKE_INSTALL_DATADIR}/hapnet/security)
+
+# A .deb: in a build folder configured with -DCMAKE_INSTALL_PREFIX=/usr,
+#   cpack -G DEB
+# The units and /etc/hapnet configs hold the configured absolute paths, so a folder configured
+# for another prefix (the default /usr/local) cannot make a correct package:
+# cmake/HapnetCPackOptions.cmake refuses it. The DEB generator installs with DESTDIR, so the
+# absolute /etc/hapnet destination lands at /etc/hapnet in the package; those files are conffiles.
 set(CPACK_PACKAGE_NAME hapnet)
 set(CPACK_PACKAGE_CONTACT "hapnet developers <hapnet@invalid>")
 set(CPACK_PACKAGE_DESCRIPTION_SUMMARY "${PROJECT_DESCRIPTION}")
 set(CPACK_PACKAGING_INSTALL_PREFIX /usr)
+set(CPACK_HAPNET_CONFIGURED_PREFIX "${CMAKE_INSTALL_PREFIX}")
+set(CPACK_PROJECT_CONFIG_FILE ${PROJECT_SOURCE_DIR}/cmake/HapnetCPackOptions.cmake)
 set(CPACK_DEBIAN_PACKAGE_SHLIBDEPS ON)
 set(CPACK_DEBIAN_PACKAGE_DEPENDS "python3-matplotlib, python3-numpy")
+set(CPACK_DEBIAN_PACKAGE_CONTROL_EXTRA ${HAPNET_DEB_CONFFILES})
+set(CPACK_DEBIAN_PACKAGE_CONTROL_STRICT_PERMISSION ON)
 set(CPACK_DEBIAN_FILE_NAME DEB-DEFAULT)
 include(CPack)

@@ -25,7 +25,7 @@ add_executable(hapnet-sim sim/tool/hapnet_sim_main.cpp)
 target_link_libraries(hapnet-sim PRIVATE hapnet::sim hapnet::analysis CLI11::CLI11 hapnet_warnings)
 install(TARGETS hapnet-sim RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
 
-hapnet_library(dds SOURCES dds/dds.cpp dds/dds_config.cpp dds/security.cpp
+hapnet_library(dds SOURCES dds/dds.cpp dds/dds_config.cpp dds/security.cpp dds/peer_watch.cpp
                DEPS hapnet::msg hapnet::config OpenSSL::Crypto spdlog::spdlog)
 hapnet_library(can SOURCES can/cannelloni.cpp can/canopen.cpp can/busload.cpp can/transport.cpp)
 hapnet_library(node SOURCES node/supervisor.cpp node/drive.cpp node/realtime.cpp

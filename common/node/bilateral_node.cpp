@@ -75,6 +75,14 @@ BilateralNode::BilateralNode(const NodeConfig& config, std::unique_ptr<DriveInte
         participant_, &hapnet_msg_LatencyProbe_desc, peer);
     probe_payload_.assign(static_cast<std::size_t>(config.payload_bytes), 0xA5);
   }
+  if (config.dds.security.enabled) {
+    std::vector<dds_entity_t> readers{reader_.get()}, writers{writer_.get()};
+    if (probe_reader_) {
+      readers.push_back(probe_reader_->get());
+      writers.push_back(probe_writer_->get());
+    }
+    peer_watch_ = std::make_unique<dds::PeerWatch>(participant_, readers, writers);
+  }
   const int n = config.axes();
   for (AxisVector* v : {&position_, &current_, &bilateral_current_, &safe_current_, &entry_current_,
                         &last_current_, &hold_position_, &alignment_offset_}) {
@@ -570,6 +578,9 @@ void BilateralNode::Run(const std::atomic<bool>& stop) {
   });
   bool warned = false;
   auto next_status = std::chrono::steady_clock::now();
+  auto next_watch = next_status;
+  // A legitimate peer authenticates and matches well within this (about 0.1-0.5 s here).
+  constexpr std::int64_t kUnmatchedGraceNs = 3'000'000'000;
   while (!loop_done_.load() && !stop.load()) {
     std::this_thread::sleep_for(std::chrono::milliseconds(20));
     if (!warned && live_cycles_.load() > 0) {
@@ -577,6 +588,13 @@ void BilateralNode::Run(const std::atomic<bool>& stop) {
       warned = true;
     }
     DrainEvents();
+    if (peer_watch_ && std::chrono::steady_clock::now() >= next_watch) {
+      next_watch += std::chrono::seconds(1);
+      for (const std::string& line : peer_watch_->Poll(MonotonicNs(), kUnmatchedGraceNs)) {
+        spdlog::warn("{}: security: {}", control::SideName(config_.side), line);
+      }
+      stats_.refused_participants = peer_watch_->reported();
+    }
     if (config_.status_interval_s > 0 && std::chrono::steady_clock::now() >= next_status) {
       next_status +=
           std::chrono::milliseconds(static_cast<long>(config_.status_interval_s * 1000.0));
@@ -640,6 +658,7 @@ std::string BilateralNode::StatsJson() const {
     << "  \"max_excursion_m\": " << s.max_excursion_m << ",\n"
     << "  \"security\": " << (config_.dds.security.enabled ? "true" : "false") << ",\n"
     << "  \"security_messages\": " << dds::SecurityMessageCount() << ",\n"
+    << "  \"refused_participants\": " << s.refused_participants << ",\n"
     << "  \"first_safe_monotonic_ns\": " << s.first_safe_monotonic_ns << ",\n"
     << "  \"first_safe_reason\": \"" << SafeReasonName(s.first_safe_reason) << "\",\n"
     << "  \"events\": [";

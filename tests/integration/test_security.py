@@ -105,7 +105,12 @@ def main():
             print("  slave: received %s, accepted %s, moved %.1f um at most, final state %s, "
                   "security messages %s" % (received, st.get("accepted"), excursion * 1e6,
                                             st.get("final_state"), st.get("security_messages")))
+            for line in slave_log.splitlines():
+                if "security: participant" in line:
+                    print("  slave:", line.strip())
             if allowed:
+                check(st.get("refused_participants") == 0,
+                      "%s: no participant reported" % name)
                 check(received > 100, "%s: slave received the legitimate master's samples (%s)"
                       % (name, received))
                 check(excursion > MOTION_M, "%s: and followed them (%.1f um)"
@@ -116,6 +121,11 @@ def main():
                   % (name, excursion * 1e6))
             check(st.get("final_state") == "waiting", "%s: slave still waiting for its master (%s)"
                   % (name, st.get("final_state")))
+            if name in ("no-credentials", "another-ca"):
+                check(st.get("refused_participants", 0) >= 1 and
+                      "security: participant" in slave_log,
+                      "%s: the slave reports a participant that never matched (%s)"
+                      % (name, st.get("refused_participants")))
             if name == "another-ca":
                 # The participant that answers the handshake logs it (GUID order decides which).
                 by_slave = st.get("security_messages", 0) > 0 and "Certificate not valid" in slave_log

@@ -22,6 +22,7 @@
 #include "hapnet/control/side_controller.hpp"
 #include "hapnet/dds/dds.hpp"
 #include "hapnet/dds/latest.hpp"
+#include "hapnet/dds/peer_watch.hpp"
 #include "hapnet/node/delay_line.hpp"
 #include "hapnet/node/delay_variation.hpp"
 #include "hapnet/node/drive.hpp"
@@ -78,6 +79,8 @@ struct NodeStats {
   std::int64_t first_safe_monotonic_ns = 0;  ///< CLOCK_MONOTONIC of the first safe entry.
   /// Largest distance of any axis from where it was at the first cycle. Unit: [m].
   double max_excursion_m = 0.0;
+  /// Participants seen on the domain that never matched this node's topics (security on).
+  std::uint64_t refused_participants = 0;
   SafeReason first_safe_reason = SafeReason::kNone;
 };
 
@@ -159,6 +162,7 @@ class BilateralNode {
   std::unique_ptr<dds::Writer<hapnet_msg_LatencyProbe>> probe_writer_;
   std::unique_ptr<dds::Reader<hapnet_msg_LatencyProbe>> probe_reader_;
   std::vector<std::uint8_t> probe_payload_;
+  std::unique_ptr<dds::PeerWatch> peer_watch_;  // with DDS Security only
 
   // Loop state (loop thread only).
   AxisVector position_, current_, bilateral_current_, safe_current_, entry_current_, last_current_;
