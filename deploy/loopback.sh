@@ -3,7 +3,8 @@
 # with simulated drives, for one pass of the scenario; then stops them cleanly and analyses the
 # recording (summary table and figures).
 # Usage: deploy/loopback.sh [output dir] [extra node options, e.g. --rate 2000]
-# Environment: HAPNET_DOMAIN (default 42), HAPNET_PREFIX (default hapnet_demo_), BUILD (build).
+# Environment: HAPNET_DOMAIN (default 42), HAPNET_PREFIX (default hapnet_demo_), BUILD (build),
+# HAPNET_SECURE=1: DDS Security on for all three, with fresh credentials in <output dir>/credentials.
 set -euo pipefail
 root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 cd "$root"
@@ -14,6 +15,12 @@ domain="${HAPNET_DOMAIN:-42}"
 prefix="${HAPNET_PREFIX:-hapnet_demo_}"
 mkdir -p "$out"
 common=(--domain "$domain" --topic-prefix "$prefix")
+if [ "${HAPNET_SECURE:-0}" = 1 ]; then
+  bash deploy/security/make-credentials.sh --out "$out/credentials" --prefix "$prefix" \
+    --domains "$domain" --force >/dev/null
+  common+=(--security-dir "$out/credentials")
+  echo "== DDS Security on: credentials in $out/credentials"
+fi
 pids=()
 cleanup() {
   for p in "${pids[@]}"; do kill -TERM "$p" 2>/dev/null || true; done
