@@ -26,7 +26,7 @@ add_test(NAME two_host_netns
          COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/test_two_host.py
                  --build ${PROJECT_BINARY_DIR} --source ${PROJECT_SOURCE_DIR})
 set_tests_properties(two_host_netns PROPERTIES RUN_SERIAL TRUE LABELS "integration;two-host"
-                     TIMEOUT 200 SKIP_RETURN_CODE 77)
+                     TIMEOUT 240 SKIP_RETURN_CODE 77)
 # DDS Security: intruders never reach a secured slave; tampered documents stop the start-up.
 add_test(NAME dds_security
          COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/test_security.py

@@ -11,9 +11,12 @@ credentials made by deploy/security/make-credentials.sh for this run's topic pre
   2. at scenario time CUT_AT_S the slave host's cable is pulled (its switch port down):
      both nodes must enter their safe state within peer timeout + one cycle of the cut;
   3. after CUT_S the cable is plugged back in: both must ramp in again (soft re-coupling) and
-     couple;
-  4. the scenario runs to its end; then tracking (steady grasp), the analyzer's recording and
-     modes (THD in grasp against free motion) and the node statistics are checked.
+     couple, once, without a further safe entry;
+  4. the scenario runs to its end; then the cable is pulled for LONG_CUT_S, longer than the DDS
+     lease, so that the participants forget each other and have to rediscover (and, secured,
+     re-authenticate) each other: the same checks once more;
+  5. tracking (steady grasp), the analyzer's recording and modes (THD in grasp against free
+     motion) and the node statistics are checked.
 
 Needs root (network namespaces). Exits 77 (CTest: skipped) where namespaces cannot be made,
 0 on success, 1 on a failed check, 2 on a set-up error. The namespaces are removed on every exit.
@@ -38,11 +41,11 @@ from itest import check  # noqa: E402
 DOMAIN = 151                      # this test's own DDS domain
 PREFIX = "itest_twohost_%d_" % os.getpid()
 NAME = "hn%d" % (os.getpid() % 100000)   # namespace names: <NAME>-master, ...
-DEADLINE_S = 150.0                # whole test, below the CTest TIMEOUT
 COUPLE_TIMEOUT_S = 40.0           # discovery, authentication handshakes and the 1 s ramp-in
 CUT_AT_S = 6.2                    # scenario time of the cut: free motion after the first grasp
 CUT_S = 1.5                       # longer than the 50 ms peer timeout, shorter than the lease
-RECOUPLE_TIMEOUT_S = 15.0
+LONG_CUT_S = 12.0                 # longer than the 10 s DDS lease of the two-host XML
+RECOUPLE_TIMEOUT_S = 15.0         # SPDP every 1 s, re-authentication, 20 samples, 1 s ramp
 SCENARIO_S = 23.0                 # deploy/scenarios/paper.yaml
 # Detection: the loop sees the timeout at its first cycle after it expired, so the safe entry
 # (taken at that cycle's start, less its wakeup latency) lies within peer timeout + one period
@@ -115,7 +118,7 @@ def main():
     env.pop("CYCLONEDDS_URI", None)
     procs = itest.Processes(work, env)
     rc = {}
-    cut = restore = None
+    outages = []
     stopping = None
 
     def on_signal(signum, _frame):
@@ -155,25 +158,35 @@ def main():
         if not ok:
             raise RuntimeError("no coupling")
 
+        def outage(n, seconds):
+            """Pulls the slave host's cable for this long; returns (cut, restore) as
+            (before, after) pairs of the `ip link set` command, CLOCK_MONOTONIC [ns]."""
+            c0 = time.monotonic_ns()
+            r = netns(script, "cut", "slave")
+            c1 = time.monotonic_ns()
+            check(r.returncode == 0, "outage %d: slave host's cable pulled" % n)
+            time.sleep(seconds)
+            check(safe_count(mlog) >= n and safe_count(slog) >= n,
+                  "outage %d: both logs show 'SAFE STATE (peer timeout)'" % n)
+            r0 = time.monotonic_ns()
+            r = netns(script, "restore", "slave")
+            r1 = time.monotonic_ns()
+            check(r.returncode == 0, "outage %d: cable plugged back in" % n)
+            ok = itest.wait_for(lambda: coupled_count(mlog, "master") >= n + 1 and
+                                coupled_count(slog, "slave") >= n + 1, RECOUPLE_TIMEOUT_S,
+                                (master, slave))
+            check(ok, "outage %d: both coupled again %.1f s after the restore"
+                  % (n, (time.monotonic_ns() - r0) * 1e-9))
+            outages.append(((c0, c1), (r0, r1)))
+
         time.sleep(max(0.0, CUT_AT_S - (time.monotonic() - t_coupled)))
-        cut = (time.monotonic_ns(), None)
-        r = netns(script, "cut", "slave")
-        cut = (cut[0], time.monotonic_ns())
-        check(r.returncode == 0, "slave host's cable pulled (ip link set p-slave down)")
-        time.sleep(CUT_S)
-        check(safe_count(mlog) >= 1 and safe_count(slog) >= 1,
-              "both logs show 'SAFE STATE (peer timeout)' during the cut")
-        restore = (time.monotonic_ns(), None)
-        r = netns(script, "restore", "slave")
-        restore = (restore[0], time.monotonic_ns())
-        check(r.returncode == 0, "slave host's cable plugged back in")
-        ok = itest.wait_for(lambda: coupled_count(mlog, "master") >= 2 and
-                            coupled_count(slog, "slave") >= 2, RECOUPLE_TIMEOUT_S,
-                            (master, slave))
-        check(ok, "both coupled again %.1f s after the restore"
-              % ((time.monotonic_ns() - restore[0]) * 1e-9))
+        outage(1, CUT_S)
         time.sleep(max(0.0, SCENARIO_S + 0.5 - (time.monotonic() - t_coupled)))
         check(master.poll() is None and slave.poll() is None, "both nodes ran the whole scenario")
+        # After the scenario: an outage longer than the DDS lease, so that the participants
+        # forget each other and must rediscover (and, secured, re-authenticate) each other.
+        outage(2, LONG_CUT_S)
+        time.sleep(1.0)
         stopping = time.monotonic_ns()
         rc["master"] = procs.stop("master")
         rc["slave"] = procs.stop("slave")
@@ -194,50 +207,22 @@ def main():
         check(rc.get(n) == 0, "%s exit code 0 after SIGTERM (%s)" % (n, rc.get(n)))
         if rc.get(n) != 0:
             print(itest.tail(procs.log(n)))
-    if cut is None or restore is None:
+    if not outages:
         return finish(args, work)
 
-    print("== cut and restore (monotonic clock, both nodes)")
+    print("== outages (monotonic clock, both nodes)")
     for side in ("master", "slave"):
         st = itest.load_json(f(side + "-stats.json"), side + " stats JSON")
         if not st:
             continue
         check(st.get("security") is (not args.insecure),
               "%s: DDS Security %s" % (side, "on" if st.get("security") else "off"))
-        timeout_ms, period_ms = st.get("peer_timeout_ms", 0), st.get("period_ms", 0)
         before = [e for e in st.get("events", []) if e.get("kind") == "safe" and
-                  e.get("monotonic_ns", 0) < cut[0]]
-        check(not before, "%s: no safe entry before the cut (%d)" % (side, len(before)))
-        safe = [e for e in events_after(st, cut[0], "safe") if e["monotonic_ns"] < restore[1]]
-        if not check(len(safe) >= 1, "%s: entered the safe state during the cut" % side):
-            continue
-        e = safe[0]
-        check(e.get("reason") == "peer timeout", "%s: reason %s" % (side, e.get("reason")))
-        detected_ms = (e["monotonic_ns"] - cut[1]) * 1e-6 - e.get("wake_latency_ms", 0)
-        limit = timeout_ms + period_ms + DETECTION_TOLERANCE_MS
-        print("  %s: safe %.2f ms after the cut command returned (%.2f ms after it started; "
-              "that cycle woke %.3f ms late); peer sample %.1f ms old"
-              % (side, (e["monotonic_ns"] - cut[1]) * 1e-6, (e["monotonic_ns"] - cut[0]) * 1e-6,
-                 e.get("wake_latency_ms", 0), e.get("peer_age_ms", 0)))
-        check(detected_ms <= limit, "%s: safe within timeout %g + one cycle %g ms of the cut "
-              "(%.2f ms, bound %.2f)" % (side, timeout_ms, period_ms, detected_ms, limit))
-        own = st.get("max_safe_detection_ms", 1e9)
-        check(0 < own <= limit, "%s: own detection time %.2f ms <= %.2f ms" % (side, own, limit))
-        late = [e for e in events_after(st, restore[0], "safe")
-                if stopping is None or e["monotonic_ns"] < stopping]
-        check(not late, "%s: no safe entry after the restore (%s): the samples that queued up "
-              "during the cut are seen as stale on arrival" % (side, [
-                  "%.1f ms old" % e.get("peer_age_ms", 0) for e in late]))
-        ramps = events_after(st, restore[0], "ramp_in")
-        coupled = events_after(st, restore[0], "coupled")
-        if check(ramps and coupled, "%s: ramped in and coupled after the restore" % side):
-            rt = (ramps[0]["monotonic_ns"] - restore[0]) * 1e-9
-            ct = (coupled[0]["monotonic_ns"] - restore[0]) * 1e-9
-            step = coupled[0].get("ramp_force_step_N", 1e9)
-            print("  %s: ramp-in %.2f s and coupled %.2f s after the restore; largest force step "
-                  "of that ramp %.4f N per cycle" % (side, rt, ct, step))
-            check(step <= MAX_RAMP_STEP_N, "%s: soft re-coupling, step %.4f N <= %.2f N"
-                  % (side, step, MAX_RAMP_STEP_N))
+                  e.get("monotonic_ns", 0) < outages[0][0][0]]
+        check(not before, "%s: no safe entry before the first cut (%d)" % (side, len(before)))
+        for n, (cut, restore) in enumerate(outages, 1):
+            check_outage(st, side, n, cut, restore,
+                         outages[n][0][0] if n < len(outages) else stopping)
         print("  %s: cycles %s overruns %s lost %s received %s safe_entries %s ramp_ins %s, "
               "round trip p50 %s us p99 %s us" % (
                   side, st.get("cycles"), st.get("overruns"), st.get("lost"), st.get("received"),
@@ -246,6 +231,48 @@ def main():
 
     check_recording(f)
     return finish(args, work)
+
+
+def check_outage(st, side, n, cut, restore, until_ns):
+    """Safe within timeout + one cycle of the cut; then, after the restore, one soft ramp-in
+    and coupling, and no further safe entry until @p until_ns (the next cut or the stop)."""
+    tag = "%s, outage %d" % (side, n)
+    timeout_ms, period_ms = st.get("peer_timeout_ms", 0), st.get("period_ms", 0)
+    safe = [e for e in events_after(st, cut[0], "safe") if e["monotonic_ns"] < restore[1]]
+    if not check(len(safe) >= 1, "%s: entered the safe state" % tag):
+        return
+    e = safe[0]
+    check(e.get("reason") == "peer timeout", "%s: reason %s" % (tag, e.get("reason")))
+    detected_ms = (e["monotonic_ns"] - cut[1]) * 1e-6 - e.get("wake_latency_ms", 0)
+    limit = timeout_ms + period_ms + DETECTION_TOLERANCE_MS
+    print("  %s: safe %.2f ms after the cut command returned (%.2f ms after it started; that "
+          "cycle woke %.3f ms late); peer sample %.1f ms old"
+          % (tag, (e["monotonic_ns"] - cut[1]) * 1e-6, (e["monotonic_ns"] - cut[0]) * 1e-6,
+             e.get("wake_latency_ms", 0), e.get("peer_age_ms", 0)))
+    check(detected_ms <= limit, "%s: safe within timeout %g + one cycle %g ms of the cut "
+          "(%.2f ms, bound %.2f)" % (tag, timeout_ms, period_ms, detected_ms, limit))
+    check(e.get("peer_age_ms", 1e9) - e.get("wake_latency_ms", 0) <= limit,
+          "%s: its own detection time %.2f ms <= %.2f ms"
+          % (tag, e.get("peer_age_ms", 1e9) - e.get("wake_latency_ms", 0), limit))
+    late = [x for x in events_after(st, restore[0], "safe")
+            if until_ns is None or x["monotonic_ns"] < until_ns]
+    check(not late, "%s: no safe entry after the restore (%s): samples that queued up during "
+          "the cut count as stale on arrival" % (tag, ["%.1f ms old" % x.get("peer_age_ms", 0)
+                                                      for x in late]))
+    ramps = [x for x in events_after(st, restore[0], "ramp_in")
+             if until_ns is None or x["monotonic_ns"] < until_ns]
+    coupled = [x for x in events_after(st, restore[0], "coupled")
+               if until_ns is None or x["monotonic_ns"] < until_ns]
+    if check(len(ramps) == 1 and len(coupled) == 1,
+             "%s: one ramp-in and one coupling after the restore (%d, %d)"
+             % (tag, len(ramps), len(coupled))):
+        rt = (ramps[0]["monotonic_ns"] - restore[0]) * 1e-9
+        ct = (coupled[0]["monotonic_ns"] - restore[0]) * 1e-9
+        step = coupled[0].get("ramp_force_step_N", 1e9)
+        print("  %s: ramp-in %.2f s and coupled %.2f s after the restore; largest force step of "
+              "that ramp %.4f N per cycle" % (tag, rt, ct, step))
+        check(step <= MAX_RAMP_STEP_N, "%s: soft re-coupling, step %.4f N <= %.2f N"
+              % (tag, step, MAX_RAMP_STEP_N))
 
 
 def check_recording(f):
