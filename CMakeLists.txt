@@ -63,7 +63,8 @@ install(FILES ${HAPNET_SYSTEMD_UNITS} DESTINATION lib/systemd/system)
 # Per-host configs (deploy/two-host/ with the scenario path made absolute): absolute DESTINATION,
 # so that prefix /usr gives /etc/hapnet. Credentials go beside them, into security/.
 install(FILES ${HAPNET_ETC_FILES} DESTINATION ${HAPNET_ETC_DIR})
-install(DIRECTORY deploy/two-host DESTINATION ${CMAKE_INSTALL_DATADIR}/hapnet)
+# The two-host configs as in the source tree (relative paths), and netns.sh (executable).
+install(DIRECTORY deploy/two-host DESTINATION ${CMAKE_INSTALL_DATADIR}/hapnet USE_SOURCE_PERMISSIONS)
 install(PROGRAMS deploy/security/make-credentials.sh DESTINATION ${CMAKE_INSTALL_DATADIR}/hapnet/security)
 
 # A .deb: in a build folder configured with -DCMAKE_INSTALL_PREFIX=/usr,
