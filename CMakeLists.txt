@@ -77,6 +77,10 @@ set(CPACK_PACKAGE_NAME hapnet)
 set(CPACK_PACKAGE_CONTACT "hapnet developers <hapnet@invalid>")
 set(CPACK_PACKAGE_DESCRIPTION_SUMMARY "${PROJECT_DESCRIPTION}")
 set(CPACK_PACKAGING_INSTALL_PREFIX /usr)
+# Stage every generator's install with DESTDIR (DEB does so anyway): without it, an archive
+# generator (plain `cpack`: STGZ, TGZ, TZ) writes the absolute /etc/hapnet files into the live
+# /etc of the machine running cpack instead of into the package.
+set(CPACK_SET_DESTDIR ON)
 set(CPACK_HAPNET_CONFIGURED_PREFIX "${CMAKE_INSTALL_PREFIX}")
 set(CPACK_PROJECT_CONFIG_FILE ${PROJECT_SOURCE_DIR}/cmake/HapnetCPackOptions.cmake)
 set(CPACK_DEBIAN_PACKAGE_SHLIBDEPS ON)

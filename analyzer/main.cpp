@@ -1,7 +1,7 @@
 // hapnet-analyzer: DFS spatial modes, THD and content rates of a bilateral run.
-#include <CLI/CLI.hpp>
 #include <spdlog/sinks/stdout_color_sinks.h>
 #include <spdlog/spdlog.h>
+#include <CLI/CLI.hpp>
 
 #include <cstdio>
 #include <filesystem>

@@ -5,7 +5,8 @@
 #
 #   ${PROJECT_BINARY_DIR}/etc/hapnet/    the per-host configs of deploy/two-host/, for
 #                                        ${CMAKE_INSTALL_FULL_SYSCONFDIR}/hapnet; in the YAML,
-#                                        "../scenarios/" becomes the installed scenarios folder
+#                                        "../scenarios/", "../config/" and "../security/"
+#                                        become their installed folders under share
 #   ${PROJECT_BINARY_DIR}/systemd/       the units, from deploy/systemd/*.service.in
 #   ${PROJECT_BINARY_DIR}/debian/conffiles  the .deb's conffiles: the files above, under /etc
 #
@@ -38,7 +39,10 @@ function(hapnet_generate_deploy_files)
     set(dst "${PROJECT_BINARY_DIR}/etc/hapnet/${name}")
     file(READ "${src}" text)
     if(name MATCHES "\\.yaml$")
-      string(REPLACE "../scenarios/" "${CMAKE_INSTALL_FULL_DATADIR}/hapnet/scenarios/" text "${text}")
+      # The scenario paths, and the comments' pointers to files that stay under share.
+      foreach(dir scenarios config security)
+        string(REPLACE "../${dir}/" "${CMAKE_INSTALL_FULL_DATADIR}/hapnet/${dir}/" text "${text}")
+      endforeach()
     endif()
     hapnet_write_if_different("${dst}" "${text}")
     set_property(DIRECTORY "${PROJECT_SOURCE_DIR}" APPEND PROPERTY CMAKE_CONFIGURE_DEPENDS "${src}")

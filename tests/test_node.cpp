@@ -134,7 +134,7 @@ TEST(DelayVariation, ExcessIsTheQueueingDelayEvenAfterAnOutage) {
     const std::int64_t jitter = (k * 7919) % 40'000;
     max_normal = std::max(max_normal, dv.Add(sent - offset, sent + base + jitter));
   }
-  EXPECT_LT(max_normal, 40'000);  // within the jitter: a steady link has no queueing delay
+  EXPECT_LT(max_normal, 40'000);        // within the jitter: a steady link has no queueing delay
   const std::int64_t back = 6500 * ms;  // the link comes back at 6.5 s
   for (int k = 5000; k < 6500; ++k) {
     const std::int64_t sent = k * ms;

@@ -55,8 +55,8 @@ Participant::Participant(const DdsSettings& settings) : settings_(settings) {
     VerifyCredentials(settings.security);
     SetSecurityQos(settings.security, qos);
   }
-  const dds_entity_t p = dds_create_participant(static_cast<dds_domainid_t>(settings.domain), qos,
-                                                nullptr);
+  const dds_entity_t p =
+      dds_create_participant(static_cast<dds_domainid_t>(settings.domain), qos, nullptr);
   dds_delete_qos(qos);
   std::string what = "creating DDS participant on domain " + std::to_string(settings.domain);
   if (settings.security.enabled) {

@@ -96,7 +96,8 @@ void EnableSecurity(DdsSettings& s, const std::string& directory, const std::str
 
 std::vector<std::string> DdsPathKeys() {
   std::vector<std::string> keys = {"dds.config_file", "dds.security.directory"};
-  for (const CredentialKey& k : kCredentialKeys) keys.push_back(std::string("dds.security.") + k.key);
+  for (const CredentialKey& k : kCredentialKeys)
+    keys.push_back(std::string("dds.security.") + k.key);
   return keys;
 }
 

@@ -19,9 +19,9 @@ std::string GuidText(const dds_guid_t& g) {
 PeerWatch::PeerWatch(const Participant& p, std::vector<dds_entity_t> readers,
                      std::vector<dds_entity_t> writers)
     : readers_(std::move(readers)), writers_(std::move(writers)) {
-  reader_ = Entity(Check(dds_create_reader(p.get(), DDS_BUILTIN_TOPIC_DCPSPARTICIPANT, nullptr,
-                                           nullptr),
-                         "creating the DCPSParticipant reader"));
+  reader_ =
+      Entity(Check(dds_create_reader(p.get(), DDS_BUILTIN_TOPIC_DCPSPARTICIPANT, nullptr, nullptr),
+                   "creating the DCPSParticipant reader"));
   dds_guid_t g;
   Check(dds_get_guid(p.get(), &g), "reading the participant GUID");
   own_ = GuidText(g);

@@ -121,7 +121,7 @@ void VerifySigned(X509* ca, const std::string& ca_path, const std::string& role,
 std::atomic<std::uint64_t> g_security_messages{0};
 
 bool IsSecurityMessage(const char* m) noexcept {
-  static const char* const kWords[] = {"ecurity", "andshake", "ertificate", "ermission",
+  static const char* const kWords[] = {"ecurity",    "andshake",  "ertificate",     "ermission",
                                        "uthenticat", "overnance", "access control", "not allowed"};
   for (const char* w : kWords) {
     if (std::strstr(m, w) != nullptr) return true;

@@ -670,8 +670,8 @@ std::string BilateralNode::StatsJson() const {
       << ", \"wake_latency_ms\": " << e.wake_latency_s * 1e3
       << ", \"ramp_force_step_N\": " << e.ramp_force_step_N << "}";
   }
-  j << (event_log_.empty() ? "],\n" : "\n  ],\n")
-    << "  \"drive\": " << drive_->StatsJson() << "\n}\n";
+  j << (event_log_.empty() ? "],\n" : "\n  ],\n") << "  \"drive\": " << drive_->StatsJson()
+    << "\n}\n";
   return j.str();
 }
 

@@ -184,9 +184,8 @@ std::vector<std::string> PathKeys() {
 }  // namespace
 
 NodeConfig LoadNodeConfig(const std::string& path, control::Side side) {
-  MapReader root =
-      config::LoadWithBase(path, [side](MapReader& base) { (void)Parse(base, base.file(), side); },
-                           PathKeys());
+  MapReader root = config::LoadWithBase(
+      path, [side](MapReader& base) { (void)Parse(base, base.file(), side); }, PathKeys());
   return Parse(root, path, side);
 }
 

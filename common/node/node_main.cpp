@@ -78,7 +78,8 @@ int NodeMain(control::Side side, int argc, char** argv) {
     if (domain >= 0) config.dds.domain = domain;
     if (!prefix.empty()) config.dds.topic_prefix = prefix;
     if (!dds_config.empty()) config.dds.config_file = dds_config;
-    if (!security_dir.empty()) dds::EnableSecurity(config.dds, security_dir, control::SideName(side));
+    if (!security_dir.empty())
+      dds::EnableSecurity(config.dds, security_dir, control::SideName(side));
     if (no_security) config.dds.security.enabled = false;
     if (duration >= 0) config.duration_s = duration;
     if (rate > 0) {

@@ -3,8 +3,8 @@
 // position), with whatever credentials it is given. For the DDS Security tests: it reports
 // what it got (participant refused, writer refused, or samples published with so many matched
 // readers) on stdout and in its exit code.
-#include <CLI/CLI.hpp>
 #include <time.h>
+#include <CLI/CLI.hpp>
 
 #include <algorithm>
 #include <cmath>
@@ -77,8 +77,7 @@ int main(int argc, char** argv) {
   int matched_max = 0;
   long written = 0, errors = 0;
   for (auto next = std::chrono::steady_clock::now();
-       Now(CLOCK_MONOTONIC) - start < static_cast<std::int64_t>(duration_s * 1e9);
-       next += period) {
+       Now(CLOCK_MONOTONIC) - start < static_cast<std::int64_t>(duration_s * 1e9); next += period) {
     const double t = static_cast<double>(Now(CLOCK_MONOTONIC) - start) * 1e-9;
     ++s.sequence_number;
     s.sample_time_ns = Now(CLOCK_REALTIME);

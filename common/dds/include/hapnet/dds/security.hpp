@@ -25,8 +25,7 @@ struct SecuritySettings {
   /// The file names make-credentials.sh writes into @p directory for @p identity ("master",
   /// "slave" or "analyzer"): identity_ca.pem, <identity>.pem, <identity>.key, permissions_ca.pem,
   /// governance.p7s and <identity>-permissions.p7s. Sets enabled.
-  static SecuritySettings FromDirectory(const std::string& directory,
-                                        const std::string& identity);
+  static SecuritySettings FromDirectory(const std::string& directory, const std::string& identity);
 };
 
 /// Checks the credentials before Cyclone sees them, so that a bad file is refused with a message

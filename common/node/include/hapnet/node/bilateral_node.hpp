@@ -45,9 +45,9 @@ struct NodeEvent {
   enum class Kind : std::uint8_t { kStartedRampIn, kCoupled, kEnteredSafe };
   Kind kind = Kind::kEnteredSafe;
   SafeReason reason = SafeReason::kNone;
-  double t_s = 0.0;             ///< Node time. Unit: [s].
-  double peer_age_s = 0.0;      ///< Age of the newest peer sample then. Unit: [s].
-  double wake_latency_s = 0.0;  ///< Wakeup latency of that cycle. Unit: [s].
+  double t_s = 0.0;               ///< Node time. Unit: [s].
+  double peer_age_s = 0.0;        ///< Age of the newest peer sample then. Unit: [s].
+  double wake_latency_s = 0.0;    ///< Wakeup latency of that cycle. Unit: [s].
   std::int64_t monotonic_ns = 0;  ///< CLOCK_MONOTONIC at the start of that cycle. Unit: [ns].
   /// Max per-cycle command change [N] of the ramp-in that ended here (kCoupled only).
   double ramp_force_step_N = 0.0;
@@ -120,8 +120,8 @@ class BilateralNode {
   struct Incoming {
     hapnet_msg_StateSample sample;
     std::int64_t rx_monotonic_ns;
-    std::int64_t rx_realtime_ns;  ///< CLOCK_REALTIME at the take (t4 of the echo).
-    std::int64_t source_time_ns;  ///< The peer's dds_write_ts timestamp (t3).
+    std::int64_t rx_realtime_ns;       ///< CLOCK_REALTIME at the take (t4 of the echo).
+    std::int64_t source_time_ns;       ///< The peer's dds_write_ts timestamp (t3).
     std::int64_t excess_delay_ns = 0;  ///< Queueing delay on the way (DelayVariation).
   };
   /// One received peer sample of a latency recording (all times in ns).
