@@ -578,9 +578,26 @@ void BilateralNode::Run(const std::atomic<bool>& stop) {
   });
   bool warned = false;
   auto next_status = std::chrono::steady_clock::now();
-  auto next_watch = next_status;
-  // A legitimate peer authenticates and matches well within this (about 0.1-0.5 s here).
-  constexpr std::int64_t kUnmatchedGraceNs = 3'000'000'000;
+  // Cyclone's builtin-topic and matching calls can wait for its discovery locks for a good part
+  // of a second while peers (re)authenticate, so the watch has a thread of its own: the event
+  // log must not wait for it.
+  std::thread watch;
+  std::atomic<bool> watch_stop{false};
+  if (peer_watch_) {
+    watch = std::thread([&] {
+      // A legitimate peer authenticates and matches well within this (about 0.1-0.5 s here).
+      constexpr std::int64_t kUnmatchedGraceNs = 3'000'000'000;
+      while (!watch_stop.load()) {
+        for (const std::string& line : peer_watch_->Poll(MonotonicNs(), kUnmatchedGraceNs)) {
+          spdlog::warn("{}: security: {}", control::SideName(config_.side), line);
+        }
+        refused_participants_.store(peer_watch_->reported());
+        for (int i = 0; i < 25 && !watch_stop.load(); ++i) {
+          std::this_thread::sleep_for(std::chrono::milliseconds(20));
+        }
+      }
+    });
+  }
   while (!loop_done_.load() && !stop.load()) {
     std::this_thread::sleep_for(std::chrono::milliseconds(20));
     if (!warned && live_cycles_.load() > 0) {
@@ -588,13 +605,6 @@ void BilateralNode::Run(const std::atomic<bool>& stop) {
       warned = true;
     }
     DrainEvents();
-    if (peer_watch_ && std::chrono::steady_clock::now() >= next_watch) {
-      next_watch += std::chrono::seconds(1);
-      for (const std::string& line : peer_watch_->Poll(MonotonicNs(), kUnmatchedGraceNs)) {
-        spdlog::warn("{}: security: {}", control::SideName(config_.side), line);
-      }
-      stats_.refused_participants = peer_watch_->reported();
-    }
     if (config_.status_interval_s > 0 && std::chrono::steady_clock::now() >= next_status) {
       next_status +=
           std::chrono::milliseconds(static_cast<long>(config_.status_interval_s * 1000.0));
@@ -613,6 +623,9 @@ void BilateralNode::Run(const std::atomic<bool>& stop) {
   }
   loop_stop = true;
   loop.join();
+  watch_stop = true;
+  if (watch.joinable()) watch.join();
+  stats_.refused_participants = refused_participants_.load();
   DrainEvents();
   // Leave the drives safe: ramp nothing more, just disable.
   drive_->Deactivate();

@@ -4,6 +4,8 @@ polling, and the CSV/JSON outputs of the nodes and the analyzer. Stdlib only."""
 import csv
 import json
 import os
+import re
+import shutil
 import signal
 import subprocess
 import time
@@ -29,6 +31,33 @@ def exit_code():
     return 0
 
 
+def finish(work, keep, logs=()):
+    """The exit code from exit_code(); on failure first the tails of the logs named (the
+    <work>/<name>.log of Processes). The work dir is kept when asked to or on failure."""
+    if failures:
+        for name in logs:
+            print("---- %s.log (tail)\n%s" % (name, tail(os.path.join(work, name + ".log"))))
+    code = exit_code()
+    if keep or code:
+        print("work dir kept:", work)
+    else:
+        shutil.rmtree(work, ignore_errors=True)
+    return code
+
+
+def executables(build_dir, names, prefix="hapnet-"):
+    """{name: path} of <build_dir>/bin/<prefix><name>; None, after a set-up error line, when
+    one of them is not built."""
+    bindir = os.path.join(os.path.abspath(build_dir), "bin")
+    exe = {}
+    for n in names:
+        exe[n] = os.path.join(bindir, prefix + n)
+        if not os.access(exe[n], os.X_OK):
+            print("setup error: %s not built (%s)" % (n, exe[n]))
+            return None
+    return exe
+
+
 def read_text(path):
     try:
         with open(path, errors="replace") as f:
@@ -38,16 +67,30 @@ def read_text(path):
 
 
 def tail(path, n=25):
-    return "".join(read_text(path).splitlines(keepends=True)[-n:])
+    """The last n lines of a text file, or why it cannot be read."""
+    try:
+        with open(path, errors="replace") as f:
+            return "".join(f.readlines()[-n:])
+    except OSError as e:
+        return "(%s)" % e
 
 
-def load_json(path, what):
+def load_json(path, what=None):
+    """The parsed JSON file; {} when it cannot be read or parsed, then with a failed check
+    naming @p what (none when what is None)."""
     try:
         with open(path) as f:
             return json.load(f)
     except (OSError, ValueError) as e:
-        check(False, "%s readable: %s" % (what, e))
+        if what is not None:
+            check(False, "%s readable: %s" % (what, e))
         return {}
+
+
+def coupled_count(path, side):
+    """How often the node log at path says "<side>: t=... s: coupled"."""
+    pat = re.compile(r"%s: t=[0-9.]+ s: coupled\s*$" % side)
+    return sum(1 for line in read_text(path).splitlines() if pat.search(line))
 
 
 def read_recording(path):
@@ -92,16 +135,27 @@ def wait_for(pred, timeout_s, procs=()):
 
 
 class Processes:
-    """Child processes, each logging to <work>/<name>.log; all killed by close()."""
+    """Child processes, each logging to <work>/<name>.log; all killed by close(). With a
+    deadline (a time.monotonic() value), waits are cut to what is left of it, at least 1 s."""
 
-    def __init__(self, work, env=None):
+    def __init__(self, work, env=None, deadline=None):
         self.work = work
         self.env = env
+        self.deadline = deadline
         self.procs = {}
         self._logs = []
 
+    def __getitem__(self, name):
+        return self.procs[name]
+
     def log(self, name):
         return os.path.join(self.work, name + ".log")
+
+    def remaining(self, timeout_s=float("inf")):
+        """timeout_s, cut to what is left of the deadline (at least 1 s)."""
+        if self.deadline is None:
+            return timeout_s
+        return min(timeout_s, max(1.0, self.deadline - time.monotonic()))
 
     def start(self, name, cmd):
         log = open(self.log(name), "wb")
@@ -113,18 +167,35 @@ class Processes:
 
     def stop(self, name, timeout_s=15.0):
         """SIGTERM, then the exit code; SIGKILL (and a failed check) after timeout_s."""
-        p = self.procs[name]
-        if p.poll() is None:
-            p.send_signal(signal.SIGTERM)
-        try:
-            return p.wait(timeout=timeout_s)
-        except subprocess.TimeoutExpired:
-            check(False, "%s stops within %g s of SIGTERM" % (name, timeout_s))
-            p.kill()
-            return p.wait()
+        return self.stop_many([name], timeout_s)[name]
 
-    def close(self):
+    def stop_many(self, names, timeout_s=15.0):
+        """SIGTERM to all of names at once, then their exit codes by name; SIGKILL (and a
+        failed check) for each one still running timeout_s after."""
+        for name in names:
+            if self.procs[name].poll() is None:
+                self.procs[name].send_signal(signal.SIGTERM)
+        rc = {}
+        for name in names:
+            p = self.procs[name]
+            try:
+                rc[name] = p.wait(timeout=self.remaining(timeout_s))
+            except subprocess.TimeoutExpired:
+                check(False, "%s stops within %g s of SIGTERM" % (name, timeout_s))
+                p.kill()
+                rc[name] = p.wait()
+        return rc
+
+    def close(self, term_s=0.0):
+        """Kills the processes still running (given term_s, after a SIGTERM and up to term_s
+        seconds each to exit by itself) and closes the logs."""
         for p in self.procs.values():
+            if term_s and p.poll() is None:
+                p.send_signal(signal.SIGTERM)
+                try:
+                    p.wait(timeout=term_s)
+                except subprocess.TimeoutExpired:
+                    pass
             if p.poll() is None:
                 p.kill()
                 p.wait()

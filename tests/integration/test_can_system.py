@@ -13,38 +13,33 @@ Usage: test_can_system.py --build BUILD --source SOURCE [--only NAME]. Stdlib on
 """
 
 import argparse
-import csv
 import json
 import os
 import signal
-import subprocess
 import sys
 import tempfile
 import time
 
-failures = []
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+import itest  # noqa: E402
+from itest import check  # noqa: E402
+
 PERIOD_S = 0.001
 TOLERANCE_S = 0.004  # scheduling slack on this shared 2-core VM (a wakeup can be late)
 MAX_MISSED_TPDO = 25  # deploy/config/*-can.yaml
 
 
-def check(ok, what):
-    print(("  ok    " if ok else "  FAIL  ") + what, flush=True)
-    if not ok:
-        failures.append(what)
-
-
 class System:
     def __init__(self, args, name, domain, drives_args=None, slave_drives_args=None):
         self.args = args
-        self.bin = os.path.join(args.build, "bin")
+        self.exe = args.exe
         self.cfg = os.path.join(args.source, "deploy", "config")
         self.dir = tempfile.mkdtemp(prefix="hapnet-can-%s-" % name)
         self.domain = domain
         self.prefix = "itest_can_%s_%d_" % (name, os.getpid())
         base = 22000 + (os.getpid() % 500) * 8 + (domain % 8) * 4000 % 20000
         self.ports = {"m": (base, base + 1), "s": (base + 2, base + 3)}
-        self.procs = {}
+        self.procs = itest.Processes(self.dir)
         self.drives_args = {"m": drives_args or [], "s": slave_drives_args or []}
 
     def node_config(self, side):
@@ -62,64 +57,35 @@ class System:
     def start_drives(self, side):
         node_port, drive_port = self.ports[side]
         cfg = os.path.join(self.cfg, "drives-%s.yaml" % ("master" if side == "m" else "slave"))
-        log = open(os.path.join(self.dir, "drives-%s.log" % side), "w")
-        self.procs["d" + side] = subprocess.Popen(
-            [os.path.join(self.bin, "hapnet-drives"), "-c", cfg, "--transport",
-             "cannelloni:127.0.0.1:%d:%d" % (node_port, drive_port)] + self.drives_args[side],
-            stdout=log, stderr=subprocess.STDOUT)
+        self.procs.start("drives-" + side, [
+            self.exe["drives"], "-c", cfg, "--transport",
+            "cannelloni:127.0.0.1:%d:%d" % (node_port, drive_port)] + self.drives_args[side])
 
     def start_node(self, side, extra):
-        exe = "hapnet-master" if side == "m" else "hapnet-slave"
-        log = open(os.path.join(self.dir, "%s.log" % side), "w")
-        self.procs[side] = subprocess.Popen(
-            [os.path.join(self.bin, exe), "-c", self.node_config(side), "--domain",
-             str(self.domain), "--topic-prefix", self.prefix, "--stats-file",
-             os.path.join(self.dir, "%s.json" % side), "-q"] + extra,
-            stdout=log, stderr=subprocess.STDOUT)
+        exe = self.exe["master" if side == "m" else "slave"]
+        self.procs.start(side, [
+            exe, "-c", self.node_config(side), "--domain", str(self.domain), "--topic-prefix",
+            self.prefix, "--stats-file", os.path.join(self.dir, "%s.json" % side), "-q"] + extra)
 
     def start_analyzer(self):
-        log = open(os.path.join(self.dir, "analyzer.log"), "w")
-        self.procs["a"] = subprocess.Popen(
-            [os.path.join(self.bin, "hapnet-analyzer"), "live", "-c",
-             os.path.join(self.cfg, "analyzer.yaml"), "--domain", str(self.domain),
-             "--topic-prefix", self.prefix, "--recording", os.path.join(self.dir, "rec.csv"),
-             "--output", os.path.join(self.dir, "modes.csv"), "-q"],
-            stdout=log, stderr=subprocess.STDOUT)
+        self.procs.start("analyzer", [
+            self.exe["analyzer"], "live", "-c", os.path.join(self.cfg, "analyzer.yaml"),
+            "--domain", str(self.domain), "--topic-prefix", self.prefix, "--recording",
+            os.path.join(self.dir, "rec.csv"), "--output", os.path.join(self.dir, "modes.csv"),
+            "-q"])
 
-    def stop(self, key, sig=signal.SIGTERM, timeout=15):
-        p = self.procs.get(key)
-        if p is None or p.poll() is not None:
-            return p.returncode if p else None
-        p.send_signal(sig)
-        try:
-            return p.wait(timeout)
-        except subprocess.TimeoutExpired:
-            p.kill()
-            return p.wait()
+    def stop(self, key):
+        return self.procs.stop(key)
 
     def stop_all(self):
-        for key in list(self.procs):
-            self.stop(key)
+        self.procs.close(term_s=15)
 
     def log(self, name):
-        try:
-            with open(os.path.join(self.dir, name + ".log"), errors="replace") as f:
-                return f.read()
-        except OSError:
-            return ""
+        return itest.read_text(self.procs.log(name))
 
     def stats(self, side):
         with open(os.path.join(self.dir, "%s.json" % side)) as f:
             return json.load(f)
-
-
-def wait_for(predicate, timeout):
-    end = time.monotonic() + timeout
-    while time.monotonic() < end:
-        if predicate():
-            return True
-        time.sleep(0.05)
-    return False
 
 
 def monotonic_of(log, marker):
@@ -149,7 +115,7 @@ def scenario(args):
         check(rc == 0, "master exits 0 after its 12 s (got %s)" % rc)
         time.sleep(0.3)
         check(s.stop("s") == 0, "slave stops cleanly on SIGTERM")
-        check(s.stop("a") == 0, "analyzer stops cleanly on SIGTERM")
+        check(s.stop("analyzer") == 0, "analyzer stops cleanly on SIGTERM")
         for side in ("m", "s"):
             st = s.stats(side)
             d = st["drive"]
@@ -162,9 +128,7 @@ def scenario(args):
             check(st["cycles"] > 10000, "%s ran > 10000 cycles" % side)
             check(d["fault"] == "", "%s: no drive fault (%s)" % (side, d["fault"]))
         check(s.stats("m")["safe_entries"] == 0, "the master never went safe while coupled")
-        with open(os.path.join(s.dir, "rec.csv")) as f:
-            rows = [r for r in csv.reader(l for l in f if not l.startswith("#"))]
-        header, rows = rows[0], rows[1:]
+        _, header, rows = itest.read_recording(os.path.join(s.dir, "rec.csv"))
         col = {n: i for i, n in enumerate(header)}
         grasp_dx = grasp_fs = free_dx = 0.0
         # A host stall (a stolen vCPU freezes one node and its plant for 10-20 ms) is a timing
@@ -257,11 +221,11 @@ def killed(args):
     s = System(args, "killed", 144)
     try:
         run_system(s, ["--duration", "6"], ["--duration", "6"])
-        ok = wait_for(lambda: "coupled" in s.log("s"), 20)
+        ok = itest.wait_for(lambda: "coupled" in s.log("s"), 20)
         check(ok, "slave coupled before the kill")
         time.sleep(1.0)
         killed_at = time.monotonic_ns()
-        s.procs["ds"].send_signal(signal.SIGKILL)
+        s.procs["drives-s"].send_signal(signal.SIGKILL)
         s.procs["m"].wait(40)
         s.procs["s"].wait(40)
         st = s.stats("s")
@@ -300,17 +264,14 @@ def main():
     ap.add_argument("--only")
     args = ap.parse_args()
     args.build, args.source = os.path.abspath(args.build), os.path.abspath(args.source)
+    args.exe = itest.executables(args.build, ("drives", "master", "slave", "analyzer"))
+    if args.exe is None:
+        return 2
     for test in (scenario, fault, heartbeat, killed, drops):
         if args.only and test.__name__ != args.only:
             continue
         test(args)
-    if failures:
-        print("FAILED: %d check(s)" % len(failures))
-        for f in failures:
-            print("  " + f)
-        return 1
-    print("all CAN system checks passed")
-    return 0
+    return itest.exit_code()
 
 
 if __name__ == "__main__":

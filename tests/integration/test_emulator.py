@@ -7,9 +7,12 @@ Usage: test_emulator.py --build BUILD --source SOURCE. Stdlib only."""
 import argparse
 import json
 import os
-import subprocess
 import sys
 import tempfile
+
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+import itest  # noqa: E402
+from itest import check  # noqa: E402
 
 DOMAIN = 146
 
@@ -25,20 +28,17 @@ def run(args, tmp, emulate):
                     % os.path.join(cfg, "slave.yaml"))
     common = ["--domain", str(DOMAIN + int(emulate)), "--topic-prefix", prefix, "-q"]
     s_json, m_json = os.path.join(tmp, "s%d.json" % emulate), os.path.join(tmp, "m%d.json" % emulate)
-    slave = subprocess.Popen([os.path.join(args.build, "bin", "hapnet-slave"), "-c", slave_cfg,
-                              "--duration", "6", "--stats-file", s_json] + common,
-                             stdout=subprocess.DEVNULL, stderr=subprocess.STDOUT)
-    master = subprocess.Popen([os.path.join(args.build, "bin", "hapnet-master"), "-c",
-                               os.path.join(cfg, "master.yaml"), "--duration", "5",
-                               "--stats-file", m_json] + common,
-                              stdout=subprocess.DEVNULL, stderr=subprocess.STDOUT)
+    procs = itest.Processes(tmp)
     try:
+        slave = procs.start("slave%d" % emulate, [
+            args.exe["slave"], "-c", slave_cfg, "--duration", "6", "--stats-file", s_json] + common)
+        master = procs.start("master%d" % emulate, [
+            args.exe["master"], "-c", os.path.join(cfg, "master.yaml"), "--duration", "5",
+            "--stats-file", m_json] + common)
         master.wait(40)
         slave.wait(40)
     finally:
-        for p in (master, slave):
-            if p.poll() is None:
-                p.kill()
+        procs.close()
     with open(s_json) as f:
         s = json.load(f)
     with open(m_json) as f:
@@ -52,13 +52,9 @@ def main():
     ap.add_argument("--source", required=True)
     args = ap.parse_args()
     args.build, args.source = os.path.abspath(args.build), os.path.abspath(args.source)
-    failures = []
-
-    def check(ok, what):
-        print(("  ok    " if ok else "  FAIL  ") + what, flush=True)
-        if not ok:
-            failures.append(what)
-
+    args.exe = itest.executables(args.build, ("master", "slave"))
+    if args.exe is None:
+        return 2
     with tempfile.TemporaryDirectory() as tmp:
         m0, s0 = run(args, tmp, False)
         m1, s1 = run(args, tmp, True)
@@ -73,8 +69,7 @@ def main():
     print("  slave emulated loss %.1f%% of %d accepted samples" % (100 * loss, s1["accepted"]))
     check(0.08 <= loss <= 0.12, "emulated loss about 10%")
     check(s0["emulated_lost"] == 0, "no emulated loss when the emulator is off")
-    print("%d passed, %d failed" % (4 - len(failures), len(failures)))
-    return 1 if failures else 0
+    return itest.exit_code()
 
 
 if __name__ == "__main__":

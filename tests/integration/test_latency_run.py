@@ -11,6 +11,10 @@ import subprocess
 import sys
 import tempfile
 
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+import itest  # noqa: E402
+from itest import check  # noqa: E402
+
 DOMAIN = 148
 SECONDS = 3
 RATE = 1000
@@ -21,39 +25,30 @@ def main():
     ap.add_argument("--build", required=True)
     ap.add_argument("--source", required=True)
     a = ap.parse_args()
-    b = os.path.join(os.path.abspath(a.build), "bin")
+    exe = itest.executables(a.build, ("master", "slave", "analyzer"))
+    if exe is None:
+        return 2
     cfg = os.path.join(os.path.abspath(a.source), "deploy", "config")
-    failures = []
-
-    def check(ok, what):
-        print(("  ok    " if ok else "  FAIL  ") + what, flush=True)
-        if not ok:
-            failures.append(what)
-
     with tempfile.TemporaryDirectory() as tmp:
         common = ["--domain", str(DOMAIN), "--topic-prefix", "itest_lat_%d_" % os.getpid(),
                   "--standalone", "--duration", str(SECONDS), "--rate", str(RATE), "-q"]
-        procs = []
+        procs = itest.Processes(tmp)
         try:
             for side in ("slave", "master"):
-                procs.append(subprocess.Popen(
-                    [os.path.join(b, "hapnet-" + side), "-c", os.path.join(cfg, side + ".yaml"),
-                     "--latency-record", os.path.join(tmp, side + ".csv"),
-                     "--stats-file", os.path.join(tmp, side + ".json")] + common,
-                    stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True))
-            errs = [p.communicate(timeout=60)[1] for p in procs]
+                procs.start(side, [exe[side], "-c", os.path.join(cfg, side + ".yaml"),
+                                   "--latency-record", os.path.join(tmp, side + ".csv"),
+                                   "--stats-file", os.path.join(tmp, side + ".json")] + common)
+            rcs = [procs[side].wait(60) for side in ("slave", "master")]
         finally:
-            for p in procs:
-                if p.poll() is None:
-                    p.kill()
-        check(all(p.returncode == 0 for p in procs), "both nodes exit 0")
+            procs.close()
+        check(all(rc == 0 for rc in rcs), "both nodes exit 0")
         for side in ("master", "slave"):
             with open(os.path.join(tmp, side + ".json")) as f:
                 st = json.load(f)
             check(st["ramp_ins"] == 0 and st["final_state"] == "waiting",
                   "%s never coupled (standalone)" % side)
         out = os.path.join(tmp, "report")
-        r = subprocess.run([os.path.join(b, "hapnet-analyzer"), "latency", "-i",
+        r = subprocess.run([exe["analyzer"], "latency", "-i",
                             os.path.join(tmp, "master.csv"), "-i", os.path.join(tmp, "slave.csv"),
                             "-o", out, "--plot"], capture_output=True, text=True, timeout=60)
         print(r.stdout)
@@ -78,27 +73,22 @@ def main():
             for k in ("loop_wakeup_latency", "loop_compute_time", "sample_age_at_use"):
                 check(s[k]["count"] > 0.8 * SECONDS * RATE, "%s: %s histogram present" % (s["side"], k))
         # The same with a 4000-byte payload (probe topics in place of the state topics).
-        procs = []
+        procs = itest.Processes(tmp)
         try:
             for side in ("slave", "master"):
-                procs.append(subprocess.Popen(
-                    [os.path.join(b, "hapnet-" + side), "-c", os.path.join(cfg, side + ".yaml"),
-                     "--payload-bytes", "4000",
-                     "--latency-record", os.path.join(tmp, side + "-4k.csv")] + common,
-                    stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL))
-            for p in procs:
-                p.wait(60)
+                procs.start(side + "-4k", [exe[side], "-c", os.path.join(cfg, side + ".yaml"),
+                                           "--payload-bytes", "4000", "--latency-record",
+                                           os.path.join(tmp, side + "-4k.csv")] + common)
+            for side in ("slave", "master"):
+                procs[side + "-4k"].wait(60)
         finally:
-            for p in procs:
-                if p.poll() is None:
-                    p.kill()
+            procs.close()
         with open(os.path.join(tmp, "master-4k.csv")) as f:
             text = f.read()
         check("# sample_bytes: 4036" in text, "the 4000-byte run records its sample size")
         rows = [l for l in text.splitlines() if l and l[0].isdigit() and int(l.split(",")[6]) > 0]
         check(len(rows) > 0.8 * SECONDS * RATE, "4000-byte probes: %d round trips" % len(rows))
-    print("%d failed" % len(failures))
-    return 1 if failures else 0
+    return itest.exit_code()
 
 
 if __name__ == "__main__":

@@ -8,16 +8,16 @@ Exit code 0 on success, 1 on a failed check, 2 on a set-up error. Stdlib only.
 """
 
 import argparse
-import csv
-import json
 import math
 import os
-import shutil
-import signal
 import subprocess
 import sys
 import tempfile
 import time
+
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+import itest  # noqa: E402
+from itest import check  # noqa: E402
 
 DOMAIN = 117                      # this test's own DDS domain (the watchdog test uses another)
 PREFIX = "itest_loopback_%d_" % os.getpid()   # unique topic prefix
@@ -46,54 +46,6 @@ MIN_RTT_COUNT = 1000
 AXES = 5
 MODES = ["a0", "a1", "b1", "a2", "b2"]
 
-failures = []
-
-
-def check(ok, what):
-    print(("  ok    " if ok else "  FAIL  ") + what, flush=True)
-    if not ok:
-        failures.append(what)
-
-
-def tail(path, n=25):
-    try:
-        with open(path, errors="replace") as f:
-            return "".join(f.readlines()[-n:])
-    except OSError as e:
-        return "(%s)" % e
-
-
-def read_recording(path):
-    """Returns (metadata dict, header list, rows as list of lists of strings)."""
-    meta = {}
-    with open(path, newline="") as f:
-        lines = f.read().splitlines()
-    i = 0
-    while i < len(lines) and lines[i].startswith("#"):
-        key, _, value = lines[i][1:].partition(":")
-        meta[key.strip()] = value.strip()
-        i += 1
-    reader = csv.reader(lines[i:])
-    header = next(reader)
-    rows = [r for r in reader if r]
-    return meta, header, rows
-
-
-def segments(phases, times, name):
-    """Start time of the contiguous segment each row belongs to (None for other phases)."""
-    starts = []
-    start = None
-    prev = None
-    for p, t in zip(phases, times):
-        if p == name:
-            if prev != name:
-                start = t
-            starts.append(start)
-        else:
-            starts.append(None)
-        prev = p
-    return starts
-
 
 def main():
     ap = argparse.ArgumentParser()
@@ -104,12 +56,9 @@ def main():
     t_begin = time.monotonic()
 
     src = os.path.abspath(args.source)
-    bindir = os.path.join(os.path.abspath(args.build), "bin")
-    exe = {n: os.path.join(bindir, "hapnet-" + n) for n in ("master", "slave", "analyzer")}
-    for n, p in exe.items():
-        if not os.access(p, os.X_OK):
-            print("setup error: %s not built (%s)" % (n, p))
-            return 2
+    exe = itest.executables(args.build, ("master", "slave", "analyzer"))
+    if exe is None:
+        return 2
     cfg = os.path.join(src, "deploy", "config")
     work = tempfile.mkdtemp(prefix="hapnet-itest-loopback-")
     print("work dir:", work, " domain", DOMAIN, " prefix", PREFIX, flush=True)
@@ -119,51 +68,27 @@ def main():
     # The configs name the loopback XML themselves; make sure no outer setting overrides it.
     env.pop("CYCLONEDDS_URI", None)
 
-    procs = {}
-    logs = []
-
-    def start(name, cmd):
-        log = open(f(name + ".log"), "wb")
-        logs.append(log)
-        procs[name] = subprocess.Popen(cmd, cwd=work, env=env, stdout=log,
-                                       stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL)
-        return procs[name]
-
-    def remaining():
-        return max(1.0, DEADLINE_S - (time.monotonic() - t_begin))
-
+    procs = itest.Processes(work, env, deadline=t_begin + DEADLINE_S)
     rc = {}
     try:
-        start("analyzer", [exe["analyzer"], "live", "-c", os.path.join(cfg, "analyzer.yaml")] +
-              common + ["--recording", f("rec.csv"), "--output", f("modes.csv"), "-q"])
-        start("slave", [exe["slave"], "-c", os.path.join(cfg, "slave.yaml")] + common +
-              ["--stats-file", f("slave-stats.json"), "-q"])
+        procs.start("analyzer", [exe["analyzer"], "live", "-c",
+                                 os.path.join(cfg, "analyzer.yaml")] + common +
+                    ["--recording", f("rec.csv"), "--output", f("modes.csv"), "-q"])
+        procs.start("slave", [exe["slave"], "-c", os.path.join(cfg, "slave.yaml")] + common +
+                    ["--stats-file", f("slave-stats.json"), "-q"])
         time.sleep(0.5)  # let both discover before the master starts its clock
-        master = start("master", [exe["master"], "-c", os.path.join(cfg, "master.yaml")] +
-                       common + ["--stats-file", f("master-stats.json"),
-                                 "--duration", str(DURATION_S), "-q"])
+        master = procs.start("master", [exe["master"], "-c", os.path.join(cfg, "master.yaml")] +
+                             common + ["--stats-file", f("master-stats.json"),
+                                       "--duration", str(DURATION_S), "-q"])
         try:
-            rc["master"] = master.wait(timeout=min(DURATION_S + 30.0, remaining()))
+            rc["master"] = master.wait(timeout=procs.remaining(DURATION_S + 30.0))
         except subprocess.TimeoutExpired:
             check(False, "master exits by itself after --duration %g" % DURATION_S)
             master.kill()
             rc["master"] = master.wait()
-        for name in ("slave", "analyzer"):
-            procs[name].send_signal(signal.SIGTERM)
-        for name in ("slave", "analyzer"):
-            try:
-                rc[name] = procs[name].wait(timeout=min(15.0, remaining()))
-            except subprocess.TimeoutExpired:
-                check(False, "%s stops within 15 s of SIGTERM" % name)
-                procs[name].kill()
-                rc[name] = procs[name].wait()
+        rc.update(procs.stop_many(("slave", "analyzer")))
     finally:
-        for name, p in procs.items():
-            if p.poll() is None:
-                p.kill()
-                p.wait()
-        for log in logs:
-            log.close()
+        procs.close()
 
     print("== exit codes:", rc)
     for name in ("master", "slave", "analyzer"):
@@ -173,11 +98,8 @@ def main():
     print("== node statistics")
     max_wakeup_s = 0.0
     for side in ("master", "slave"):
-        try:
-            with open(f(side + "-stats.json")) as fh:
-                st = json.load(fh)
-        except (OSError, ValueError) as e:
-            check(False, "%s stats JSON readable: %s" % (side, e))
+        st = itest.load_json(f(side + "-stats.json"), side + " stats JSON")
+        if not st:
             continue
         rtt = st.get("round_trip", {})
         if isinstance(st.get("wakeup_latency", {}).get("max_us"), (int, float)):
@@ -203,7 +125,7 @@ def main():
     # --- tracking, from the live recording --------------------------------------------------
     print("== tracking (recording %s)" % f("rec.csv"))
     try:
-        meta, header, rows = read_recording(f("rec.csv"))
+        meta, header, rows = itest.read_recording(f("rec.csv"))
     except (OSError, StopIteration) as e:
         check(False, "recording readable: %s" % e)
         rows, header, meta = [], [], {}
@@ -229,7 +151,7 @@ def main():
         def fsum(r):
             return max(abs(num(r, "m_f%d" % k) + num(r, "s_f%d" % k)) for k in range(1, AXES + 1))
 
-        starts = segments(phases, times, "grasp")
+        starts = itest.segments(phases, times, "grasp")
         steady = [i for i, (t, s0) in enumerate(zip(times, starts))
                   if s0 is not None and t - s0 > GRASP_STEADY_AFTER_S]
         free = [i for i, p in enumerate(phases) if p == "free"]
@@ -278,7 +200,7 @@ def main():
     # --- the live modes CSV -----------------------------------------------------------------
     print("== modes CSV (%s)" % f("modes.csv"))
     try:
-        _, mheader, mrows = read_recording(f("modes.csv"))
+        _, mheader, mrows = itest.read_recording(f("modes.csv"))
     except (OSError, StopIteration) as e:
         check(False, "modes CSV readable: %s" % e)
         mheader, mrows = [], []
@@ -299,7 +221,7 @@ def main():
         try:
             off = subprocess.run([exe["analyzer"], "offline", "-i", f("rec.csv"), "-o",
                                   f("modes-offline.csv"), "--summary"], cwd=work,
-                                 capture_output=True, text=True, timeout=min(30.0, remaining()))
+                                 capture_output=True, text=True, timeout=procs.remaining(30.0))
             print(off.stdout[-3000:])
             if off.returncode != 0:
                 print(off.stderr[-2000:])
@@ -310,17 +232,7 @@ def main():
         check(False, "recording exists for the offline analyzer")
 
     print("== total %.1f s" % (time.monotonic() - t_begin))
-    if failures:
-        for name in ("master", "slave", "analyzer"):
-            print("---- %s.log (tail)\n%s" % (name, tail(f(name + ".log"))))
-        print("FAILED (%d): %s\nlogs kept in %s" % (len(failures), "; ".join(failures), work))
-        return 1
-    if args.keep:
-        print("kept", work)
-    else:
-        shutil.rmtree(work, ignore_errors=True)
-    print("PASSED")
-    return 0
+    return itest.finish(work, args.keep, logs=("master", "slave", "analyzer"))
 
 
 if __name__ == "__main__":

@@ -34,7 +34,7 @@ from itest import check  # noqa: E402
 
 DOMAIN = 152
 PREFIX = "itest_security_%d_" % os.getpid()
-INTRUDE_S = 4.0
+INTRUDE_S = 6.0  # > the slave's 3 s grace plus its 1 s polling period
 MOTION_M = 1e-4      # the intruder's samples would move a following slave by millimetres
 
 
@@ -45,13 +45,10 @@ def main():
     ap.add_argument("--keep", action="store_true")
     args = ap.parse_args()
     src = os.path.abspath(args.source)
-    bindir = os.path.join(os.path.abspath(args.build), "bin")
-    slave_exe = os.path.join(bindir, "hapnet-slave")
-    intruder_exe = os.path.join(bindir, "hapnet-test-intruder")
-    for p in (slave_exe, intruder_exe):
-        if not os.access(p, os.X_OK):
-            print("setup error: %s not built" % p)
-            return 2
+    exe = itest.executables(args.build, ("slave", "test-intruder"))
+    if exe is None:
+        return 2
+    slave_exe, intruder_exe = exe["slave"], exe["test-intruder"]
     work = tempfile.mkdtemp(prefix="hapnet-itest-security-")
     f = lambda name: os.path.join(work, name)
     print("work dir:", work, " domain", DOMAIN, " prefix", PREFIX, flush=True)
@@ -165,12 +162,7 @@ def main():
         check(False, "a step finished in time (%s)" % e)
     finally:
         procs.close()
-    code = itest.exit_code()
-    if args.keep or code:
-        print("work dir kept:", work)
-    else:
-        shutil.rmtree(work, ignore_errors=True)
-    return code
+    return itest.finish(work, args.keep)
 
 
 if __name__ == "__main__":

@@ -27,7 +27,6 @@ import argparse
 import math
 import os
 import re
-import shutil
 import signal
 import subprocess
 import sys
@@ -58,13 +57,11 @@ GRASP_STEADY_AFTER_S = 2.0
 GRASP_END_MARGIN_S = 0.25
 GRASP_MAX_DX_M = 0.5e-6
 GRASP_MAX_FSUM_N = 0.025
-THD_GRASP_OVER_FREE = 2.0         # lockstep simulation: 0.062 against 0.0039
+THD_GRASP_OVER_FREE = 2.0
+# The main thread logs the loop's events every 20 ms; nothing it does may hold them back longer
+# (the clock steps of a wall-clock stamp across midnight aside: the test runs for a minute).
+MAX_LOG_DELAY_S = 0.25         # lockstep simulation: 0.062 against 0.0039
 AXES = 5
-
-
-def coupled_count(path, side):
-    pat = re.compile(r"%s: t=[0-9.]+ s: coupled\s*$" % side)
-    return sum(1 for line in itest.read_text(path).splitlines() if pat.search(line))
 
 
 def safe_count(path):
@@ -90,12 +87,9 @@ def main():
     args = ap.parse_args()
     t_begin = time.monotonic()
     src = os.path.abspath(args.source)
-    bindir = os.path.join(os.path.abspath(args.build), "bin")
-    exe = {n: os.path.join(bindir, "hapnet-" + n) for n in ("master", "slave", "analyzer")}
-    for n, p in exe.items():
-        if not os.access(p, os.X_OK):
-            print("setup error: %s not built (%s)" % (n, p))
-            return 2
+    exe = itest.executables(args.build, ("master", "slave", "analyzer"))
+    if exe is None:
+        return 2
     if os.geteuid() != 0:
         print("SKIP: network namespaces need root")
         return 77
@@ -150,8 +144,9 @@ def main():
                              os.path.join(cfg, "master.yaml"), "--stats-file",
                              f("master-stats.json")] + common)
         mlog, slog = procs.log("master"), procs.log("slave")
-        ok = itest.wait_for(lambda: coupled_count(mlog, "master") >= 1 and
-                            coupled_count(slog, "slave") >= 1, COUPLE_TIMEOUT_S, (master, slave))
+        ok = itest.wait_for(lambda: itest.coupled_count(mlog, "master") >= 1 and
+                            itest.coupled_count(slog, "slave") >= 1, COUPLE_TIMEOUT_S,
+                            (master, slave))
         t_coupled = time.monotonic()
         check(ok, "master and slave coupled across hosts (%.1f s after start)"
               % (t_coupled - t_begin))
@@ -172,8 +167,8 @@ def main():
             r = netns(script, "restore", "slave")
             r1 = time.monotonic_ns()
             check(r.returncode == 0, "outage %d: cable plugged back in" % n)
-            ok = itest.wait_for(lambda: coupled_count(mlog, "master") >= n + 1 and
-                                coupled_count(slog, "slave") >= n + 1, RECOUPLE_TIMEOUT_S,
+            ok = itest.wait_for(lambda: itest.coupled_count(mlog, "master") >= n + 1 and
+                                itest.coupled_count(slog, "slave") >= n + 1, RECOUPLE_TIMEOUT_S,
                                 (master, slave))
             check(ok, "outage %d: both coupled again %.1f s after the restore"
                   % (n, (time.monotonic_ns() - r0) * 1e-9))
@@ -208,7 +203,7 @@ def main():
         if rc.get(n) != 0:
             print(itest.tail(procs.log(n)))
     if not outages:
-        return finish(args, work)
+        return itest.finish(work, args.keep)
 
     print("== outages (monotonic clock, both nodes)")
     for side in ("master", "slave"):
@@ -223,6 +218,7 @@ def main():
         for n, (cut, restore) in enumerate(outages, 1):
             check_outage(st, side, n, cut, restore,
                          outages[n][0][0] if n < len(outages) else stopping)
+        check_log_latency(procs.log(side), side)
         print("  %s: cycles %s overruns %s lost %s received %s safe_entries %s ramp_ins %s, "
               "round trip p50 %s us p99 %s us" % (
                   side, st.get("cycles"), st.get("overruns"), st.get("lost"), st.get("received"),
@@ -230,7 +226,26 @@ def main():
                   st.get("round_trip", {}).get("p50_us"), st.get("round_trip", {}).get("p99_us")))
 
     check_recording(f)
-    return finish(args, work)
+    return itest.finish(work, args.keep)
+
+
+EVENT_LINE = re.compile(r"^\[(\d\d):(\d\d):(\d\d\.\d{3})\] \[\w+\] \w+: t=([0-9.]+) s: ")
+
+
+def check_log_latency(path, side):
+    """Every event line (peer seen, coupled, SAFE STATE) is logged soon after the event: its
+    wall-clock stamp minus its node time is the same for all of them, within the bound."""
+    offsets = []
+    for line in itest.read_text(path).splitlines():
+        m = EVENT_LINE.match(line)
+        if m:
+            wall = int(m.group(1)) * 3600 + int(m.group(2)) * 60 + float(m.group(3))
+            offsets.append(wall - float(m.group(4)))
+    if not check(len(offsets) >= 6, "%s: event lines in the log (%d)" % (side, len(offsets))):
+        return
+    spread = max(offsets) - min(offsets)
+    check(spread < MAX_LOG_DELAY_S, "%s: events logged within %.2f s of each other's delay "
+          "(spread %.3f s over %d lines)" % (side, MAX_LOG_DELAY_S, spread, len(offsets)))
 
 
 def check_outage(st, side, n, cut, restore, until_ns):
@@ -325,15 +340,6 @@ def check_recording(f):
     print("  slave position THD, median: steady grasp %.4f, first free motion %.4f" % (g, fr))
     check(g > THD_GRASP_OVER_FREE * fr, "THD in grasp %.4f > %.1f x THD in free motion %.4f"
           % (g, THD_GRASP_OVER_FREE, fr))
-
-
-def finish(args, work):
-    code = itest.exit_code()
-    if args.keep or code:
-        print("work dir kept:", work)
-    else:
-        shutil.rmtree(work, ignore_errors=True)
-    return code
 
 
 if __name__ == "__main__":

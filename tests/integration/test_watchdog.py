@@ -11,15 +11,15 @@ Exit code 0 on success, 1 on a failed check, 2 on a set-up error. Stdlib only.
 """
 
 import argparse
-import json
 import os
-import re
-import shutil
 import signal
-import subprocess
 import sys
 import tempfile
 import time
+
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+import itest  # noqa: E402
+from itest import check  # noqa: E402
 
 DOMAIN = 143                      # this test's own DDS domain (the loopback test uses 117)
 PREFIX = "itest_watchdog_%d_" % os.getpid()   # unique topic prefix
@@ -42,40 +42,7 @@ DETECTION_TOLERANCE_MS = 0.2
 # 0.0061-0.0063 N per cycle.
 MAX_RAMP_STEP_N = 0.5
 
-COUPLED_RE = re.compile(r"slave: t=[0-9.]+ s: coupled\s*$")
 SAFE_TIMEOUT = "SAFE STATE (peer timeout)"
-
-failures = []
-
-
-def check(ok, what):
-    print(("  ok    " if ok else "  FAIL  ") + what, flush=True)
-    if not ok:
-        failures.append(what)
-
-
-def read_text(path):
-    try:
-        with open(path, errors="replace") as f:
-            return f.read()
-    except OSError:
-        return ""
-
-
-def count_coupled(path):
-    return sum(1 for line in read_text(path).splitlines() if COUPLED_RE.search(line))
-
-
-def wait_for(pred, timeout_s, procs=()):
-    """Polls pred() every 20 ms; False on timeout or if one of procs exited."""
-    end = time.monotonic() + timeout_s
-    while time.monotonic() < end:
-        if pred():
-            return True
-        if any(p.poll() is not None for p in procs):
-            return pred()
-        time.sleep(0.02)
-    return pred()
 
 
 def main():
@@ -87,12 +54,9 @@ def main():
     t_begin = time.monotonic()
 
     src = os.path.abspath(args.source)
-    bindir = os.path.join(os.path.abspath(args.build), "bin")
-    exe = {n: os.path.join(bindir, "hapnet-" + n) for n in ("master", "slave")}
-    for n, p in exe.items():
-        if not os.access(p, os.X_OK):
-            print("setup error: %s not built (%s)" % (n, p))
-            return 2
+    exe = itest.executables(args.build, ("master", "slave"))
+    if exe is None:
+        return 2
     cfg = os.path.join(src, "deploy", "config")
     work = tempfile.mkdtemp(prefix="hapnet-itest-watchdog-")
     print("work dir:", work, " domain", DOMAIN, " prefix", PREFIX, flush=True)
@@ -100,41 +64,18 @@ def main():
     common = ["--domain", str(DOMAIN), "--topic-prefix", PREFIX]
     env = dict(os.environ)
     env.pop("CYCLONEDDS_URI", None)   # the configs name the loopback XML themselves
-    slave_log = f("slave.log")
-
-    procs = {}
-    logs = []
-
-    def start(name, cmd):
-        log = open(f(name + ".log"), "wb")
-        logs.append(log)
-        procs[name] = subprocess.Popen(cmd, cwd=work, env=env, stdout=log,
-                                       stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL)
-        return procs[name]
-
-    def remaining():
-        return max(1.0, DEADLINE_S - (time.monotonic() - t_begin))
-
-    def stop(name, timeout_s=15.0):
-        p = procs[name]
-        if p.poll() is None:
-            p.send_signal(signal.SIGTERM)
-        try:
-            return p.wait(timeout=min(timeout_s, remaining()))
-        except subprocess.TimeoutExpired:
-            check(False, "%s stops within %g s of SIGTERM" % (name, timeout_s))
-            p.kill()
-            return p.wait()
+    procs = itest.Processes(work, env, deadline=t_begin + DEADLINE_S)
+    slave_log = procs.log("slave")
 
     rc = {}
     master_cmd = [exe["master"], "-c", os.path.join(cfg, "master.yaml")] + common
     try:
-        slave = start("slave", [exe["slave"], "-c", os.path.join(cfg, "slave.yaml")] + common +
-                      ["--stats-file", f("slave-stats.json")])
+        slave = procs.start("slave", [exe["slave"], "-c", os.path.join(cfg, "slave.yaml")] +
+                            common + ["--stats-file", f("slave-stats.json")])
         time.sleep(0.3)
-        m1 = start("master1", master_cmd + ["--stats-file", f("master1-stats.json")])
-        ok = wait_for(lambda: count_coupled(slave_log) >= 1, min(COUPLE_TIMEOUT_S, remaining()),
-                      (slave, m1))
+        m1 = procs.start("master1", master_cmd + ["--stats-file", f("master1-stats.json")])
+        ok = itest.wait_for(lambda: itest.coupled_count(slave_log, "slave") >= 1,
+                            procs.remaining(COUPLE_TIMEOUT_S), (slave, m1))
         check(ok, "slave coupled with master #1 (log shows 'coupled')")
         if not ok:
             raise RuntimeError("no coupling with master #1")
@@ -144,33 +85,28 @@ def main():
         rc["master1"] = m1.wait(timeout=10)
         t_kill = time.monotonic()
         time.sleep(AFTER_KILL_S)
-        safe_seen = SAFE_TIMEOUT in read_text(slave_log)
+        safe_seen = SAFE_TIMEOUT in itest.read_text(slave_log)
         check(safe_seen, "slave log shows '%s' %.1f s after the kill"
               % (SAFE_TIMEOUT, time.monotonic() - t_kill))
-        for line in read_text(slave_log).splitlines():
+        for line in itest.read_text(slave_log).splitlines():
             if SAFE_TIMEOUT in line:
                 print("  slave:", line.strip())
         check(slave.poll() is None, "slave still running after master #1 died")
 
-        m2 = start("master2", master_cmd + ["--stats-file", f("master2-stats.json")])
-        ok = wait_for(lambda: count_coupled(slave_log) >= 2, min(COUPLE_TIMEOUT_S, remaining()),
-                      (slave, m2))
+        m2 = procs.start("master2", master_cmd + ["--stats-file", f("master2-stats.json")])
+        ok = itest.wait_for(lambda: itest.coupled_count(slave_log, "slave") >= 2,
+                            procs.remaining(COUPLE_TIMEOUT_S), (slave, m2))
         check(ok, "slave coupled again with master #2")
         if ok:
             time.sleep(RUN_SECOND_S)
         check(m2.poll() is None, "master #2 still running before the stop")
         # The slave first, so that its final state is the coupled one; then master #2.
-        rc["slave"] = stop("slave")
-        rc["master2"] = stop("master2")
+        rc["slave"] = procs.stop("slave")
+        rc["master2"] = procs.stop("master2")
     except RuntimeError as e:
         print("  aborted:", e)
     finally:
-        for name, p in procs.items():
-            if p.poll() is None:
-                p.kill()
-                p.wait()
-        for log in logs:
-            log.close()
+        procs.close()
 
     print("== exit codes:", rc)
     check(rc.get("master1") == -signal.SIGKILL, "master #1 died of SIGKILL (%s)" % rc.get("master1"))
@@ -178,12 +114,7 @@ def main():
     check(rc.get("master2") == 0, "master #2 exit code 0 after SIGTERM (%s)" % rc.get("master2"))
 
     print("== slave statistics")
-    try:
-        with open(f("slave-stats.json")) as fh:
-            st = json.load(fh)
-    except (OSError, ValueError) as e:
-        check(False, "slave stats JSON readable: %s" % e)
-        st = {}
+    st = itest.load_json(f("slave-stats.json"), "slave stats JSON")
     if st:
         keys = ("cycles", "overruns", "final_state", "final_reason", "safe_entries", "ramp_ins",
                 "peer_sessions", "max_safe_detection_ms", "peer_timeout_ms", "period_ms",
@@ -210,28 +141,14 @@ def main():
               "slave final_state is 'coupled' (%s, %s)" % (st.get("final_state"),
                                                           st.get("final_reason")))
     for name in ("master2",):
-        try:
-            with open(f(name + "-stats.json")) as fh:
-                ms = json.load(fh)
+        ms = itest.load_json(f(name + "-stats.json"))
+        if ms:
             print("  %s: cycles %s overruns %s ramp_ins %s final %s (%s) lost %s"
                   % (name, ms.get("cycles"), ms.get("overruns"), ms.get("ramp_ins"),
                      ms.get("final_state"), ms.get("final_reason"), ms.get("lost")))
-        except (OSError, ValueError):
-            pass
 
     print("== total %.1f s" % (time.monotonic() - t_begin))
-    if failures:
-        for name in ("slave", "master1", "master2"):
-            print("---- %s.log (tail)\n%s" % (name, "".join(
-                read_text(f(name + ".log")).splitlines(True)[-25:])))
-        print("FAILED (%d): %s\nlogs kept in %s" % (len(failures), "; ".join(failures), work))
-        return 1
-    if args.keep:
-        print("kept", work)
-    else:
-        shutil.rmtree(work, ignore_errors=True)
-    print("PASSED")
-    return 0
+    return itest.finish(work, args.keep, logs=("slave", "master1", "master2"))
 
 
 if __name__ == "__main__":

@@ -23,6 +23,10 @@ import subprocess
 import sys
 import time
 
+sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "integration"))
+import itest  # noqa: E402
+from itest import check  # noqa: E402
+
 SKIP = 77
 NODES = [1, 2, 3, 4, 5]
 FAULT_AXIS = 2                  # --fault-axis given to hapnet-drives inside the VM
@@ -64,16 +68,6 @@ def expected_sdos(n):
 
 def sdo_bytes(cs, index, sub, value, size):
     return bytes([cs, index & 0xFF, index >> 8, sub]) + value.to_bytes(4, "little")[:size]
-
-
-failures = []
-
-
-def check(ok, what):
-    print(("  ok    " if ok else "  FAIL  ") + what, flush=True)
-    if not ok:
-        failures.append(what)
-    return ok
 
 
 def skip(why):
@@ -139,9 +133,8 @@ def main():
     t0 = time.monotonic()
     build, source, cache = (os.path.abspath(p) for p in (args.build, args.source, args.cache))
     here = os.path.dirname(os.path.abspath(__file__))
-    for b in ("hapnet-drives", "hapnet-slave"):
-        if not os.access(os.path.join(build, "bin", b), os.X_OK):
-            setup_error("%s/bin/%s is missing: build hapnet first" % (build, b))
+    if itest.executables(build, ("drives", "slave")) is None:
+        return 2
     os.makedirs(cache, exist_ok=True)
 
     # 1. Kernel and initramfs.
@@ -443,11 +436,7 @@ def finish(t0, lines, slave_out, slave_err, frames=None):
 
 def report(t0):
     print("total %.1f s" % (time.monotonic() - t0))
-    if failures:
-        print("FAILED: %d check(s):\n  %s" % (len(failures), "\n  ".join(failures)))
-        return 1
-    print("PASSED")
-    return 0
+    return itest.exit_code()
 
 
 if __name__ == "__main__":
