@@ -39,7 +39,7 @@ from itest import check  # noqa: E402
 
 DOMAIN = 151                      # this test's own DDS domain
 PREFIX = "itest_twohost_%d_" % os.getpid()
-NAME = "hn%d" % (os.getpid() % 100000)   # namespace names: <NAME>-master, ...
+NAME = "hn%d" % os.getpid()     # namespace names: <NAME>-master, ... (see remove_leftovers)
 COUPLE_TIMEOUT_S = 40.0           # discovery, authentication handshakes and the 1 s ramp-in
 CUT_AT_S = 6.2                    # scenario time of the cut: free motion after the first grasp
 CUT_S = 1.5                       # longer than the 50 ms peer timeout, shorter than the lease
@@ -73,6 +73,19 @@ def netns(script, *args):
                           stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
 
 
+def remove_leftovers(script):
+    """Namespaces of an earlier run of this test that was killed before it could clean up (a
+    CTest timeout sends SIGKILL): hn<pid>-* whose process is gone. Nothing else is touched."""
+    names = subprocess.run(["ip", "netns", "list"], stdout=subprocess.PIPE, text=True).stdout
+    for pid in sorted({m.group(1) for m in re.finditer(r"^hn(\d+)-(?:master|slave|analyzer|"
+                                                         r"switch)\b", names, re.M)}):
+        if not os.path.exists("/proc/" + pid):
+            r = subprocess.run(["bash", script, "down", "--name", "hn" + pid],
+                               stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+            print("removed the namespaces hn%s-* of an earlier, killed run (%d)"
+                  % (pid, r.returncode))
+
+
 def events_after(stats, t_ns, kind):
     return [e for e in stats.get("events", []) if e.get("kind") == kind and
             e.get("monotonic_ns", 0) >= t_ns]
@@ -100,6 +113,7 @@ def main():
     print("work dir:", work, " domain", DOMAIN, " prefix", PREFIX, " namespaces", NAME + "-*",
           flush=True)
 
+    remove_leftovers(script)
     up = netns(script, "up")
     print(up.stdout.strip())
     if up.returncode == 77:
