@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <limits>
 #include <thread>
 
 #include "alloc_counter.hpp"
@@ -157,8 +158,10 @@ TEST(WindowedMinimum, KeepsTheMinimumOfTheLastTenSecondsOfValuesAcrossPauses) {
   EXPECT_EQ(m.Add(500, 0), 500);
   EXPECT_EQ(m.Add(200, s / 2), 200);
   EXPECT_EQ(m.Add(900, 3 * s), 200);
-  EXPECT_EQ(m.Add(900, 100 * s), 200);  // a pause does not age the window
-  for (int k = 0; k < 9; ++k) EXPECT_EQ(m.Add(900, (101 + k) * s), k < 7 ? 200 : 900) << k;
+  EXPECT_EQ(m.Add(900, 40 * s), 200);  // a pause does not age the window ...
+  for (int k = 0; k < 9; ++k) EXPECT_EQ(m.Add(900, (41 + k) * s), k < 7 ? 200 : 900) << k;
+  EXPECT_EQ(m.Add(300, 50 * s), 300);
+  EXPECT_EQ(m.Add(700, 111 * s), 700);  // ... unless it outlasts kMaxAgeNs
   m.Reset();
   EXPECT_EQ(m.Add(1000, 200 * s), 1000);
 }
@@ -175,6 +178,38 @@ TEST(DelayVariation, ForgetsAnOldBaselineAfterTenSecondsOfSamples) {
   }
   EXPECT_EQ(first, 4'900'000);  // at first the longer route looks like queueing ...
   EXPECT_EQ(last, 0);           // ... until the old buckets have been replaced
+}
+
+// Two hosts whose clocks drift apart by 20 ppm; the link is down for an hour. The baseline of
+// before the outage has expired, so the first fresh samples do not look queued by the 72 ms
+// the clocks drifted meanwhile (which would keep the node safe for another 10 s).
+TEST(DelayVariation, ALongOutageStartsAFreshBaseline) {
+  hapnet::node::DelayVariation dv;
+  const std::int64_t ms = 1'000'000, base = 200'000;
+  auto peer_clock = [](std::int64_t local) { return local - local / 50'000; };  // 20 ppm slow
+  for (int k = 0; k < 20000; ++k) dv.Add(peer_clock(k * ms), k * ms + base);
+  const std::int64_t back = 3'600'000 * ms;
+  for (int k = 0; k < 100; ++k) {
+    const std::int64_t t = back + k * ms;
+    EXPECT_LT(dv.Add(peer_clock(t), t + base), 1 * ms) << k;
+  }
+}
+
+// Forged or corrupt send times (no DDS Security, a broken peer) saturate: a sample can only
+// look stale, never fresher than it is, and nothing overflows.
+TEST(DelayVariation, ExtremeSendTimesNeverMakeSamplesLookFresh) {
+  hapnet::node::DelayVariation dv;
+  const std::int64_t ms = 1'000'000;
+  for (int k = 0; k < 100; ++k) dv.Add(k * ms, k * ms + 100'000);
+  for (std::int64_t forged : {std::numeric_limits<std::int64_t>::min(),
+                              std::numeric_limits<std::int64_t>::max(), std::int64_t{0}}) {
+    const std::int64_t e = dv.Add(forged, 100 * ms);
+    EXPECT_GE(e, 0);
+    EXPECT_LE(e, hapnet::node::DelayVariation::kMaxExcessNs);
+  }
+  const std::int64_t next = dv.Add(101 * ms, 101 * ms + 100'000);
+  EXPECT_GE(next, 0);
+  EXPECT_LE(next, hapnet::node::DelayVariation::kMaxExcessNs);
 }
 
 TEST(LatestMailbox, ConsumerSeesOnlyWholeValuesAndTheNewest) {

@@ -50,11 +50,9 @@ Participant::Participant(const DdsSettings& settings) : settings_(settings) {
     }
     if (d > 0) domain_ = Entity(d);
   }
+  if (settings.security.enabled) VerifyCredentials(settings.security);
   dds_qos_t* qos = dds_create_qos();
-  if (settings.security.enabled) {
-    VerifyCredentials(settings.security);
-    SetSecurityQos(settings.security, qos);
-  }
+  if (settings.security.enabled) SetSecurityQos(settings.security, qos);
   const dds_entity_t p =
       dds_create_participant(static_cast<dds_domainid_t>(settings.domain), qos, nullptr);
   dds_delete_qos(qos);

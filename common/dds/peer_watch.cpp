@@ -82,7 +82,8 @@ std::vector<std::string> PeerWatch::Poll(std::int64_t now_ns, std::int64_t grace
       lines.push_back("participant " + key + " has been on the domain for " +
                       std::to_string((now_ns - s.first_ns) / 1'000'000) +
                       " ms without matching any of this node's topics: it failed DDS Security "
-                      "authentication or has no permission for them; none of its data is taken");
+                      "authentication, has no permission for them, or uses other topics (another "
+                      "topic prefix); none of its data is taken");
     }
   }
   return lines;

@@ -129,7 +129,7 @@ bool IsSecurityMessage(const char* m) noexcept {
   return false;
 }
 
-void CycloneLogSink(void*, const dds_log_data_t* d) {
+void CycloneLogSinkImpl(const dds_log_data_t* d) {
   std::string_view text(d->message, d->size);
   while (!text.empty() && (text.back() == '\n' || text.back() == ' ')) text.remove_suffix(1);
   if (text.empty()) return;
@@ -165,6 +165,14 @@ void CycloneLogSink(void*, const dds_log_data_t* d) {
 
 }  // namespace
 
+// Called from Cyclone's C code, with its log lock held: nothing may escape.
+void CycloneLogSink(void*, const dds_log_data_t* d) noexcept {
+  try {
+    CycloneLogSinkImpl(d);
+  } catch (...) {
+  }
+}
+
 SecuritySettings SecuritySettings::FromDirectory(const std::string& directory,
                                                  const std::string& identity) {
   const std::filesystem::path d(directory);
@@ -180,6 +188,7 @@ SecuritySettings SecuritySettings::FromDirectory(const std::string& directory,
 }
 
 void VerifyCredentials(const SecuritySettings& s) {
+  ERR_clear_error();  // so that only this check's errors end up in its messages
   X509Ptr identity_ca = ReadCertificate("identity CA", s.identity_ca);
   X509Ptr cert = ReadCertificate("identity certificate", s.identity_certificate);
   VerifyIssued(identity_ca.get(), s.identity_ca, cert.get(), "identity certificate",

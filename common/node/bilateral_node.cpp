@@ -520,7 +520,11 @@ const char* NodeEventName(NodeEvent::Kind k) noexcept {
 void BilateralNode::DrainEvents() {
   NodeEvent e;
   while (events_.Pop(e)) {
-    if (event_log_.size() < kMaxEventLog) event_log_.push_back(e);
+    if (event_log_.size() < kMaxEventLog) {
+      event_log_.push_back(e);
+    } else {
+      ++events_not_listed_;
+    }
     const char* side = control::SideName(config_.side);
     switch (e.kind) {
       case NodeEvent::Kind::kStartedRampIn:
@@ -674,6 +678,7 @@ std::string BilateralNode::StatsJson() const {
     << "  \"refused_participants\": " << s.refused_participants << ",\n"
     << "  \"first_safe_monotonic_ns\": " << s.first_safe_monotonic_ns << ",\n"
     << "  \"first_safe_reason\": \"" << SafeReasonName(s.first_safe_reason) << "\",\n"
+    << "  \"events_not_listed\": " << events_not_listed_ << ",\n"
     << "  \"events\": [";
   for (std::size_t i = 0; i < event_log_.size(); ++i) {
     const NodeEvent& e = event_log_[i];

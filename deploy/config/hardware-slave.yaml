@@ -46,7 +46,7 @@ control:                      # Table 1 by default; identify M_n and Kt_n on you
     viscous_N_s_per_m: 1.0    # [N s/m]
 
 watchdog:
-  peer_timeout_s: 0.05        # master sample older than this (incl. half the round trip): safe
+  peer_timeout_s: 0.05        # master sample older than this (incl. its time on the way): safe
   ramp_in_s: 1.0              # soft coupling when the master appears [s]
   safe_ramp_s: 0.02           # from the last command to the safe command [s]
   safe_action: hold           # hold: keep position locally; disable: ramp to zero, then off

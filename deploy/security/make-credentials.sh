@@ -14,7 +14,7 @@ Usage: make-credentials.sh --out DIR [options]
   --out DIR          write the credentials into DIR (created if missing)
   --prefix STRING    topic name prefix, [A-Za-z0-9_]* (default hapnet_)
   --domains RANGE    DDS domain ids covered, "A-B" or "N", 0..232 (default 0-230)
-  --days N           validity of certificates and permissions in days (default 3650)
+  --days N           validity of certificates and permissions in days, 1..36500 (default 3650)
   --cn-suffix STRING appended to each identity's common name, e.g. " lab2"
                      ([A-Za-z0-9 _.-]*, not ending in a space)
   --force            overwrite credentials already in DIR
@@ -67,7 +67,10 @@ done
 # RFC 2253 or XML would escape, and no trailing space (RFC 2253 escapes it).
 [[ "$cn_suffix" =~ ^[A-Za-z0-9\ _.-]*$ && "$cn_suffix" != *" " ]] ||
   die_usage "--cn-suffix '$cn_suffix' may contain only letters, digits, ' ', '_', '.', '-' and must not end in a space"
-[[ "$days" =~ ^[1-9][0-9]{0,4}$ ]] || die_usage "--days '$days' must be a whole number of days, 1..99999"
+# Cyclone parses validity dates only up to the year 2262: 100 years is the most that stays valid.
+if ! [[ "$days" =~ ^[1-9][0-9]{0,4}$ ]] || [ "$days" -gt 36500 ]; then
+  die_usage "--days '$days' must be a whole number of days, 1..36500"
+fi
 
 # Domain ids above 232 have no RTPS port mapping with the default port parameters.
 max_domain=232
@@ -237,7 +240,8 @@ write_permissions() {
   local name="$1" subject not_before not_after rules
   subject="$(openssl x509 -noout -subject -nameopt RFC2253 -in "$work/$name.pem")"
   subject="${subject#subject=}"
-  not_before="$(date -u +%Y-%m-%dT%H:%M:%SZ)"
+  # A day early, so that a host whose clock is behind this machine's accepts the permissions.
+  not_before="$(date -u -d "-1 day" +%Y-%m-%dT%H:%M:%SZ)"
   not_after="$(date -u -d "+$days days" +%Y-%m-%dT%H:%M:%SZ)"
   case "$name" in
     master)

@@ -48,7 +48,7 @@ sw="$name-switch"
 exists() { ip netns list | awk '{print $1}' | grep -qx "$1"; }
 
 down() {
-  local ns
+  local ns failed=0
   for ns in "${HOSTS[@]/#/$name-}" "$sw"; do
     exists "$ns" || continue
     # Processes keep running in a deleted namespace (without a network): stop them first.
@@ -61,8 +61,10 @@ down() {
       # shellcheck disable=SC2086
       kill -KILL $pids 2>/dev/null || true
     fi
-    ip netns delete "$ns"
+    # Go on with the others if one cannot be deleted; report it at the end.
+    ip netns delete "$ns" || failed=1
   done
+  return "${failed:-0}"
 }
 
 up() {

@@ -1,4 +1,5 @@
-# hapnet-slave on the slave host of a two-host deployment, with simulated drives (the ball of the paper scenario).
+# hapnet-slave on the slave host of a two-host deployment, with simulated drives
+# (the ball of the paper scenario).
 # For real drives, write a file with 'base: slave.yaml' and the 'drive:' and 'control:' sections
 # of ../config/hardware-slave.yaml. Installed as /etc/hapnet/slave.yaml. Paths are relative to
 # this file; units are SI.
@@ -16,7 +17,8 @@ drive:
 control: {}                   # overrides of the scenario's gains (Table 1 of the paper)
 
 watchdog:
-  peer_timeout_s: 0.05        # newest master sample older than this (plus half the round trip): safe [s]
+  peer_timeout_s: 0.05        # newest master sample older than this [s], incl. its time on the way:
+                              # safe state
   ramp_in_s: 1.0              # soft coupling when the master appears or comes back [s]
   safe_ramp_s: 0.02           # from the last command to the safe command [s]
   safe_action: hold           # hold: keep position locally; disable: ramp to zero, then off

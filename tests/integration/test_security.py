@@ -8,6 +8,9 @@ to publish master samples at it (valid samples, 5 mm of motion at 1 Hz):
   no credentials             (no DDS Security at all)
   another CA                 (master credentials of the second set)
   analyzer permissions       (right CA, but the analyzer may not publish master state)
+  rogue grant                (the analyzer's stolen certificate and key, with a grant to publish
+                              master state signed by the thief's own permissions CA: its own
+                              participant lets it write, only the slave's access control is left)
   control: master credentials of this set, which must get through (or the test could not fail)
 
 The slave's statistics must show no sample received and no motion except in the control case,
@@ -38,6 +41,28 @@ INTRUDE_S = 6.0  # > the slave's 3 s grace plus its 1 s polling period
 MOTION_M = 1e-4      # the intruder's samples would move a following slave by millimetres
 
 
+def forge_grant(f, prefix):
+    """The analyzer's real certificate and key (stolen), with a grant to publish master state
+    signed by a permissions CA of the thief's own (the "rogue" set's), and that set's governance:
+    a participant whose local checks pass, so that only the slave's access control is left."""
+    creds, rogue, out = f("creds"), f("rogue"), f("rogue-grant")
+    os.makedirs(out)
+    for src, name in ((creds, "identity_ca.pem"), (creds, "analyzer.pem"),
+                      (creds, "analyzer.key"), (rogue, "permissions_ca.pem"),
+                      (rogue, "governance.p7s")):
+        shutil.copy(os.path.join(src, name), os.path.join(out, name))
+    with open(os.path.join(rogue, "master-permissions.xml")) as fh:
+        grant = fh.read().replace("CN=hapnet master", "CN=hapnet analyzer")
+    with open(os.path.join(out, "analyzer-permissions.xml"), "w") as fh:
+        fh.write(grant)
+    r = subprocess.run(["openssl", "smime", "-sign", "-text", "-in",
+                        os.path.join(out, "analyzer-permissions.xml"), "-out",
+                        os.path.join(out, "analyzer-permissions.p7s"), "-signer",
+                        os.path.join(rogue, "permissions_ca.pem"), "-inkey",
+                        os.path.join(rogue, "permissions_ca.key")])
+    return r.returncode == 0 and prefix + "master_state" in grant
+
+
 def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("--build", required=True)
@@ -53,7 +78,7 @@ def main():
     f = lambda name: os.path.join(work, name)
     print("work dir:", work, " domain", DOMAIN, " prefix", PREFIX, flush=True)
     make = os.path.join(src, "deploy", "security", "make-credentials.sh")
-    for d, extra in (("creds", []), ("foreign", ["--cn-suffix", " foreign"])):
+    for d, extra in (("creds", []), ("foreign", ["--cn-suffix", " foreign"]), ("rogue", [])):
         r = subprocess.run(["bash", make, "--out", f(d), "--prefix", PREFIX, "--domains",
                             str(DOMAIN)] + extra, stdout=subprocess.PIPE,
                            stderr=subprocess.STDOUT, text=True)
@@ -61,6 +86,9 @@ def main():
             print(r.stdout)
             print("setup error: make-credentials.sh failed")
             return 2
+    if not forge_grant(f, PREFIX):
+        print("setup error: cannot forge the rogue grant")
+        return 2
     env = dict(os.environ)
     env.pop("CYCLONEDDS_URI", None)
     xml = os.path.join(src, "deploy", "dds", "cyclonedds-loopback.xml")
@@ -72,6 +100,7 @@ def main():
         ("no-credentials", [], False),
         ("another-ca", ["--security-dir", f("foreign"), "--identity", "master"], False),
         ("analyzer-permissions", ["--security-dir", f("creds"), "--identity", "analyzer"], False),
+        ("rogue-grant", ["--security-dir", f("rogue-grant"), "--identity", "analyzer"], False),
         ("control-master", ["--security-dir", f("creds"), "--identity", "master"], True),
     ]
     procs = itest.Processes(work, env)
@@ -118,7 +147,7 @@ def main():
                   % (name, excursion * 1e6))
             check(st.get("final_state") == "waiting", "%s: slave still waiting for its master (%s)"
                   % (name, st.get("final_state")))
-            if name in ("no-credentials", "another-ca"):
+            if name in ("no-credentials", "another-ca", "rogue-grant"):
                 check(st.get("refused_participants", 0) >= 1 and
                       "security: participant" in slave_log,
                       "%s: the slave reports a participant that never matched (%s)"
@@ -129,6 +158,13 @@ def main():
                 by_intruder = "cyclone security" in out and "Certificate not valid" in out
                 check(by_slave or by_intruder, "another-ca: the failed handshakes are reported "
                       "(slave %s, intruder %s)" % (by_slave, by_intruder))
+            elif name == "rogue-grant":
+                # Its own Cyclone accepts the forged grant: only the slave's check stops it.
+                check(intr.returncode == 0 and "writer created" in out,
+                      "rogue-grant: the intruder's own participant let it write")
+                check(st.get("security_messages", 0) > 0 and
+                      "Could not get remote participant" in slave_log,
+                      "rogue-grant: the slave reports the remote permissions it refused")
             elif name == "analyzer-permissions":
                 check(intr.returncode == 4 and "writer refused" in out and
                       "Not Allowed By Security" in out,

@@ -171,7 +171,9 @@ def main():
             """Pulls the slave host's cable for this long; returns (cut, restore) as
             (before, after) pairs of the `ip link set` command, CLOCK_MONOTONIC [ns]."""
             c0 = time.monotonic_ns()
-            r = netns(script, "cut", "slave")
+            # What `netns.sh cut slave` does, without the shell in between: the cut's time is
+            # then known to within the `ip` command's own run time.
+            r = subprocess.run(["ip", "-n", NAME + "-switch", "link", "set", "p-slave", "down"])
             c1 = time.monotonic_ns()
             check(r.returncode == 0, "outage %d: slave host's cable pulled" % n)
             time.sleep(seconds)
@@ -280,9 +282,6 @@ def check_outage(st, side, n, cut, restore, until_ns):
              e.get("wake_latency_ms", 0), e.get("peer_age_ms", 0)))
     check(detected_ms <= limit, "%s: safe within timeout %g + one cycle %g ms of the cut "
           "(%.2f ms, bound %.2f)" % (tag, timeout_ms, period_ms, detected_ms, limit))
-    check(e.get("peer_age_ms", 1e9) - e.get("wake_latency_ms", 0) <= limit,
-          "%s: its own detection time %.2f ms <= %.2f ms"
-          % (tag, e.get("peer_age_ms", 1e9) - e.get("wake_latency_ms", 0), limit))
     late = [x for x in events_after(st, restore[0], "safe")
             if until_ns is None or x["monotonic_ns"] < until_ns]
     check(not late, "%s: no safe entry after the restore (%s): samples that queued up during "

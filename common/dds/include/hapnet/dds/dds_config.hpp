@@ -13,8 +13,10 @@ namespace hapnet::dds {
 /// Reads a "dds:" section: domain, topic_prefix, config_file and security {enabled, directory,
 /// identity, and optional per-file overrides identity_ca, identity_certificate, private_key,
 /// permissions_ca, governance, permissions}. Relative paths are taken relative to
-/// @p config_file's folder; files that are named must exist (checked here, with the key's
-/// position in the error). @p default_identity names the credentials when "identity" is absent.
+/// @p config_file's folder. The Cyclone XML must exist (checked here, with the key's position in
+/// the error); the credential files are checked when the participant is created
+/// (VerifyCredentials), so that --security-dir can replace a directory that does not exist
+/// here. @p default_identity names the credentials when "identity" is absent.
 /// Calls d.Finish().
 /// @throws config::ConfigError on a bad or missing value.
 DdsSettings ReadDdsSettings(config::MapReader& d, const std::string& config_file,

@@ -13,8 +13,9 @@ namespace hapnet::dds {
 
 /// Remote participants announce themselves (SPDP) whether or not they can authenticate. With
 /// DDS Security on, one that has matched none of this participant's readers and writers for a
-/// grace time failed authentication (no credentials, another CA) or holds no permission for
-/// these topics: its samples never reach the node, and this reports it. Setup and Poll() run
+/// grace time failed authentication (no credentials, another CA), holds no permission for these
+/// topics, or simply uses other topics (another system's prefix on the same domain): its
+/// samples never reach the node, and this reports it. Setup and Poll() run
 /// outside the real-time loop.
 class PeerWatch {
  public:

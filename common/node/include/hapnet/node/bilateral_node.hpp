@@ -148,6 +148,7 @@ class BilateralNode {
   /// Events of the run for the statistics JSON, oldest first; capped at kMaxEventLog.
   std::vector<NodeEvent> event_log_;
   static constexpr std::size_t kMaxEventLog = 1000;
+  std::uint64_t events_not_listed_ = 0;  ///< Events beyond kMaxEventLog (logged, not listed).
 
   NodeConfig config_;
   std::unique_ptr<DriveInterface> drive_;

@@ -5,19 +5,27 @@
 #include <algorithm>
 #include <array>
 #include <cstdint>
+#include <limits>
 
 namespace hapnet::node {
 
 /// Minimum of a value over its last kBuckets one-second buckets of samples. Buckets advance only
-/// when values arrive, so the minimum of before a pause in the stream survives the pause.
-/// Pure and allocation-free.
+/// when values arrive, so the minimum of before a pause in the stream survives a short pause
+/// (an outage whose held-back samples arrive in a burst afterwards); buckets older than kMaxAgeNs
+/// are dropped, so a long pause starts afresh. Pure and allocation-free.
 class WindowedMinimum {
  public:
   static constexpr int kBuckets = 10;
   static constexpr std::int64_t kBucketNs = 1'000'000'000;
+  /// Longer than any network queue holds packets (ARP gives up after about 3 s).
+  static constexpr std::int64_t kMaxAgeNs = 60'000'000'000;
 
   /// Adds @p value seen at local time @p now_ns. @return the minimum over the window.
   std::int64_t Add(std::int64_t value, std::int64_t now_ns) noexcept {
+    while (count_ > 0 && now_ns - start_ns_[(head_ - count_ + 1 + kBuckets) % kBuckets] >
+                             kMaxAgeNs) {
+      --count_;  // the oldest bucket has expired
+    }
     if (count_ == 0 || now_ns - start_ns_[head_] >= kBucketNs) {
       head_ = (head_ + 1) % kBuckets;
       start_ns_[head_] = now_ns;
@@ -45,19 +53,33 @@ class WindowedMinimum {
 /// the time the sample spent waiting in queues on the way in: a saturated link, or the ARP queue
 /// that flushes samples held during a link outage once the link is back. Unlike half a round
 /// trip, it concerns only the direction the sample came, and this very sample. A clock drift of
-/// d ppm between the hosts biases it by at most d * 10 us.
+/// d ppm between the hosts biases it by at most d * 70 us (the oldest bucket's age).
 class DelayVariation {
  public:
+  /// Queueing delays are reported up to this; a larger one (or garbage) is stale anyway.
+  static constexpr std::int64_t kMaxExcessNs = 10'000'000'000;
+
   /// Adds a sample sent at @p peer_send_ns (peer's clock) and received at @p local_rx_ns (local
-  /// clock). @return its excess delay over the baseline, >= 0. Unit: [ns].
+  /// clock). @return its excess delay over the baseline, in [0, kMaxExcessNs]. Unit: [ns].
+  /// Send times far from the local clock (a forged or corrupt sample) saturate instead of
+  /// overflowing, so they can only make samples look stale, never fresh.
   std::int64_t Add(std::int64_t peer_send_ns, std::int64_t local_rx_ns) noexcept {
-    const std::int64_t d = local_rx_ns - peer_send_ns;
-    return d - baseline_.Add(d, local_rx_ns);
+    constexpr std::int64_t kLimit = std::int64_t{1} << 61;
+    const std::int64_t d = std::clamp(SaturatingSub(local_rx_ns, peer_send_ns), -kLimit, kLimit);
+    return std::clamp(d - baseline_.Add(d, local_rx_ns), std::int64_t{0}, kMaxExcessNs);
   }
   /// Forgets the baseline (a new peer session: another clock origin).
   void Reset() noexcept { baseline_.Reset(); }
 
  private:
+  static std::int64_t SaturatingSub(std::int64_t a, std::int64_t b) noexcept {
+    std::int64_t r;
+    if (__builtin_sub_overflow(a, b, &r)) {
+      return b < 0 ? std::numeric_limits<std::int64_t>::max()
+                   : std::numeric_limits<std::int64_t>::min();
+    }
+    return r;
+  }
   WindowedMinimum baseline_;
 };
 
