@@ -28,26 +28,23 @@ PeerWatch::PeerWatch(const Participant& p, std::vector<dds_entity_t> readers,
 }
 
 std::vector<std::string> PeerWatch::MatchedParticipants() const {
+  using ListFn = dds_return_t (*)(dds_entity_t, dds_instance_handle_t*, size_t);
+  using DataFn = dds_builtintopic_endpoint_t* (*)(dds_entity_t, dds_instance_handle_t);
   std::vector<std::string> out;
-  dds_instance_handle_t handles[64];
-  for (const dds_entity_t r : readers_) {
-    const dds_return_t n = dds_get_matched_publications(r, handles, 64);
-    for (int i = 0; i < std::min<int>(n, 64); ++i) {
-      if (dds_builtintopic_endpoint_t* e = dds_get_matched_publication_data(r, handles[i])) {
-        out.push_back(GuidText(e->participant_key));
-        dds_builtintopic_free_endpoint(e);
+  const auto add = [&out](const std::vector<dds_entity_t>& endpoints, ListFn list, DataFn data) {
+    dds_instance_handle_t handles[64];
+    for (const dds_entity_t ep : endpoints) {
+      const dds_return_t n = list(ep, handles, 64);
+      for (int i = 0; i < std::min<int>(n, 64); ++i) {
+        if (dds_builtintopic_endpoint_t* e = data(ep, handles[i])) {
+          out.push_back(GuidText(e->participant_key));
+          dds_builtintopic_free_endpoint(e);
+        }
       }
     }
-  }
-  for (const dds_entity_t w : writers_) {
-    const dds_return_t n = dds_get_matched_subscriptions(w, handles, 64);
-    for (int i = 0; i < std::min<int>(n, 64); ++i) {
-      if (dds_builtintopic_endpoint_t* e = dds_get_matched_subscription_data(w, handles[i])) {
-        out.push_back(GuidText(e->participant_key));
-        dds_builtintopic_free_endpoint(e);
-      }
-    }
-  }
+  };
+  add(readers_, dds_get_matched_publications, dds_get_matched_publication_data);
+  add(writers_, dds_get_matched_subscriptions, dds_get_matched_subscription_data);
   return out;
 }
 

@@ -1,6 +1,7 @@
 """Shared pieces of the multi-process integration tests: checks, child processes with logs,
 polling, and the CSV/JSON outputs of the nodes and the analyzer. Stdlib only."""
 
+import argparse
 import csv
 import json
 import os
@@ -202,3 +203,13 @@ class Processes:
         for log in self._logs:
             log.close()
         self._logs = []
+
+
+def argument_parser():
+    """The options every integration test takes: --build BUILD_DIR, --source SOURCE_DIR and
+    --keep (keep the work dir); a test adds its own."""
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--build", required=True, help="the CMake build dir")
+    ap.add_argument("--source", required=True, help="the source tree")
+    ap.add_argument("--keep", action="store_true", help="keep the work dir")
+    return ap

@@ -12,7 +12,6 @@ Scenarios, each with fresh processes, its own DDS domain, topic prefix and UDP p
 Usage: test_can_system.py --build BUILD --source SOURCE [--only NAME]. Stdlib only.
 """
 
-import argparse
 import json
 import os
 import signal
@@ -258,9 +257,7 @@ def drops(args):
 
 
 def main():
-    ap = argparse.ArgumentParser()
-    ap.add_argument("--build", required=True)
-    ap.add_argument("--source", required=True)
+    ap = itest.argument_parser()
     ap.add_argument("--only")
     args = ap.parse_args()
     args.build, args.source = os.path.abspath(args.build), os.path.abspath(args.source)

@@ -4,7 +4,6 @@ master sample by 5 ms (+ up to 1 ms jitter) and drops 10%. Both nodes' round tri
 the emulated delay, and the slave's emulated loss must be about 10%.
 
 Usage: test_emulator.py --build BUILD --source SOURCE. Stdlib only."""
-import argparse
 import json
 import os
 import sys
@@ -47,9 +46,7 @@ def run(args, tmp, emulate):
 
 
 def main():
-    ap = argparse.ArgumentParser()
-    ap.add_argument("--build", required=True)
-    ap.add_argument("--source", required=True)
+    ap = itest.argument_parser()
     args = ap.parse_args()
     args.build, args.source = os.path.abspath(args.build), os.path.abspath(args.source)
     args.exe = itest.executables(args.build, ("master", "slave"))

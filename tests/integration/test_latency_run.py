@@ -4,7 +4,6 @@ without coupling or moving their drives, then `hapnet-analyzer latency` must pro
 outputs (text, JSON, percentiles CSV, histograms, PNG) with sane numbers.
 
 Usage: test_latency_run.py --build BUILD --source SOURCE. Stdlib only."""
-import argparse
 import json
 import os
 import subprocess
@@ -21,9 +20,7 @@ RATE = 1000
 
 
 def main():
-    ap = argparse.ArgumentParser()
-    ap.add_argument("--build", required=True)
-    ap.add_argument("--source", required=True)
+    ap = itest.argument_parser()
     a = ap.parse_args()
     exe = itest.executables(a.build, ("master", "slave", "analyzer"))
     if exe is None:

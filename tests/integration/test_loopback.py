@@ -7,7 +7,6 @@ Usage: test_loopback.py --build BUILD_DIR --source SOURCE_DIR [--keep]
 Exit code 0 on success, 1 on a failed check, 2 on a set-up error. Stdlib only.
 """
 
-import argparse
 import math
 import os
 import subprocess
@@ -48,10 +47,7 @@ MODES = ["a0", "a1", "b1", "a2", "b2"]
 
 
 def main():
-    ap = argparse.ArgumentParser()
-    ap.add_argument("--build", required=True)
-    ap.add_argument("--source", required=True)
-    ap.add_argument("--keep", action="store_true", help="keep the temp dir")
+    ap = itest.argument_parser()
     args = ap.parse_args()
     t_begin = time.monotonic()
 

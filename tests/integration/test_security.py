@@ -23,7 +23,6 @@ Usage: test_security.py --build BUILD_DIR --source SOURCE_DIR [--keep]
 Exit code 0 on success, 1 on a failed check, 2 on a set-up error. Stdlib only.
 """
 
-import argparse
 import os
 import shutil
 import subprocess
@@ -64,10 +63,7 @@ def forge_grant(f, prefix):
 
 
 def main():
-    ap = argparse.ArgumentParser()
-    ap.add_argument("--build", required=True)
-    ap.add_argument("--source", required=True)
-    ap.add_argument("--keep", action="store_true")
+    ap = itest.argument_parser()
     args = ap.parse_args()
     src = os.path.abspath(args.source)
     exe = itest.executables(args.build, ("slave", "test-intruder"))

@@ -23,7 +23,6 @@ Needs root (network namespaces). Exits 77 (CTest: skipped) where namespaces cann
 Usage: test_two_host.py --build BUILD_DIR --source SOURCE_DIR [--keep] [--insecure]
 """
 
-import argparse
 import math
 import os
 import re
@@ -92,10 +91,7 @@ def events_after(stats, t_ns, kind):
 
 
 def main():
-    ap = argparse.ArgumentParser()
-    ap.add_argument("--build", required=True)
-    ap.add_argument("--source", required=True)
-    ap.add_argument("--keep", action="store_true", help="keep the work dir")
+    ap = itest.argument_parser()
     ap.add_argument("--insecure", action="store_true", help="run without DDS Security")
     args = ap.parse_args()
     t_begin = time.monotonic()

@@ -10,7 +10,6 @@ Usage: test_watchdog.py --build BUILD_DIR --source SOURCE_DIR [--keep]
 Exit code 0 on success, 1 on a failed check, 2 on a set-up error. Stdlib only.
 """
 
-import argparse
 import os
 import signal
 import sys
@@ -46,10 +45,7 @@ SAFE_TIMEOUT = "SAFE STATE (peer timeout)"
 
 
 def main():
-    ap = argparse.ArgumentParser()
-    ap.add_argument("--build", required=True)
-    ap.add_argument("--source", required=True)
-    ap.add_argument("--keep", action="store_true", help="keep the temp dir")
+    ap = itest.argument_parser()
     args = ap.parse_args()
     t_begin = time.monotonic()
 
