@@ -50,7 +50,8 @@ endif()
 # Data beside the binaries: <prefix>/share/hapnet/{scenarios,plot_modes.py}, docs in share/doc.
 install(DIRECTORY deploy/scenarios deploy/config deploy/dds DESTINATION ${CMAKE_INSTALL_DATADIR}/hapnet)
 install(FILES README.md docs/control.md docs/scenarios.md DESTINATION ${CMAKE_INSTALL_DOCDIR})
-install(PROGRAMS analyzer/plot_modes.py analyzer/plot_sweep.py analyzer/plot_latency.py DESTINATION ${CMAKE_INSTALL_DATADIR}/hapnet)
+install(PROGRAMS analyzer/plot_modes.py analyzer/plot_sweep.py analyzer/plot_latency.py
+                 deploy/can-up.sh deploy/vcan-up.sh DESTINATION ${CMAKE_INSTALL_DATADIR}/hapnet)
 
 # Prefix-dependent files, generated into the build folder with absolute paths
 # (cmake/HapnetDeploy.cmake): the per-host configs for /etc/hapnet, the systemd units, and the
@@ -64,7 +65,9 @@ install(FILES ${HAPNET_SYSTEMD_UNITS} DESTINATION lib/systemd/system)
 # so that prefix /usr gives /etc/hapnet. Credentials go beside them, into security/.
 install(FILES ${HAPNET_ETC_FILES} DESTINATION ${HAPNET_ETC_DIR})
 # The two-host configs as in the source tree (relative paths), and netns.sh (executable).
-install(DIRECTORY deploy/two-host DESTINATION ${CMAKE_INSTALL_DATADIR}/hapnet USE_SOURCE_PERMISSIONS)
+# Never credentials a developer made in the source tree (deploy/two-host/security/).
+install(DIRECTORY deploy/two-host DESTINATION ${CMAKE_INSTALL_DATADIR}/hapnet USE_SOURCE_PERMISSIONS
+        PATTERN security EXCLUDE)
 install(PROGRAMS deploy/security/make-credentials.sh DESTINATION ${CMAKE_INSTALL_DATADIR}/hapnet/security)
 
 # A .deb: in a build folder configured with -DCMAKE_INSTALL_PREFIX=/usr,
