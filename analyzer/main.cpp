@@ -180,8 +180,12 @@ int main(int argc, char** argv) {
       std::cerr << "hapnet-analyzer: live run " << st.seconds << " s: " << st.rows
                 << " paired rows; master samples " << st.master_samples << " (lost "
                 << st.master_lost << "), slave samples " << st.slave_samples << " (lost "
-                << st.slave_lost << "), invalid " << st.invalid << ", mean pairing skew "
-                << st.mean_pair_skew_ms << " ms\n";
+                << st.slave_lost << "), invalid " << st.invalid << ", unpaired " << st.unpaired
+                << ", mean pairing skew " << st.mean_pair_skew_ms << " ms";
+      if (o.dds.security.enabled) {
+        std::cerr << ", participants that never matched " << st.refused_participants;
+      }
+      std::cerr << "\n";
       if (!o.recording.empty()) std::cerr << "hapnet-analyzer: recording " << o.recording << "\n";
       if (!o.modes.empty()) std::cerr << "hapnet-analyzer: modes " << o.modes << "\n";
       if (live_summary && st.rows > 0) {

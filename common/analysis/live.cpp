@@ -14,6 +14,7 @@
 #include "hapnet.h"
 #include "hapnet/config/yaml_reader.hpp"
 #include "hapnet/dds/dds_config.hpp"
+#include "hapnet/dds/peer_watch.hpp"
 #include "hapnet/node/supervisor.hpp"
 #include "hapnet/sim/scenario.hpp"
 
@@ -91,6 +92,7 @@ LiveOptions LoadLiveConfig(const std::string& path) {
   o.idle_stop_s = root.Number("idle_stop_s", 0.0, config::kNonNegative);
   o.status_interval_s = root.Number("status_interval_s", 1.0, config::kNonNegative);
   o.pairing_wait_s = root.Number("pairing_wait_s", o.pairing_wait_s, config::Range{0, 1, false});
+  o.max_pair_skew_s = root.Number("max_pair_skew_s", o.max_pair_skew_s, config::Range{0, 10, true});
   root.Finish();
   return o;
 }
@@ -105,6 +107,12 @@ LiveStats RunLive(const LiveOptions& o, const std::atomic<bool>& stop, PhaseSumm
                                                    "slave_state", 256);
   dds::Writer<hapnet_msg_ModesSample> modes_writer(participant, &hapnet_msg_ModesSample_desc,
                                                    "modes");
+  std::optional<dds::PeerWatchThread> peer_watch;
+  if (o.dds.security.enabled) {
+    peer_watch.emplace(participant,
+                       std::vector<dds_entity_t>{master_reader.get(), slave_reader.get()},
+                       std::vector<dds_entity_t>{modes_writer.get()}, "analyzer");
+  }
   const bool with_phase = !o.phase_labels.empty();
   std::optional<record::RecordingWriter> rec;
   if (!o.recording.empty()) {
@@ -186,13 +194,21 @@ LiveStats RunLive(const LiveOptions& o, const std::atomic<bool>& stop, PhaseSumm
       const bool waited = static_cast<double>(now - m.sample_time_ns) * 1e-9 > o.pairing_wait_s;
       if (!later_slave && !waited && !flush) return;
       const hapnet_msg_StateSample* best = &recent_slave.front();
-      for (const auto& s : recent_slave) {
-        if (std::llabs(s.sample_time_ns - m.sample_time_ns) <
+      for (const auto& a : recent_slave) {
+        if (std::llabs(a.sample_time_ns - m.sample_time_ns) <
             std::llabs(best->sample_time_ns - m.sample_time_ns)) {
-          best = &s;
+          best = &a;
         }
       }
-      emit(m, *best);
+      // Pairs are made by the nodes' sample times (synchronised clocks, like the pairing
+      // itself): a nearest slave sample this far off is from before an outage, or from a burst
+      // of held-back samples after it. No pair then.
+      if (std::llabs(best->sample_time_ns - m.sample_time_ns) >
+          static_cast<std::int64_t>(o.max_pair_skew_s * 1e9)) {
+        ++st.unpaired;
+      } else {
+        emit(m, *best);
+      }
       pending_master.pop_front();
     }
   };
@@ -253,6 +269,7 @@ LiveStats RunLive(const LiveOptions& o, const std::atomic<bool>& stop, PhaseSumm
   if (modes) modes->Close();
   st.master_lost = mtrack.lost();
   st.slave_lost = strack.lost();
+  st.refused_participants = peer_watch ? peer_watch->reported() : 0;
   st.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   st.mean_pair_skew_ms = st.rows ? skew_sum / static_cast<double>(st.rows) * 1e3 : 0.0;
   return st;

@@ -1,6 +1,10 @@
 #include "hapnet/dds/peer_watch.hpp"
 
+#include <spdlog/spdlog.h>
+#include <time.h>
+
 #include <algorithm>
+#include <chrono>
 #include <cstdio>
 
 namespace hapnet::dds {
@@ -84,6 +88,30 @@ std::vector<std::string> PeerWatch::Poll(std::int64_t now_ns, std::int64_t grace
     }
   }
   return lines;
+}
+
+PeerWatchThread::PeerWatchThread(const Participant& p, std::vector<dds_entity_t> readers,
+                                 std::vector<dds_entity_t> writers, std::string who)
+    : watch_(p, std::move(readers), std::move(writers)), who_(std::move(who)) {
+  thread_ = std::thread([this] {
+    while (!stop_.load()) {
+      timespec ts{};
+      clock_gettime(CLOCK_MONOTONIC, &ts);
+      const std::int64_t now = static_cast<std::int64_t>(ts.tv_sec) * 1'000'000'000 + ts.tv_nsec;
+      for (const std::string& line : watch_.Poll(now, kGraceNs)) {
+        spdlog::warn("{}: security: {}", who_, line);
+      }
+      reported_.store(watch_.reported());
+      for (int i = 0; i < 25 && !stop_.load(); ++i) {
+        std::this_thread::sleep_for(std::chrono::milliseconds(20));
+      }
+    }
+  });
+}
+
+PeerWatchThread::~PeerWatchThread() {
+  stop_ = true;
+  if (thread_.joinable()) thread_.join();
 }
 
 }  // namespace hapnet::dds

@@ -81,7 +81,8 @@ BilateralNode::BilateralNode(const NodeConfig& config, std::unique_ptr<DriveInte
       readers.push_back(probe_reader_->get());
       writers.push_back(probe_writer_->get());
     }
-    peer_watch_ = std::make_unique<dds::PeerWatch>(participant_, readers, writers);
+    peer_watch_ = std::make_unique<dds::PeerWatchThread>(participant_, readers, writers,
+                                                         control::SideName(config.side));
   }
   const int n = config.axes();
   for (AxisVector* v : {&position_, &current_, &bilateral_current_, &safe_current_, &entry_current_,
@@ -582,26 +583,6 @@ void BilateralNode::Run(const std::atomic<bool>& stop) {
   });
   bool warned = false;
   auto next_status = std::chrono::steady_clock::now();
-  // Cyclone's builtin-topic and matching calls can wait for its discovery locks for a good part
-  // of a second while peers (re)authenticate, so the watch has a thread of its own: the event
-  // log must not wait for it.
-  std::thread watch;
-  std::atomic<bool> watch_stop{false};
-  if (peer_watch_) {
-    watch = std::thread([&] {
-      // A legitimate peer authenticates and matches well within this (about 0.1-0.5 s here).
-      constexpr std::int64_t kUnmatchedGraceNs = 3'000'000'000;
-      while (!watch_stop.load()) {
-        for (const std::string& line : peer_watch_->Poll(MonotonicNs(), kUnmatchedGraceNs)) {
-          spdlog::warn("{}: security: {}", control::SideName(config_.side), line);
-        }
-        refused_participants_.store(peer_watch_->reported());
-        for (int i = 0; i < 25 && !watch_stop.load(); ++i) {
-          std::this_thread::sleep_for(std::chrono::milliseconds(20));
-        }
-      }
-    });
-  }
   while (!loop_done_.load() && !stop.load()) {
     std::this_thread::sleep_for(std::chrono::milliseconds(20));
     if (!warned && live_cycles_.load() > 0) {
@@ -627,9 +608,7 @@ void BilateralNode::Run(const std::atomic<bool>& stop) {
   }
   loop_stop = true;
   loop.join();
-  watch_stop = true;
-  if (watch.joinable()) watch.join();
-  stats_.refused_participants = refused_participants_.load();
+  if (peer_watch_) stats_.refused_participants = peer_watch_->reported();
   DrainEvents();
   // Leave the drives safe: ramp nothing more, just disable.
   drive_->Deactivate();

@@ -14,3 +14,4 @@ duration_s: 0                 # 0: until SIGINT/SIGTERM
 idle_stop_s: 0                # stop this long after the master goes quiet (0 = never)
 status_interval_s: 1.0
 pairing_wait_s: 0.02          # wait this long for a later slave sample before pairing
+max_pair_skew_s: 0.1          # no pair when the nearest slave sample is further off [s] (outage)

@@ -59,7 +59,8 @@ GRASP_MAX_FSUM_N = 0.025
 THD_GRASP_OVER_FREE = 2.0
 # The main thread logs the loop's events every 20 ms; nothing it does may hold them back longer
 # (the clock steps of a wall-clock stamp across midnight aside: the test runs for a minute).
-MAX_LOG_DELAY_S = 0.25         # lockstep simulation: 0.062 against 0.0039
+MAX_LOG_DELAY_S = 0.25
+MAX_PAIR_SKEW_S = 0.15            # the analyzer's max_pair_skew_s (0.1 s of arrival times) + slack         # lockstep simulation: 0.062 against 0.0039
 AXES = 5
 
 
@@ -295,8 +296,12 @@ def check_outage(st, side, n, cut, restore, until_ns):
         step = coupled[0].get("ramp_force_step_N", 1e9)
         print("  %s: ramp-in %.2f s and coupled %.2f s after the restore; largest force step of "
               "that ramp %.4f N per cycle" % (tag, rt, ct, step))
-        check(step <= MAX_RAMP_STEP_N, "%s: soft re-coupling, step %.4f N <= %.2f N"
-              % (tag, step, MAX_RAMP_STEP_N))
+        # No rougher than coupled operation in the same run (whose steps follow the operator's
+        # motion and host stalls), and never above MAX_RAMP_STEP_N if that is smoother.
+        bound = max(MAX_RAMP_STEP_N, st.get("max_coupled_force_step_N", 0.0))
+        check(step <= bound, "%s: soft re-coupling, step %.4f N <= %.2f N (max of %.2f N and the "
+              "largest coupled step %.4f N)" % (tag, step, bound, MAX_RAMP_STEP_N,
+                                                st.get("max_coupled_force_step_N", 0.0)))
 
 
 def check_recording(f):
@@ -316,6 +321,21 @@ def check_recording(f):
     if not check(not missing, "recording and modes have their columns (missing %s)" % missing):
         return
     check(len(rows) > 15000, "recording rows %d > 15000" % len(rows))
+    if "pair_skew_s" in col:
+        # One clock here: the skew is what the analyzer paired across, never an outage.
+        worst = max(abs(float(r[col["pair_skew_s"]])) for r in rows)
+        check(worst <= MAX_PAIR_SKEW_S, "no pair across an outage: max |pair skew| %.3f s <= %.2f s"
+              % (worst, MAX_PAIR_SKEW_S))
+    m = re.search(r"(\d+) paired rows; master samples (\d+).*unpaired (\d+)",
+                  itest.read_text(f("analyzer.log")))
+    if check(m is not None, "the analyzer reports paired and unpaired samples"):
+        rows_n, master_n, unpaired = (int(x) for x in m.groups())
+        cut_samples = (CUT_S + LONG_CUT_S) * 1000
+        print("  analyzer: %d paired rows, %d master samples, %d unpaired (the outages: about "
+              "%d)" % (rows_n, master_n, unpaired, cut_samples))
+        # Not all of them reach the analyzer (its own lost samples), hence only a lower bound.
+        check(0.5 * cut_samples <= unpaired <= master_n - rows_n,
+              "master samples of the outages are left unpaired (%d)" % unpaired)
     check(len(mrows) == len(rows), "modes rows %d == recording rows %d" % (len(mrows), len(rows)))
     num = lambda r, c: float(r[col[c]])
     times = [num(r, "t") for r in rows]

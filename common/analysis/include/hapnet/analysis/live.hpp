@@ -29,6 +29,10 @@ struct LiveOptions {
   /// Pair a master sample with the slave sample nearest in time, waiting at most this long
   /// for a later slave sample. Unit: [s].
   double pairing_wait_s = 0.02;
+  /// A master sample whose nearest slave sample (by the nodes' sample times, like the pairing)
+  /// is further off than this is not paired: the slave is cut off, its newest sample is from
+  /// before the outage, or from a burst of held-back samples after it. Unit: [s].
+  double max_pair_skew_s = 0.1;
 };
 
 /// Counters of a live run.
@@ -40,6 +44,10 @@ struct LiveStats {
   double seconds = 0.0;
   double mean_pair_skew_ms = 0.0;  ///< Mean |t_master - t_slave| of the pairs. Unit: [ms].
   double last_round_trip_us = 0.0;
+  /// Participants that never matched the analyzer's topics (DDS Security on; see PeerWatch).
+  std::uint64_t refused_participants = 0;
+  /// Master samples left unpaired because no slave sample was within max_pair_skew_s.
+  std::uint64_t unpaired = 0;
 };
 
 /// Loads the analyzer YAML (dds, angles or scenario, floors, outputs). Relative paths are taken

@@ -2,9 +2,11 @@
 /// @file
 /// Reports participants that show up on the domain but never match this node's topics.
 
+#include <atomic>
 #include <cstdint>
 #include <map>
 #include <string>
+#include <thread>
 #include <vector>
 
 #include "hapnet/dds/dds.hpp"
@@ -41,6 +43,32 @@ class PeerWatch {
   std::string own_;
   std::map<std::string, Seen> seen_;
   std::uint64_t reported_ = 0;
+};
+
+/// A PeerWatch on a thread of its own, polling every second with a 3 s grace, each report logged
+/// as a spdlog warning "<who>: security: ...". Cyclone's builtin-topic and matching calls can
+/// wait for its discovery locks for a good part of a second while peers (re)authenticate, so
+/// the caller's threads (event logging, sample handling) never wait for them.
+class PeerWatchThread {
+ public:
+  /// A legitimate peer authenticates and matches well within this (about 0.1-0.5 s here).
+  static constexpr std::int64_t kGraceNs = 3'000'000'000;
+  /// Starts watching for @p p (see PeerWatch). @throws DdsError as PeerWatch does.
+  PeerWatchThread(const Participant& p, std::vector<dds_entity_t> readers,
+                  std::vector<dds_entity_t> writers, std::string who);
+  /// Stops and joins the thread.
+  ~PeerWatchThread();
+  PeerWatchThread(const PeerWatchThread&) = delete;
+  PeerWatchThread& operator=(const PeerWatchThread&) = delete;
+  /// Participants reported so far; any thread.
+  std::uint64_t reported() const noexcept { return reported_.load(); }
+
+ private:
+  PeerWatch watch_;
+  std::string who_;
+  std::atomic<bool> stop_{false};
+  std::atomic<std::uint64_t> reported_{0};
+  std::thread thread_;
 };
 
 }  // namespace hapnet::dds

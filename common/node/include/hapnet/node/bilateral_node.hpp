@@ -163,8 +163,7 @@ class BilateralNode {
   std::unique_ptr<dds::Writer<hapnet_msg_LatencyProbe>> probe_writer_;
   std::unique_ptr<dds::Reader<hapnet_msg_LatencyProbe>> probe_reader_;
   std::vector<std::uint8_t> probe_payload_;
-  std::unique_ptr<dds::PeerWatch> peer_watch_;  // with DDS Security only
-  std::atomic<std::uint64_t> refused_participants_{0};
+  std::unique_ptr<dds::PeerWatchThread> peer_watch_;  // with DDS Security only
 
   // Loop state (loop thread only).
   AxisVector position_, current_, bilateral_current_, safe_current_, entry_current_, last_current_;
