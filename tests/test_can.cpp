@@ -323,16 +323,6 @@ hapnet::vdrives::VirtualDrivesConfig TwoDrives() {
   return c;
 }
 
-SdoMessage Write(std::uint16_t index, std::uint8_t sub, std::uint32_t value, std::uint8_t size) {
-  SdoMessage m;
-  m.kind = SdoMessage::Kind::kDownload;
-  m.index = index;
-  m.subindex = sub;
-  m.value = value;
-  m.size = size;
-  return m;
-}
-
 }  // namespace
 
 TEST(VirtualDrives, SdoServerAcceptsTheConfigurationAndAbortsBadWrites) {
@@ -347,20 +337,21 @@ TEST(VirtualDrives, SdoServerAcceptsTheConfigurationAndAbortsBadWrites) {
     EXPECT_TRUE(!t->sent.empty() && DecodeSdoReply(t->sent[0], 1, r));
     return r;
   };
-  EXPECT_EQ(reply(Write(0x6060, 0, 10, 1)).kind, SdoMessage::Kind::kDownloadAck);
-  SdoMessage r = reply(Write(0x6060, 0, 8, 1));  // CSP is not implemented
+  EXPECT_EQ(reply(SdoDownload(0x6060, 0, 10, 1)).kind, SdoMessage::Kind::kDownloadAck);
+  SdoMessage r = reply(SdoDownload(0x6060, 0, 8, 1));  // CSP is not implemented
   EXPECT_EQ(r.kind, SdoMessage::Kind::kAbort);
   EXPECT_EQ(r.value, kAbortValueRange);
-  EXPECT_EQ(reply(Write(0x6041, 0, 0, 2)).value, kAbortReadOnly);
-  EXPECT_EQ(reply(Write(0x5FFF, 0, 0, 4)).value, kAbortNoObject);
-  EXPECT_EQ(reply(Write(0x1600, 9, 0, 4)).value, kAbortNoSubindex);
+  EXPECT_EQ(reply(SdoDownload(0x6041, 0, 0, 2)).value, kAbortReadOnly);
+  EXPECT_EQ(reply(SdoDownload(0x5FFF, 0, 0, 4)).value, kAbortNoObject);
+  EXPECT_EQ(reply(SdoDownload(0x1600, 9, 0, 4)).value, kAbortNoSubindex);
   // Remapping an enabled PDO is refused; disabled first, it works.
-  EXPECT_EQ(reply(Write(0x1400, 1, 0x201, 4)).kind, SdoMessage::Kind::kDownloadAck);
-  EXPECT_EQ(reply(Write(0x1600, 1, 0x60400010, 4)).value, kAbortWrongState);
-  EXPECT_EQ(reply(Write(0x1400, 1, 0x80000201, 4)).kind, SdoMessage::Kind::kDownloadAck);
-  EXPECT_EQ(reply(Write(0x1600, 0, 0, 1)).kind, SdoMessage::Kind::kDownloadAck);
-  EXPECT_EQ(reply(Write(0x1600, 1, 0x60400010, 4)).kind, SdoMessage::Kind::kDownloadAck);
-  EXPECT_EQ(reply(Write(0x1600, 2, 0x60720010, 4)).value, kAbortValueRange);  // not target torque
+  EXPECT_EQ(reply(SdoDownload(0x1400, 1, 0x201, 4)).kind, SdoMessage::Kind::kDownloadAck);
+  EXPECT_EQ(reply(SdoDownload(0x1600, 1, 0x60400010, 4)).value, kAbortWrongState);
+  EXPECT_EQ(reply(SdoDownload(0x1400, 1, 0x80000201, 4)).kind, SdoMessage::Kind::kDownloadAck);
+  EXPECT_EQ(reply(SdoDownload(0x1600, 0, 0, 1)).kind, SdoMessage::Kind::kDownloadAck);
+  EXPECT_EQ(reply(SdoDownload(0x1600, 1, 0x60400010, 4)).kind, SdoMessage::Kind::kDownloadAck);
+  EXPECT_EQ(reply(SdoDownload(0x1600, 2, 0x60720010, 4)).value,
+            kAbortValueRange);  // not target torque
   SdoMessage up;
   up.kind = SdoMessage::Kind::kUpload;
   up.index = 0x6060;
@@ -379,12 +370,14 @@ TEST(VirtualDrives, BootUpAndSyncTriggeredTpdos) {
   EXPECT_EQ(Dump(t->sent[1]), "702#00");
   for (std::uint8_t node : {std::uint8_t{1}, std::uint8_t{2}}) {
     for (const SdoMessage& m :
-         {Write(0x6060, 0, 10, 1), Write(0x1400, 1, 0x80000200u + node, 4), Write(0x1600, 0, 0, 1),
-          Write(0x1600, 1, 0x60400010, 4), Write(0x1600, 2, 0x60710010, 4), Write(0x1600, 0, 2, 1),
-          Write(0x1400, 1, 0x200u + node, 4), Write(0x1800, 1, 0x80000180u + node, 4),
-          Write(0x1A00, 0, 0, 1), Write(0x1A00, 1, 0x60410010, 4), Write(0x1A00, 2, 0x60640020, 4),
-          Write(0x1A00, 3, 0x60770010, 4), Write(0x1A00, 0, 3, 1),
-          Write(0x1800, 1, 0x180u + node, 4), Write(0x1800, 2, 1, 1), Write(0x1400, 2, 1, 1)}) {
+         {SdoDownload(0x6060, 0, 10, 1), SdoDownload(0x1400, 1, 0x80000200u + node, 4),
+          SdoDownload(0x1600, 0, 0, 1), SdoDownload(0x1600, 1, 0x60400010, 4),
+          SdoDownload(0x1600, 2, 0x60710010, 4), SdoDownload(0x1600, 0, 2, 1),
+          SdoDownload(0x1400, 1, 0x200u + node, 4), SdoDownload(0x1800, 1, 0x80000180u + node, 4),
+          SdoDownload(0x1A00, 0, 0, 1), SdoDownload(0x1A00, 1, 0x60410010, 4),
+          SdoDownload(0x1A00, 2, 0x60640020, 4), SdoDownload(0x1A00, 3, 0x60770010, 4),
+          SdoDownload(0x1A00, 0, 3, 1), SdoDownload(0x1800, 1, 0x180u + node, 4),
+          SdoDownload(0x1800, 2, 1, 1), SdoDownload(0x1400, 2, 1, 1)}) {
       t->sent.clear();
       drives.Handle(SdoRequestFrame(node, m), 0);
       SdoMessage r;

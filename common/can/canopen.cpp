@@ -89,6 +89,17 @@ bool DecodeEmcy(const CanFrame& f, std::uint8_t& node, Emcy& e) noexcept {
   return true;
 }
 
+SdoMessage SdoDownload(std::uint16_t index, std::uint8_t subindex, std::uint32_t value,
+                       std::uint8_t size) noexcept {
+  SdoMessage m;
+  m.kind = SdoMessage::Kind::kDownload;
+  m.index = index;
+  m.subindex = subindex;
+  m.value = value;
+  m.size = size;
+  return m;
+}
+
 CanFrame SdoRequestFrame(std::uint8_t node, const SdoMessage& m) noexcept {
   CanFrame f = Frame(kSdoClientToServer + node, 8);
   switch (m.kind) {

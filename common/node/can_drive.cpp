@@ -86,13 +86,7 @@ SdoMessage CanDrive::Sdo(Axis& a, const SdoMessage& request, const char* what) {
 
 void CanDrive::Download(Axis& a, std::uint16_t index, std::uint8_t sub, std::uint32_t value,
                         std::uint8_t size, const char* what) {
-  SdoMessage m;
-  m.kind = SdoMessage::Kind::kDownload;
-  m.index = index;
-  m.subindex = sub;
-  m.value = value;
-  m.size = size;
-  Sdo(a, m, what);
+  Sdo(a, SdoDownload(index, sub, value, size), what);
 }
 
 void CanDrive::Boot(Axis& a) {
@@ -344,11 +338,7 @@ std::string CanDrive::StatsJson() const {
 }
 
 void CanDrive::OnCoupled(double) noexcept {
-  SdoMessage m;
-  m.kind = SdoMessage::Kind::kDownload;
-  m.index = kVirtualScenarioStart;
-  m.size = 1;
-  m.value = 1;
+  const SdoMessage m = SdoDownload(kVirtualScenarioStart, 0, 1, 1);
   for (Axis& a : axes_) transports_[a.bus]->Send(SdoRequestFrame(a.node, m));
 }
 

@@ -91,6 +91,10 @@ struct SdoMessage {
   std::uint32_t value = 0;
   std::uint8_t size = 4;  ///< data bytes of a download or upload reply: 1, 2 or 4
 };
+/// An expedited download request: write @p value (@p size bytes: 1, 2 or 4) to
+/// @p index:@p subindex.
+SdoMessage SdoDownload(std::uint16_t index, std::uint8_t subindex, std::uint32_t value,
+                       std::uint8_t size) noexcept;
 /// Client request to @p node (0x600 + node).
 CanFrame SdoRequestFrame(std::uint8_t node, const SdoMessage& m) noexcept;
 /// Server reply from @p node (0x580 + node).
