@@ -105,6 +105,22 @@ def run_system(sys_, master_extra, slave_extra, analyzer=False):
     sys_.start_node("m", master_extra)
 
 
+def wait_nodes(sys_):
+    """Waits for both nodes to end their --duration."""
+    sys_.procs["m"].wait(40)
+    sys_.procs["s"].wait(40)
+
+
+def check_safe_delay(label, since_ns, st, bound_s, claim, lower_s=None):
+    """Prints and checks the time from @p since_ns (CLOCK_MONOTONIC) to the slave's first safe
+    entry; -1 when either is unknown."""
+    first = st["first_safe_monotonic_ns"]
+    delay = (first - since_ns) * 1e-9 if since_ns and first else -1
+    print("  measured: %s to safe state %.2f ms (bound %.1f ms)" % (label, delay * 1e3,
+                                                                    bound_s * 1e3))
+    check((lower_s is None or lower_s <= delay) and delay <= bound_s, claim)
+
+
 def scenario(args):
     print("== scenario over CAN + DDS", flush=True)
     s = System(args, "scenario", 141)
@@ -176,8 +192,7 @@ def fault(args):
     s = System(args, "fault", 142, slave_drives_args=["--fault-at", "4.0", "--fault-axis", "2"])
     try:
         run_system(s, ["--duration", "7"], ["--duration", "7"])
-        s.procs["m"].wait(40)
-        s.procs["s"].wait(40)
+        wait_nodes(s)
         st = s.stats("s")
         injected = monotonic_of(s.log("drives-s"), "injected fault")
         check(injected is not None, "the drives report the injected fault")
@@ -186,12 +201,9 @@ def fault(args):
         check("axis 2" in st["drive"]["fault"], "the report names axis 2: %s" % st["drive"]["fault"])
         check("axis 2" in s.log("s") and "SAFE STATE (drive fault)" in s.log("s"),
               "the slave's log says why")
-        if injected and st["first_safe_monotonic_ns"]:
-            delay = (st["first_safe_monotonic_ns"] - injected) * 1e-9
-            # The fault shows in the TPDO answering the next SYNC, read at the next cycle start.
-            bound = 2 * PERIOD_S + TOLERANCE_S
-            print("  measured: fault to safe state %.2f ms (bound %.1f ms)" % (delay * 1e3, bound * 1e3))
-            check(0 <= delay <= bound, "safe within two cycles of the fault (+ slack)")
+        # The fault shows in the TPDO answering the next SYNC, read at the next cycle start.
+        check_safe_delay("fault", injected, st, 2 * PERIOD_S + TOLERANCE_S,
+                         "safe within two cycles of the fault (+ slack)", lower_s=0)
     finally:
         s.stop_all()
 
@@ -201,16 +213,13 @@ def heartbeat(args):
     s = System(args, "heartbeat", 143, slave_drives_args=["--heartbeat-stop-at", "3.0"])
     try:
         run_system(s, ["--duration", "6"], ["--duration", "6"])
-        s.procs["m"].wait(40)
-        s.procs["s"].wait(40)
+        wait_nodes(s)
         st = s.stats("s")
         stopped = monotonic_of(s.log("drives-s"), "heartbeats stopped")
         check("heartbeat lost" in st["drive"]["fault"], "heartbeat loss detected: %s" % st["drive"]["fault"])
-        if stopped and st["first_safe_monotonic_ns"]:
-            delay = (st["first_safe_monotonic_ns"] - stopped) * 1e-9
-            bound = 0.050 + PERIOD_S + TOLERANCE_S  # heartbeat_timeout_s + one cycle
-            print("  measured: heartbeat stop to safe state %.2f ms (bound %.1f ms)" % (delay * 1e3, bound * 1e3))
-            check(delay <= bound, "safe within the heartbeat timeout + one cycle (+ slack)")
+        check(stopped is not None, "the drives report that their heartbeats stopped")
+        check_safe_delay("heartbeat stop", stopped, st, 0.050 + PERIOD_S + TOLERANCE_S,
+                         "safe within the heartbeat timeout + one cycle (+ slack)", lower_s=0)
     finally:
         s.stop_all()
 
@@ -225,15 +234,12 @@ def killed(args):
         time.sleep(1.0)
         killed_at = time.monotonic_ns()
         s.procs["drives-s"].send_signal(signal.SIGKILL)
-        s.procs["m"].wait(40)
-        s.procs["s"].wait(40)
+        wait_nodes(s)
         st = s.stats("s")
         text = st["drive"]["fault"]
         check("no TPDO" in text or "heartbeat lost" in text, "loss of the drives detected: %s" % text)
-        delay = (st["first_safe_monotonic_ns"] - killed_at) * 1e-9 if st["first_safe_monotonic_ns"] else -1
-        bound = (MAX_MISSED_TPDO + 1) * PERIOD_S + TOLERANCE_S
-        print("  measured: kill to safe state %.2f ms (bound %.1f ms)" % (delay * 1e3, bound * 1e3))
-        check(0 <= delay <= bound, "safe within max_missed_tpdo + 1 cycles (+ slack)")
+        check_safe_delay("kill", killed_at, st, (MAX_MISSED_TPDO + 1) * PERIOD_S + TOLERANCE_S,
+                         "safe within max_missed_tpdo + 1 cycles (+ slack)", lower_s=0)
     finally:
         s.stop_all()
 
@@ -243,8 +249,7 @@ def drops(args):
     s = System(args, "drops", 145, slave_drives_args=["--tpdo-drop-rate", "0.03"])
     try:
         run_system(s, ["--duration", "6"], ["--duration", "6"])
-        s.procs["m"].wait(40)
-        s.procs["s"].wait(40)
+        wait_nodes(s)
         st = s.stats("s")
         d = st["drive"]
         frac = d["missed_tpdos"] / max(1, d["cycles"] * d["axes"])
