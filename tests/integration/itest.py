@@ -9,6 +9,7 @@ import re
 import shutil
 import signal
 import subprocess
+import tempfile
 import time
 
 failures = []
@@ -203,6 +204,24 @@ class Processes:
         for log in self._logs:
             log.close()
         self._logs = []
+
+
+def parse_arguments(names, ap=None):
+    """Parses the options (argument_parser(), or @p ap built from it), makes --build and
+    --source absolute and adds args.exe = executables(args.build, names). None, after a set-up
+    error line, when one of them is not built."""
+    args = (ap or argument_parser()).parse_args()
+    args.build, args.source = os.path.abspath(args.build), os.path.abspath(args.source)
+    args.exe = executables(args.build, names)
+    return args if args.exe is not None else None
+
+
+def work_dir(tag, *about):
+    """A fresh work dir hapnet-itest-<tag>-XXXX, announced with @p about; returns it and a
+    function naming files in it."""
+    work = tempfile.mkdtemp(prefix="hapnet-itest-%s-" % tag)
+    print("work dir:", work, *about, flush=True)
+    return work, lambda name: os.path.join(work, name)
 
 
 def argument_parser():

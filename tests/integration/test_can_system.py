@@ -264,10 +264,8 @@ def drops(args):
 def main():
     ap = itest.argument_parser()
     ap.add_argument("--only")
-    args = ap.parse_args()
-    args.build, args.source = os.path.abspath(args.build), os.path.abspath(args.source)
-    args.exe = itest.executables(args.build, ("drives", "master", "slave", "analyzer"))
-    if args.exe is None:
+    args = itest.parse_arguments(("drives", "master", "slave", "analyzer"), ap)
+    if args is None:
         return 2
     for test in (scenario, fault, heartbeat, killed, drops):
         if args.only and test.__name__ != args.only:

@@ -46,11 +46,8 @@ def run(args, tmp, emulate):
 
 
 def main():
-    ap = itest.argument_parser()
-    args = ap.parse_args()
-    args.build, args.source = os.path.abspath(args.build), os.path.abspath(args.source)
-    args.exe = itest.executables(args.build, ("master", "slave"))
-    if args.exe is None:
+    args = itest.parse_arguments(("master", "slave"))
+    if args is None:
         return 2
     with tempfile.TemporaryDirectory() as tmp:
         m0, s0 = run(args, tmp, False)

@@ -20,12 +20,11 @@ RATE = 1000
 
 
 def main():
-    ap = itest.argument_parser()
-    a = ap.parse_args()
-    exe = itest.executables(a.build, ("master", "slave", "analyzer"))
-    if exe is None:
+    a = itest.parse_arguments(("master", "slave", "analyzer"))
+    if a is None:
         return 2
-    cfg = os.path.join(os.path.abspath(a.source), "deploy", "config")
+    exe = a.exe
+    cfg = os.path.join(a.source, "deploy", "config")
     with tempfile.TemporaryDirectory() as tmp:
         common = ["--domain", str(DOMAIN), "--topic-prefix", "itest_lat_%d_" % os.getpid(),
                   "--standalone", "--duration", str(SECONDS), "--rate", str(RATE), "-q"]

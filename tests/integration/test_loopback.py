@@ -11,7 +11,6 @@ import math
 import os
 import subprocess
 import sys
-import tempfile
 import time
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
@@ -47,18 +46,13 @@ MODES = ["a0", "a1", "b1", "a2", "b2"]
 
 
 def main():
-    ap = itest.argument_parser()
-    args = ap.parse_args()
     t_begin = time.monotonic()
-
-    src = os.path.abspath(args.source)
-    exe = itest.executables(args.build, ("master", "slave", "analyzer"))
-    if exe is None:
+    args = itest.parse_arguments(("master", "slave", "analyzer"))
+    if args is None:
         return 2
+    src, exe = args.source, args.exe
     cfg = os.path.join(src, "deploy", "config")
-    work = tempfile.mkdtemp(prefix="hapnet-itest-loopback-")
-    print("work dir:", work, " domain", DOMAIN, " prefix", PREFIX, flush=True)
-    f = lambda name: os.path.join(work, name)
+    work, f = itest.work_dir("loopback", " domain", DOMAIN, " prefix", PREFIX)
     common = ["--domain", str(DOMAIN), "--topic-prefix", PREFIX]
     env = dict(os.environ)
     # The configs name the loopback XML themselves; make sure no outer setting overrides it.

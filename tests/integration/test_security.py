@@ -27,7 +27,6 @@ import os
 import shutil
 import subprocess
 import sys
-import tempfile
 import time
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
@@ -63,16 +62,12 @@ def forge_grant(f, prefix):
 
 
 def main():
-    ap = itest.argument_parser()
-    args = ap.parse_args()
-    src = os.path.abspath(args.source)
-    exe = itest.executables(args.build, ("slave", "test-intruder"))
-    if exe is None:
+    args = itest.parse_arguments(("slave", "test-intruder"))
+    if args is None:
         return 2
-    slave_exe, intruder_exe = exe["slave"], exe["test-intruder"]
-    work = tempfile.mkdtemp(prefix="hapnet-itest-security-")
-    f = lambda name: os.path.join(work, name)
-    print("work dir:", work, " domain", DOMAIN, " prefix", PREFIX, flush=True)
+    src = args.source
+    slave_exe, intruder_exe = args.exe["slave"], args.exe["test-intruder"]
+    work, f = itest.work_dir("security", " domain", DOMAIN, " prefix", PREFIX)
     make = os.path.join(src, "deploy", "security", "make-credentials.sh")
     for d, extra in (("creds", []), ("foreign", ["--cn-suffix", " foreign"]), ("rogue", [])):
         r = subprocess.run(["bash", make, "--out", f(d), "--prefix", PREFIX, "--domains",

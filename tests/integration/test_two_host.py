@@ -29,7 +29,6 @@ import re
 import signal
 import subprocess
 import sys
-import tempfile
 import time
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
@@ -92,23 +91,20 @@ def events_after(stats, t_ns, kind):
 
 
 def main():
+    t_begin = time.monotonic()
     ap = itest.argument_parser()
     ap.add_argument("--insecure", action="store_true", help="run without DDS Security")
-    args = ap.parse_args()
-    t_begin = time.monotonic()
-    src = os.path.abspath(args.source)
-    exe = itest.executables(args.build, ("master", "slave", "analyzer"))
-    if exe is None:
+    args = itest.parse_arguments(("master", "slave", "analyzer"), ap)
+    if args is None:
         return 2
+    src, exe = args.source, args.exe
     if os.geteuid() != 0:
         print("SKIP: network namespaces need root")
         return 77
     script = os.path.join(src, "deploy", "two-host", "netns.sh")
     cfg = os.path.join(src, "deploy", "two-host")
-    work = tempfile.mkdtemp(prefix="hapnet-itest-twohost-")
-    f = lambda name: os.path.join(work, name)
-    print("work dir:", work, " domain", DOMAIN, " prefix", PREFIX, " namespaces", NAME + "-*",
-          flush=True)
+    work, f = itest.work_dir("twohost", " domain", DOMAIN, " prefix", PREFIX, " namespaces",
+                             NAME + "-*")
 
     remove_leftovers(script)
     up = netns(script, "up")

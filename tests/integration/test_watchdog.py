@@ -13,7 +13,6 @@ Exit code 0 on success, 1 on a failed check, 2 on a set-up error. Stdlib only.
 import os
 import signal
 import sys
-import tempfile
 import time
 
 sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
@@ -45,18 +44,13 @@ SAFE_TIMEOUT = "SAFE STATE (peer timeout)"
 
 
 def main():
-    ap = itest.argument_parser()
-    args = ap.parse_args()
     t_begin = time.monotonic()
-
-    src = os.path.abspath(args.source)
-    exe = itest.executables(args.build, ("master", "slave"))
-    if exe is None:
+    args = itest.parse_arguments(("master", "slave"))
+    if args is None:
         return 2
+    src, exe = args.source, args.exe
     cfg = os.path.join(src, "deploy", "config")
-    work = tempfile.mkdtemp(prefix="hapnet-itest-watchdog-")
-    print("work dir:", work, " domain", DOMAIN, " prefix", PREFIX, flush=True)
-    f = lambda name: os.path.join(work, name)
+    work, f = itest.work_dir("watchdog", " domain", DOMAIN, " prefix", PREFIX)
     common = ["--domain", str(DOMAIN), "--topic-prefix", PREFIX]
     env = dict(os.environ)
     env.pop("CYCLONEDDS_URI", None)   # the configs name the loopback XML themselves
