@@ -25,29 +25,14 @@ rm -rf "$out/credentials"
 bash deploy/security/make-credentials.sh --out "$out/credentials" --prefix "$prefix" \
   --domains "$domain" >/dev/null
 
-pids=()
-cleanup() {
-  for p in "${pids[@]}"; do kill -TERM "$p" 2>/dev/null || true; done
-  wait 2>/dev/null || true
-}
-trap cleanup EXIT
+# shellcheck source=deploy/node-pair.sh
+source deploy/node-pair.sh
 
 run() {  # tag extra-args...
   local tag=$1
   shift
-  local common=(--domain "$domain" --topic-prefix "$prefix" --standalone --rate 1000
-                --duration "$dur" --no-realtime -q "$@")
-  "$bin/hapnet-slave" -c deploy/config/slave.yaml "${common[@]}" \
-    --stats-file "$out/slave-$tag.json" >"$out/slave-$tag.log" 2>&1 &
-  local s=$!
-  pids+=("$s")
-  "$bin/hapnet-master" -c deploy/config/master.yaml "${common[@]}" \
-    --stats-file "$out/master-$tag.json" >"$out/master-$tag.log" 2>&1 &
-  local m=$!
-  pids+=("$m")
-  wait "$m" || echo "   master ($tag) exited with $?"
-  wait "$s" || echo "   slave ($tag) exited with $?"
-  pids=()
+  run_pair "$tag" "$dur" --domain "$domain" --topic-prefix "$prefix" --standalone --rate 1000 \
+    --duration "$dur" --no-realtime -q "$@"
 }
 
 for i in $(seq "$repeat"); do

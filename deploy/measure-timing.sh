@@ -23,27 +23,14 @@ for exe in hapnet-master hapnet-slave; do
   [ -x "$bin/$exe" ] || { echo "measure-timing: $bin/$exe not built (deploy/build.sh)"; exit 2; }
 done
 
-pids=()
-cleanup() {
-  for p in "${pids[@]}"; do kill -TERM "$p" 2>/dev/null || true; done
-  wait 2>/dev/null || true
-}
-trap cleanup EXIT
+# shellcheck source=deploy/node-pair.sh
+source deploy/node-pair.sh
 
 # --- (a) our loops at 1 kHz and 10 kHz -------------------------------------------------------
 run_nodes() {  # rate tag
-  local rate=$1 tag=$2 common=(--domain "$domain" --topic-prefix "${prefix}${2}_" --rate "$1"
-                               --duration "$dur" -q)
-  echo "== nodes at $rate Hz for $dur s"
-  timeout -s INT $((dur + 20)) "$bin/hapnet-slave" -c deploy/config/slave.yaml "${common[@]}" \
-    --stats-file "$out/slave-$tag.json" >"$out/slave-$tag.log" 2>&1 &
-  local s=$!; pids+=("$s")
-  timeout -s INT $((dur + 20)) "$bin/hapnet-master" -c deploy/config/master.yaml "${common[@]}" \
-    --stats-file "$out/master-$tag.json" >"$out/master-$tag.log" 2>&1 &
-  local m=$!; pids+=("$m")
-  wait "$m" || echo "   master exited with $?"
-  wait "$s" || echo "   slave exited with $?"
-  pids=()
+  echo "== nodes at $1 Hz for $dur s"
+  run_pair "$2" "$dur" --domain "$domain" --topic-prefix "${prefix}${2}_" --rate "$1" \
+    --duration "$dur" -q
 }
 run_nodes 1000 1k
 run_nodes 10000 10k
