@@ -85,13 +85,9 @@ void EnableSecurity(DdsSettings& s, const std::string& directory, const std::str
   if (!std::filesystem::is_directory(directory)) {
     throw DdsError("--security-dir: credentials directory '" + directory + "' does not exist");
   }
+  // The files themselves are checked, with the same messages as from a config, when the
+  // participant is created (VerifyCredentials).
   s.security = SecuritySettings::FromDirectory(directory, identity);
-  for (const CredentialKey& k : kCredentialKeys) {
-    if (!std::filesystem::is_regular_file(s.security.*k.member)) {
-      throw DdsError("--security-dir: " + std::string(k.key) + " file '" + s.security.*k.member +
-                     "' does not exist");
-    }
-  }
 }
 
 std::vector<std::string> DdsPathKeys() {

@@ -24,7 +24,7 @@ DdsSettings ReadDdsSettings(config::MapReader& d, const std::string& config_file
 
 /// Turns security on with the credentials of @p identity in @p directory (command-line
 /// --security-dir); replaces every credential path.
-/// @throws DdsError if a credential file is missing.
+/// @throws DdsError if @p directory does not exist (its files are checked by VerifyCredentials).
 void EnableSecurity(DdsSettings& s, const std::string& directory, const std::string& identity);
 
 /// The dotted keys of a "dds:" section that hold paths (for config::LoadWithBase).
