@@ -24,6 +24,7 @@ find_package(CLI11 REQUIRED)
 find_package(spdlog REQUIRED)
 find_package(CycloneDDS REQUIRED)
 find_package(Threads REQUIRED)
+find_package(nlohmann_json 3 REQUIRED)  # statistics JSON
 find_package(OpenSSL REQUIRED)   # DDS Security: checks credentials before Cyclone loads them
 
 # Warnings for every hapnet target, errors under HAPNET_STRICT.

@@ -11,13 +11,18 @@ endfunction()
 hapnet_library(config SOURCES config/yaml_reader.cpp DEPS yaml-cpp)
 hapnet_library(modal SOURCES modal/dfs.cpp modal/indices.cpp DEPS Eigen3::Eigen)
 hapnet_library(control SOURCES control/observers.cpp control/bilateral.cpp control/side_controller.cpp
+               control/supervisor.cpp control/bilateral_cycle.cpp
                DEPS hapnet::modal)
+hapnet_library(latency SOURCES latency/histogram.cpp latency/latency.cpp latency/record.cpp
+               latency/report.cpp)
+hapnet_library(link SOURCES link/sequence.cpp link/peer_inbox.cpp link/in_process_link.cpp
+               DEPS hapnet::control hapnet::latency)
 hapnet_library(record SOURCES record/recording_csv.cpp DEPS hapnet::modal)
 hapnet_library(analysis SOURCES analysis/offline.cpp analysis/summary.cpp
                DEPS hapnet::modal hapnet::record)
-hapnet_library(sim SOURCES sim/plant.cpp sim/scenario.cpp sim/link.cpp sim/lockstep.cpp sim/recorder.cpp
+hapnet_library(sim SOURCES sim/plant.cpp sim/scenario.cpp sim/lockstep.cpp sim/recorder.cpp
                sim/sweep.cpp
-               DEPS hapnet::control hapnet::config hapnet::record)
+               DEPS hapnet::control hapnet::link hapnet::config hapnet::record)
 target_compile_definitions(hapnet_analysis PRIVATE
   HAPNET_SOURCE_PLOT_SCRIPT="${PROJECT_SOURCE_DIR}/analyzer/plot_modes.py")
 
@@ -26,11 +31,13 @@ target_link_libraries(hapnet-sim PRIVATE hapnet::sim hapnet::analysis CLI11::CLI
 install(TARGETS hapnet-sim RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
 
 hapnet_library(dds SOURCES dds/dds.cpp dds/dds_config.cpp dds/security.cpp dds/peer_watch.cpp
-               DEPS hapnet::msg hapnet::config OpenSSL::Crypto spdlog::spdlog)
+               dds/peer_link.cpp
+               DEPS hapnet::msg hapnet::config hapnet::link OpenSSL::Crypto spdlog::spdlog)
 hapnet_library(can SOURCES can/cannelloni.cpp can/canopen.cpp can/busload.cpp can/transport.cpp)
-hapnet_library(node SOURCES node/supervisor.cpp node/drive.cpp node/realtime.cpp
+hapnet_library(node SOURCES node/drive.cpp node/realtime.cpp node/telemetry.cpp node/loop_runner.cpp
                node/node_config.cpp node/bilateral_node.cpp node/node_main.cpp node/can_drive.cpp
-               DEPS hapnet::control hapnet::sim hapnet::dds hapnet::can hapnet::config spdlog::spdlog CLI11::CLI11
+               DEPS hapnet::control hapnet::link hapnet::latency hapnet::sim hapnet::dds hapnet::can hapnet::config
+                    nlohmann_json::nlohmann_json spdlog::spdlog CLI11::CLI11
                     Threads::Threads)
 # Live analysis over DDS (its header sits with the analysis headers).
 add_library(hapnet_live STATIC analysis/live.cpp)
@@ -44,4 +51,3 @@ install(TARGETS hapnet-drives RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
 add_executable(hapnet-canplan can/tool/hapnet_canplan_main.cpp)
 target_link_libraries(hapnet-canplan PRIVATE hapnet::can CLI11::CLI11 hapnet_warnings)
 install(TARGETS hapnet-canplan RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
-hapnet_library(latency SOURCES latency/latency.cpp latency/report.cpp)

@@ -8,7 +8,7 @@ packages=(
   cyclonedds-dev cyclonedds-tools libddsc0debian
   libeigen3-dev
   googletest libgtest-dev libgmock-dev libbenchmark-dev
-  libcli11-dev libyaml-cpp-dev libspdlog-dev libfmt-dev
+  libcli11-dev libyaml-cpp-dev libspdlog-dev libfmt-dev nlohmann-json3-dev
   python3 python3-matplotlib python3-numpy
   clang-format
   # DDS Security: credential checks (libcrypto) and make-credentials.sh (openssl)

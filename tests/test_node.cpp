@@ -9,20 +9,39 @@
 #include "alloc_counter.hpp"
 #include "hapnet/config/yaml_reader.hpp"
 #include "hapnet/dds/latest.hpp"
+#include "hapnet/link/delay_line.hpp"
+#include "hapnet/link/delay_variation.hpp"
+#include "hapnet/link/in_process_link.hpp"
+#include "hapnet/link/sequence.hpp"
 #include "hapnet/node/bilateral_node.hpp"
-#include "hapnet/node/delay_variation.hpp"
 #include "hapnet/node/node_config.hpp"
 #include "hapnet/node/realtime.hpp"
-#include "hapnet/node/supervisor.hpp"
 #include "hapnet/sim/recorder.hpp"
 #include "temp_dir.hpp"
 
 using namespace hapnet;
 using namespace hapnet::node;
+using namespace hapnet::control;
+using namespace hapnet::link;
 
 namespace {
 
 const std::string kConfigDir = std::string(HAPNET_SCENARIO_DIR) + "/../config";
+
+// A node owns its link; tests keep the in-process pair and hand each node a view of one end.
+class LinkEnd final : public PeerLink {
+ public:
+  explicit LinkEnd(PeerLink& end) : end_(end) {}
+  bool Publish(const PeerSample& s, std::int64_t m, std::int64_t r) noexcept override {
+    return !cut && end_.Publish(s, m, r);
+  }
+  int Receive(Arrival* out, int max) noexcept override { return cut ? 0 : end_.Receive(out, max); }
+  LinkCounters counters() const noexcept override { return end_.counters(); }
+  bool cut = false;  ///< Nothing passes (a cable pulled).
+
+ private:
+  PeerLink& end_;
+};
 
 SupervisorInput Fresh(double t, bool new_sample = true) {
   SupervisorInput in;
@@ -127,7 +146,7 @@ TEST(PeerSequenceTracker, CountsLossDuplicatesReorderingAndRestarts) {
 // A peer clock 3.7 s off ours, 150 us base delay with 0-40 us jitter at 1 kHz; then a 1.5 s
 // outage whose samples were queued (ARP queue) and arrive in one burst when the link is back.
 TEST(DelayVariation, ExcessIsTheQueueingDelayEvenAfterAnOutage) {
-  hapnet::node::DelayVariation dv;
+  hapnet::link::DelayVariation dv;
   const std::int64_t offset = 3'700'000'000, base = 150'000, ms = 1'000'000;
   std::int64_t max_normal = 0;
   for (int k = 0; k < 5000; ++k) {
@@ -153,7 +172,7 @@ TEST(DelayVariation, ExcessIsTheQueueingDelayEvenAfterAnOutage) {
 }
 
 TEST(WindowedMinimum, KeepsTheMinimumOfTheLastTenSecondsOfValuesAcrossPauses) {
-  hapnet::node::WindowedMinimum m;
+  hapnet::link::WindowedMinimum m;
   const std::int64_t s = 1'000'000'000;
   EXPECT_EQ(m.Add(500, 0), 500);
   EXPECT_EQ(m.Add(200, s / 2), 200);
@@ -168,7 +187,7 @@ TEST(WindowedMinimum, KeepsTheMinimumOfTheLastTenSecondsOfValuesAcrossPauses) {
 
 // A baseline that rose for good (a longer route) stops counting as queueing after ten buckets.
 TEST(DelayVariation, ForgetsAnOldBaselineAfterTenSecondsOfSamples) {
-  hapnet::node::DelayVariation dv;
+  hapnet::link::DelayVariation dv;
   const std::int64_t ms = 1'000'000;
   for (int k = 0; k < 2000; ++k) dv.Add(k * ms, k * ms + 100'000);
   std::int64_t first = -1, last = -1;
@@ -184,7 +203,7 @@ TEST(DelayVariation, ForgetsAnOldBaselineAfterTenSecondsOfSamples) {
 // before the outage has expired, so the first fresh samples do not look queued by the 72 ms
 // the clocks drifted meanwhile (which would keep the node safe for another 10 s).
 TEST(DelayVariation, ALongOutageStartsAFreshBaseline) {
-  hapnet::node::DelayVariation dv;
+  hapnet::link::DelayVariation dv;
   const std::int64_t ms = 1'000'000, base = 200'000;
   auto peer_clock = [](std::int64_t local) { return local - local / 50'000; };  // 20 ppm slow
   for (int k = 0; k < 20000; ++k) dv.Add(peer_clock(k * ms), k * ms + base);
@@ -198,18 +217,18 @@ TEST(DelayVariation, ALongOutageStartsAFreshBaseline) {
 // Forged or corrupt send times (no DDS Security, a broken peer) saturate: a sample can only
 // look stale, never fresher than it is, and nothing overflows.
 TEST(DelayVariation, ExtremeSendTimesNeverMakeSamplesLookFresh) {
-  hapnet::node::DelayVariation dv;
+  hapnet::link::DelayVariation dv;
   const std::int64_t ms = 1'000'000;
   for (int k = 0; k < 100; ++k) dv.Add(k * ms, k * ms + 100'000);
   for (std::int64_t forged : {std::numeric_limits<std::int64_t>::min(),
                               std::numeric_limits<std::int64_t>::max(), std::int64_t{0}}) {
     const std::int64_t e = dv.Add(forged, 100 * ms);
     EXPECT_GE(e, 0);
-    EXPECT_LE(e, hapnet::node::DelayVariation::kMaxExcessNs);
+    EXPECT_LE(e, hapnet::link::DelayVariation::kMaxExcessNs);
   }
   const std::int64_t next = dv.Add(101 * ms, 101 * ms + 100'000);
   EXPECT_GE(next, 0);
-  EXPECT_LE(next, hapnet::node::DelayVariation::kMaxExcessNs);
+  EXPECT_LE(next, hapnet::link::DelayVariation::kMaxExcessNs);
 }
 
 TEST(LatestMailbox, ConsumerSeesOnlyWholeValuesAndTheNewest) {
@@ -335,7 +354,8 @@ TEST(BilateralNode, ACycleDoesNotAllocate) {
                                                 c.scenario.ball, c.plant_substeps);
   plant->Reset(AxisVector::Constant(c.axes(), 0.004));
   auto drive = std::make_unique<SimulatedDrive>(std::move(plant), false);
-  BilateralNode node(c, std::move(drive));
+  InProcessLink wire;
+  BilateralNode node(c, std::move(drive), std::make_unique<LinkEnd>(wire.slave()));
   for (int k = 0; k < 10; ++k) node.Cycle(k * 1e-3, 0);
   const auto before = test::AllocationCount();
   for (int k = 10; k < 5010; ++k) node.Cycle(k * 1e-3, 1000);
@@ -356,12 +376,11 @@ TEST(BilateralNode, CoupledCyclesOverDdsDoNotAllocate) {
     c.watchdog.peer_timeout_s = 0.5;  // the test thread is not a real-time loop
     auto plant = sim::MakeSidePlant(c.scenario, side, c.plant_substeps);
     return std::make_unique<BilateralNode>(
-        c, std::make_unique<SimulatedDrive>(std::move(plant), side == control::Side::kMaster));
+        c, std::make_unique<SimulatedDrive>(std::move(plant), side == control::Side::kMaster),
+        MakeDdsPeerLink(c));
   };
   auto master = make(control::Side::kMaster);
   auto slave = make(control::Side::kSlave);
-  master->StartCommunication();
-  slave->StartCommunication();
   double t = 0.0;
   for (int k = 0; k < 20000 && !(master->state() == CouplingState::kCoupled &&
                                  slave->state() == CouplingState::kCoupled);
@@ -380,14 +399,13 @@ TEST(BilateralNode, CoupledCyclesOverDdsDoNotAllocate) {
   }
   EXPECT_EQ(test::AllocationCount(), before);
   EXPECT_EQ(master->state(), CouplingState::kCoupled);
-  master->StopCommunication();
-  slave->StopCommunication();
-  EXPECT_GT(master->stats().accepted, 1000u);
+  master->Finish();
+  EXPECT_GT(master->stats().peer.accepted, 1000u);
   EXPECT_GT(master->stats().round_trip.count(), 100u);
 }
 
 TEST(DelayLine, DelaysAndLosesAsConfigured) {
-  LinkEmulatorConfig c;
+  Impairment c;
   c.delay_s = 0.005;
   c.jitter_s = 0.002;
   c.loss_rate = 0.1;

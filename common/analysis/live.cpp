@@ -15,7 +15,7 @@
 #include "hapnet/config/yaml_reader.hpp"
 #include "hapnet/dds/dds_config.hpp"
 #include "hapnet/dds/peer_watch.hpp"
-#include "hapnet/node/supervisor.hpp"
+#include "hapnet/link/sequence.hpp"
 #include "hapnet/sim/scenario.hpp"
 
 namespace hapnet::analysis {
@@ -128,7 +128,7 @@ LiveStats RunLive(const LiveOptions& o, const std::atomic<bool>& stop, PhaseSumm
   if (summary) *summary = PhaseSummary(analyzer.transform().mode_names());
 
   LiveStats st;
-  node::PeerSequenceTracker mtrack, strack;
+  link::PeerSequenceTracker mtrack, strack;
   std::deque<hapnet_msg_StateSample> pending_master;
   std::deque<hapnet_msg_StateSample> recent_slave;
   hapnet_msg_StateSample buf[32];
@@ -233,7 +233,7 @@ LiveStats RunLive(const LiveOptions& o, const std::atomic<bool>& stop, PhaseSumm
         }
         auto& tracker = is_master ? mtrack : strack;
         if (tracker.Offer(buf[i].session_id, buf[i].sequence_number) !=
-            node::PeerSequenceTracker::Verdict::kAccepted) {
+            link::PeerSequenceTracker::Verdict::kAccepted) {
           continue;
         }
         if (is_master) {

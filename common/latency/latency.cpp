@@ -1,5 +1,7 @@
 #include "hapnet/latency/latency.hpp"
 
+#include "hapnet/latency/histogram.hpp"
+
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
@@ -72,11 +74,7 @@ Summary Summarize(std::vector<std::int64_t>& v) {
   double sum = 0;
   for (auto x : v) sum += static_cast<double>(x);
   s.mean = sum / static_cast<double>(v.size());
-  auto rank = [&](double p) {
-    const auto k =
-        static_cast<std::size_t>(std::ceil(p / 100.0 * static_cast<double>(v.size()) - 1e-9));
-    return static_cast<double>(v[std::min(v.size() - 1, k == 0 ? 0 : k - 1)]);
-  };
+  auto rank = [&](double p) { return static_cast<double>(v[NearestRankIndex(p, v.size())]); };
   s.p50 = rank(50);
   s.p90 = rank(90);
   s.p99 = rank(99);

@@ -10,6 +10,7 @@
 #include <stdexcept>
 
 #include "hapnet/latency/latency.hpp"
+#include "hapnet/latency/record.hpp"
 
 namespace hapnet::latency {
 namespace {
@@ -25,72 +26,29 @@ struct LoopHist {
   std::vector<std::pair<std::int64_t, std::uint64_t>> wakeup, compute, age;  // (us, count)
 };
 
-std::int64_t Cell(const std::string& file, long line, int column, const std::string& text) {
-  std::int64_t v = 0;
-  auto [p, ec] = std::from_chars(text.data(), text.data() + text.size(), v);
-  if (text.empty() || ec != std::errc() || p != text.data() + text.size()) {
-    throw std::runtime_error(file + ":" + std::to_string(line) + ":" + std::to_string(column) +
-                             ": not an integer: '" + text + "'");
-  }
-  return v;
-}
-
 Recording Read(const std::string& path) {
-  std::ifstream in(path);
-  if (!in) throw std::runtime_error(path + ": cannot open the latency recording");
+  const RecordFile f = ReadLatencyRecord(path);
   Recording r;
   r.path = path;
-  std::string line;
-  long n = 0;
-  bool header = false;
-  while (std::getline(in, line)) {
-    ++n;
-    if (line.empty()) continue;
-    if (line[0] == '#') {
-      const auto colon = line.find(':');
-      if (colon == std::string::npos) continue;
-      const std::string key = line.substr(2, colon - 2), value = line.substr(colon + 2);
-      if (key == "side") r.side = value;
-      if (key == "host") r.host = value;
-      if (key == "mode") r.mode = value;
-      if (key == "rate_hz") r.rate_hz = std::atof(value.c_str());
-      continue;
-    }
-    if (!header) {
-      if (line != "peer_seq,echo_seq,t1_ns,t2_ns,t3_ns,t4_ns,rtt_ns") {
-        throw std::runtime_error(path + ":" + std::to_string(n) +
-                                 ": not a hapnet latency recording (header '" + line + "')");
-      }
-      header = true;
-      continue;
-    }
-    std::vector<std::string> cells;
-    std::stringstream ss(line);
-    std::string cell;
-    while (std::getline(ss, cell, ',')) cells.push_back(cell);
-    if (cells.size() != 7) {
-      throw std::runtime_error(path + ":" + std::to_string(n) + ": expected 7 cells, got " +
-                               std::to_string(cells.size()));
-    }
-    std::int64_t v[7];
-    for (int i = 0; i < 7; ++i) v[i] = Cell(path, n, i + 1, cells[i]);
-    r.stream.Add(static_cast<std::uint64_t>(v[0]), v[4], v[5]);
-    if (v[6] > 0) r.rtt.push_back(v[6]);
-    if (v[1] > 0 && v[2] > 0) {
-      const EchoResult e = ComputeEcho({v[2], v[3], v[4], v[5]});
+  r.side = f.header.side;
+  r.host = f.header.host;
+  r.mode = f.header.mode;
+  r.rate_hz = f.header.rate_hz;
+  for (const RecordRow& row : f.rows) {
+    r.stream.Add(row.peer_sequence, row.t3, row.t4);
+    if (row.round_trip > 0) r.rtt.push_back(row.round_trip);
+    if (row.echo_sequence > 0 && row.t1 > 0) {
+      const EchoResult e = ComputeEcho({row.t1, row.t2, row.t3, row.t4});
       r.offset.push_back(e.offset);
       r.forward.push_back(e.forward);
       r.backward.push_back(e.backward);
     }
   }
-  if (!header) throw std::runtime_error(path + ": empty latency recording (no header)");
   return r;
 }
 
 LoopHist ReadLoop(const std::string& recording_path) {
-  const std::filesystem::path p(recording_path);
-  const std::string path =
-      (p.parent_path() / (p.stem().string() + "-loop" + p.extension().string())).string();
+  const std::string path = LoopHistogramPath(recording_path);
   LoopHist h;
   std::ifstream in(path);
   std::string line;

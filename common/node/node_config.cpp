@@ -123,21 +123,7 @@ NodeConfig Parse(MapReader& root, const std::string& path, control::Side side) {
       std::max(c.scenario.substeps, static_cast<int>(std::ceil(c.period_s() / 25e-6)));
 
   MapReader w = root.Map("watchdog");
-  c.watchdog.peer_timeout_s =
-      w.Number("peer_timeout_s", c.watchdog.peer_timeout_s, Range{0.0, 10.0, true});
-  if (c.watchdog.peer_timeout_s < 2.0 * c.period_s()) {
-    w.Fail("peer_timeout_s", "value " + std::to_string(c.watchdog.peer_timeout_s) +
-                                 " is shorter than two loop periods");
-  }
-  c.watchdog.ramp_in_s = w.Number("ramp_in_s", c.watchdog.ramp_in_s, Range{0.0, 60.0, true});
-  c.watchdog.safe_ramp_s = w.Number("safe_ramp_s", c.watchdog.safe_ramp_s, Range{0.0, 10.0, false});
-  c.watchdog.safe_action = w.String("safe_action", "hold", {"hold", "disable"}) == "hold"
-                               ? SafeAction::kHold
-                               : SafeAction::kDisable;
-  c.watchdog.recouple_after_samples = static_cast<int>(
-      w.Integer("recouple_after_samples", c.watchdog.recouple_after_samples, 1, 100000));
-  c.hold_kp_per_s2 = w.Number("hold_kp_per_s2", c.hold_kp_per_s2, kNonNegative);
-  c.hold_kv_per_s = w.Number("hold_kv_per_s", c.hold_kv_per_s, kNonNegative);
+  sim::ReadWatchdog(w, c.watchdog, c.hold_kp_per_s2, c.hold_kv_per_s, c.period_s());
   w.Finish();
 
   MapReader em = root.Map("link_emulator");

@@ -103,7 +103,7 @@ int NodeMain(control::Side side, int argc, char** argv) {
   std::signal(SIGINT, OnSignal);
   std::signal(SIGTERM, OnSignal);
   try {
-    BilateralNode node(config, MakeDrive(config));
+    BilateralNode node(config, MakeDrive(config), MakeDdsPeerLink(config));
     spdlog::info(
         "{}: {} axes at {} Hz, DDS domain {} prefix '{}', DDS Security {}, waiting for the peer",
         name, config.axes(), config.rate_hz, config.dds.domain, config.dds.topic_prefix,

@@ -4,8 +4,11 @@
 #include <sched.h>
 #include <sys/mman.h>
 
+#include <algorithm>
 #include <cerrno>
 #include <cstring>
+#include <filesystem>
+#include <fstream>
 
 namespace hapnet::node {
 
@@ -52,24 +55,35 @@ std::vector<std::string> ApplyRealtime(const RealtimeConfig& config) {
   return warnings;
 }
 
-void LatencyHistogram::Add(std::int64_t ns) noexcept {
-  if (ns < 0) ns = 0;
-  const std::int64_t bin = ns / 1000;
-  ++bins_[bin < kBins ? static_cast<std::size_t>(bin) : kBins];
-  ++count_;
-  if (ns > max_ns_) max_ns_ = ns;
-}
-
-std::int64_t LatencyHistogram::Percentile(double p) const noexcept {
-  if (count_ == 0) return 0;
-  const auto target = static_cast<std::uint64_t>(p / 100.0 * static_cast<double>(count_ - 1));
-  std::uint64_t seen = 0;
-  for (std::size_t i = 0; i < bins_.size(); ++i) {
-    seen += bins_[i];
-    if (seen > target)
-      return i < static_cast<std::size_t>(kBins) ? static_cast<std::int64_t>(i) * 1000 : max_ns_;
+std::vector<std::string> ApplyRealtimeToThreads(const std::vector<std::string>& names,
+                                                const RealtimeConfig& config) {
+  std::vector<std::string> warnings;
+  std::error_code ec;
+  for (const auto& entry : std::filesystem::directory_iterator("/proc/self/task", ec)) {
+    std::ifstream comm(entry.path() / "comm");
+    std::string name;
+    std::getline(comm, name);
+    if (std::find(names.begin(), names.end(), name) == names.end()) continue;
+    const auto tid = static_cast<pid_t>(std::stol(entry.path().filename().string()));
+    if (config.priority > 0) {
+      sched_param sp{};
+      sp.sched_priority = config.priority;
+      if (sched_setscheduler(tid, SCHED_FIFO, &sp) != 0) {
+        warnings.push_back("thread " + name + ": SCHED_FIFO " + std::to_string(config.priority) +
+                           " refused (" + std::strerror(errno) + ")");
+      }
+    }
+    if (config.cpu >= 0) {
+      cpu_set_t set;
+      CPU_ZERO(&set);
+      CPU_SET(config.cpu, &set);
+      if (sched_setaffinity(tid, sizeof(set), &set) != 0) {
+        warnings.push_back("thread " + name + ": pinning to CPU " + std::to_string(config.cpu) +
+                           " failed (" + std::strerror(errno) + ")");
+      }
+    }
   }
-  return max_ns_;
+  return warnings;
 }
 
 void LoopTimer::Start() noexcept { deadline_ns_ = MonotonicNs() + period_ns_; }

@@ -1,6 +1,37 @@
 #include "hapnet/sim/lockstep.hpp"
 
+#include <cmath>
+
 namespace hapnet::sim {
+
+control::CycleConfig CycleConfigOf(const Scenario& scenario, control::Side side) {
+  control::CycleConfig c;
+  c.side = side;
+  c.axes = scenario.axes();
+  c.control = scenario.control;
+  c.watchdog = scenario.watchdog;
+  c.hold_kp_per_s2 = scenario.hold_kp_per_s2;
+  c.hold_kv_per_s = scenario.hold_kv_per_s;
+  return c;
+}
+
+struct LockstepSimulation::SideRun {
+  SideRun(const Scenario& s, control::Side side, const LinkParameters& impairment,
+          link::PeerLink& l)
+      : cycle(CycleConfigOf(s, side)), link(l), inbox(side, s.axes(), impairment, s.rate_hz) {
+    out.side = side == control::Side::kMaster ? 0 : 1;
+    out.axes = static_cast<std::uint8_t>(s.axes());
+    out.session_id = side == control::Side::kMaster ? 0x6d617374u : 0x736c6176u;
+  }
+  control::BilateralCycle cycle;
+  link::PeerLink& link;
+  link::PeerInbox inbox;
+  link::PeerSample out;
+  link::Arrival arrivals[16];
+  AxisVector measured;
+  bool fresh = false;
+  std::uint64_t sequence = 0;
+};
 
 LockstepSimulation::LockstepSimulation(const Scenario& scenario, std::optional<LinkParameters> link)
     : scenario_(scenario),
@@ -10,50 +41,118 @@ LockstepSimulation::LockstepSimulation(const Scenario& scenario, std::optional<L
                                                 scenario.substeps, intent_)),
       slave_plant_(std::make_unique<BallPlant>(scenario.angles_rad(), scenario.motor, scenario.ball,
                                                scenario.substeps)),
-      master_ctrl_(control::Side::kMaster, scenario.axes(), scenario.control),
-      slave_ctrl_(control::Side::kSlave, scenario.axes(), scenario.control),
-      to_slave_(link.value_or(scenario.link), period_s_, scenario.axes()),
-      to_master_(link.value_or(scenario.link), period_s_, scenario.axes()) {
+      master_(std::make_unique<SideRun>(scenario, control::Side::kMaster,
+                                        link.value_or(scenario.link), link_.master())),
+      slave_(std::make_unique<SideRun>(scenario, control::Side::kSlave,
+                                       link.value_or(scenario.link), link_.slave())) {
   // Both devices start where the operator's hand is, at rest, so coupling starts without a jump.
   master_plant_->ResetToIntent(0.0);
   slave_plant_->Reset(master_plant_->position_m());
-  master_plant_->Measure(measured_);
-  master_ctrl_.Reset(measured_);
-  slave_plant_->Measure(measured_);
-  slave_ctrl_.Reset(measured_);
-  master_current_.setZero(scenario.axes());
-  slave_current_.setZero(scenario.axes());
+  master_plant_->Measure(master_->measured);
+  master_->cycle.Reset(master_->measured);
+  slave_plant_->Measure(slave_->measured);
+  slave_->cycle.Reset(slave_->measured);
+  // Pre-roll, as the nodes do: wait for the peer, ramp the coupling in, then start the scenario.
+  // The hand holds its t = 0 intent meanwhile. Bounded: a link that never couples (total loss)
+  // starts the scenario uncoupled after the ramp-in time plus one second.
+  const auto max_cycles =
+      static_cast<std::uint64_t>(std::ceil((scenario.watchdog.ramp_in_s + 1.0) / period_s_));
+  for (std::uint64_t k = 0; k < max_cycles; ++k) {
+    Cycle(static_cast<double>(node_cycle_) * period_s_, 0.0);
+    if (master_->cycle.state() == control::CouplingState::kCoupled &&
+        slave_->cycle.state() == control::CouplingState::kCoupled) {
+      break;
+    }
+  }
+  preroll_s_ = static_cast<double>(node_cycle_) * period_s_;
+  stats_.cycles = 0;
+  stats_.saturated_cycles_master = stats_.saturated_cycles_slave = stats_.non_finite_cycles = 0;
+}
+
+LockstepSimulation::~LockstepSimulation() = default;
+
+const control::SideState& LockstepSimulation::master_state() const noexcept {
+  return master_->cycle.local();
+}
+const control::SideState& LockstepSimulation::slave_state() const noexcept {
+  return slave_->cycle.local();
+}
+const control::BilateralCycle& LockstepSimulation::master_cycle() const noexcept {
+  return master_->cycle;
+}
+const control::BilateralCycle& LockstepSimulation::slave_cycle() const noexcept {
+  return slave_->cycle;
+}
+const control::SideController& LockstepSimulation::master_controller() const noexcept {
+  return master_->cycle.controller();
+}
+const control::SideController& LockstepSimulation::slave_controller() const noexcept {
+  return slave_->cycle.controller();
+}
+const link::PeerInbox& LockstepSimulation::master_inbox() const noexcept { return master_->inbox; }
+const link::PeerInbox& LockstepSimulation::slave_inbox() const noexcept { return slave_->inbox; }
+
+void LockstepSimulation::RunSide(SideRun& side, Plant& plant, double node_t_s,
+                                 double scenario_t_s) noexcept {
+  const auto now_ns = static_cast<std::int64_t>(std::llround(node_t_s * 1e9));
+  plant.Measure(side.measured);
+  control::PeerView peer;
+  peer.state = side.inbox.have_peer() ? &side.inbox.newest_state() : nullptr;
+  peer.age_s = side.inbox.AgeS(now_ns);
+  peer.new_sample = side.fresh;
+  const control::CycleResult& r = side.cycle.Step(node_t_s, side.measured, false, peer);
+  plant.Step(r.current_A, scenario_t_s, period_s_);
+
+  link::PeerSample& m = side.out;
+  m.coupling_state = static_cast<std::uint8_t>(r.supervisor.state);
+  m.status = r.sample_status;
+  m.sequence = ++side.sequence;
+  m.sample_time_ns = now_ns;
+  m.monotonic_time_ns = now_ns;
+  link::FromSideState(side.cycle.local(), m);
+  m.coupling = r.supervisor.bilateral_weight;
+  const bool echo = side.inbox.have_peer();
+  m.echo_sequence = echo ? side.inbox.newest().sample.sequence : 0;
+  m.echo_hold_ns = echo ? now_ns - side.inbox.newest().rx_monotonic_ns : 0;
+  m.last_round_trip_ns = side.inbox.last_round_trip_ns();
+  side.inbox.NoteSent(m.sequence, now_ns, now_ns);
+  side.link.Publish(m, now_ns, now_ns);
+}
+
+std::uint32_t LockstepSimulation::Cycle(double node_t_s, double scenario_t_s) noexcept {
+  const auto now_ns = static_cast<std::int64_t>(std::llround(node_t_s * 1e9));
+  for (SideRun* side : {master_.get(), slave_.get()}) {
+    const int k = side->link.Receive(side->arrivals, 16);
+    for (int i = 0; i < k; ++i) side->inbox.Offer(side->arrivals[i]);
+    side->fresh = side->inbox.Update(now_ns);
+  }
+  RunSide(*master_, *master_plant_, node_t_s, scenario_t_s);
+  RunSide(*slave_, *slave_plant_, node_t_s, scenario_t_s);
+  ++node_cycle_;
+  const std::uint32_t m = master_->cycle.result().control_status;
+  const std::uint32_t s = slave_->cycle.result().control_status;
+  if (m & control::kCurrentSaturated) ++stats_.saturated_cycles_master;
+  if (s & control::kCurrentSaturated) ++stats_.saturated_cycles_slave;
+  if ((m | s) & control::kNonFiniteCommand) ++stats_.non_finite_cycles;
+  if (master_->cycle.result().supervisor.entered_safe) ++stats_.safe_entries;
+  if (slave_->cycle.result().supervisor.entered_safe) ++stats_.safe_entries;
+  auto link_stats = [](const SideRun& from, const SideRun& to) {
+    const link::InboxCounters& c = to.inbox.counters();
+    return LinkStats{from.link.counters().sent, c.emulated_lost, c.delivered,
+                     c.stale + c.out_of_order};
+  };
+  stats_.master_to_slave = link_stats(*master_, *slave_);
+  stats_.slave_to_master = link_stats(*slave_, *master_);
+  return m | s;
 }
 
 std::uint32_t LockstepSimulation::Step() noexcept {
   const double t = time_s();
   sample_time_s_ = t;
   phase_index_ = scenario_.PhaseIndexAt(t);
-
-  master_plant_->Measure(measured_);
-  to_slave_.Send(master_ctrl_.Observe(measured_), t);
-  slave_plant_->Measure(measured_);
-  to_master_.Send(slave_ctrl_.Observe(measured_), t);
-
-  std::uint32_t status = 0;
-  const control::SideState* slave_seen = to_master_.Receive(t);
-  const control::SideState* master_seen = to_slave_.Receive(t);
-  // Until a side has heard from its peer it runs uncoupled, against a peer frozen at its own state.
-  const std::uint32_t m = master_ctrl_.Command(slave_seen ? *slave_seen : master_ctrl_.state(),
-                                               slave_seen ? 1.0 : 0.0, master_current_);
-  const std::uint32_t s = slave_ctrl_.Command(master_seen ? *master_seen : slave_ctrl_.state(),
-                                              master_seen ? 1.0 : 0.0, slave_current_);
-  if (m & control::kCurrentSaturated) ++stats_.saturated_cycles_master;
-  if (s & control::kCurrentSaturated) ++stats_.saturated_cycles_slave;
-  if ((m | s) & control::kNonFiniteCommand) ++stats_.non_finite_cycles;
-  status = m | s;
-
-  master_plant_->Step(master_current_, t, period_s_);
-  slave_plant_->Step(slave_current_, t, period_s_);
+  const std::uint32_t status = Cycle(static_cast<double>(node_cycle_) * period_s_, t);
   ++cycle_;
   ++stats_.cycles;
-  stats_.master_to_slave = to_slave_.stats();
-  stats_.slave_to_master = to_master_.stats();
   return status;
 }
 

@@ -78,6 +78,28 @@ void ReadLink(MapReader m, LinkParameters& l) {
   m.Finish();
 }
 
+}  // namespace
+
+void ReadWatchdog(MapReader& w, control::WatchdogConfig& wd, double& hold_kp_per_s2,
+                  double& hold_kv_per_s, double period_s) {
+  wd.peer_timeout_s = w.Number("peer_timeout_s", wd.peer_timeout_s, Range{0.0, 10.0, true});
+  if (wd.peer_timeout_s < 2.0 * period_s) {
+    w.Fail("peer_timeout_s",
+           "value " + std::to_string(wd.peer_timeout_s) + " is shorter than two loop periods");
+  }
+  wd.ramp_in_s = w.Number("ramp_in_s", wd.ramp_in_s, Range{0.0, 60.0, true});
+  wd.safe_ramp_s = w.Number("safe_ramp_s", wd.safe_ramp_s, Range{0.0, 10.0, false});
+  wd.safe_action = w.String("safe_action", "hold", {"hold", "disable"}) == "hold"
+                       ? control::SafeAction::kHold
+                       : control::SafeAction::kDisable;
+  wd.recouple_after_samples =
+      static_cast<int>(w.Integer("recouple_after_samples", wd.recouple_after_samples, 1, 100000));
+  hold_kp_per_s2 = w.Number("hold_kp_per_s2", hold_kp_per_s2, Range{0.0, 1e12, false});
+  hold_kv_per_s = w.Number("hold_kv_per_s", hold_kv_per_s, Range{0.0, 1e12, false});
+}
+
+namespace {
+
 Scenario Parse(MapReader& root, const std::string& path) {
   Scenario s;
   s.source_file = path;
@@ -106,6 +128,9 @@ Scenario Parse(MapReader& root, const std::string& path) {
   hand.Finish();
   ReadBall(root.Map("ball"), s.ball);
   ReadLink(root.Map("link"), s.link);
+  MapReader watchdog = root.Map("watchdog");
+  ReadWatchdog(watchdog, s.watchdog, s.hold_kp_per_s2, s.hold_kv_per_s, s.period_s());
+  watchdog.Finish();
   s.initial_grasp_m = root.Number("initial_grasp_m", s.initial_grasp_m, Range{-0.1, 0.1, false});
 
   double t = 0.0;

@@ -232,3 +232,104 @@ def argument_parser():
     ap.add_argument("--source", required=True, help="the source tree")
     ap.add_argument("--keep", action="store_true", help="keep the work dir")
     return ap
+
+
+# --- a master/slave pair stopped by the master's --duration -----------------------------------
+
+def run_pair(procs, exe, configs, tag, node_args, duration_s, stats, also_stop=()):
+    """Starts the slave, then (0.5 s later, once it is discovering) the master, with
+    configs[side] and node_args; the master runs duration_s (--duration), the slave until the
+    master has exited and then gets SIGTERM, together with the processes named in also_stop. So
+    the master never sees its peer go away. Statistics go to stats(side) and the output to the
+    log <side>-<tag>. Returns {name: exit code}."""
+    for side in ("slave", "master"):
+        cmd = [exe[side], "-c", configs[side]] + list(node_args) + ["--stats-file", stats(side)]
+        if side == "master":
+            time.sleep(0.5)
+            cmd += ["--duration", str(duration_s)]
+        procs.start("%s-%s" % (side, tag), cmd)
+    master = procs["master-" + tag]
+    rc = {}
+    try:
+        rc["master-" + tag] = master.wait(timeout=procs.remaining(duration_s + 30.0))
+    except subprocess.TimeoutExpired:
+        check(False, "master (%s) exits by itself after --duration %g" % (tag, duration_s))
+        master.kill()
+        rc["master-" + tag] = master.wait()
+    rc.update(procs.stop_many(["slave-" + tag] + list(also_stop)))
+    return rc
+
+
+def loss_percent(st):
+    """Peer samples lost, in % of those the peer sent: lost / (accepted + lost); None without
+    counters."""
+    lost, accepted = st.get("lost"), st.get("accepted")
+    if not isinstance(lost, int) or not isinstance(accepted, int):
+        return None
+    return 100.0 * lost / (lost + accepted) if lost + accepted else 0.0
+
+
+def loop_end_ns(st, duration_s):
+    """When the loop of a node stopped by --duration duration_s ended, in CLOCK_MONOTONIC ns
+    (one clock for all processes on this host): its origin, from any listed event (the cycle's
+    monotonic_ns less its wakeup latency and its node time t_s), plus duration_s. None without
+    events (a node that never saw its peer)."""
+    for e in st.get("events", []):
+        try:
+            return (e["monotonic_ns"] - e["wake_latency_ms"] * 1e6 - e["t_s"] * 1e9 +
+                    duration_s * 1e9)
+        except (KeyError, TypeError):
+            continue
+    return None
+
+
+def safe_entries_before(st, end_ns):
+    """safe_entries, less the listed ones at or after end_ns: once the peer's loop has ended,
+    the node goes safe peer_timeout_s later, and that entry is the end of the run, not a fault.
+    All of them without end_ns; entries not listed (events_not_listed) always count."""
+    n = st.get("safe_entries", 0)
+    if end_ns is None:
+        return n
+    return n - sum(1 for e in st.get("events", [])
+                   if e.get("kind") == "safe" and e.get("monotonic_ns", 0) >= end_ns)
+
+
+def check_pair(stats, tag, duration_s, max_loss_pct):
+    """Prints both nodes' counters from run_pair's statistics ({side: parsed JSON}) and checks
+    them: coupled, loss <= max_loss_pct on both sides, no safe entry while the peer ran.
+    Returns {side: {"loss_pct", "safe_entries", "overrun_pct"}} for the caller's summary."""
+    out = {}
+    master_end = loop_end_ns(stats["master"], duration_s) if stats["master"] else None
+    for side in ("master", "slave"):
+        st = stats[side]
+        if not st:
+            check(False, "%s (%s): statistics written" % (side, tag))
+            continue
+        # The slave outlives the master (run_pair), so only the slave can see its peer stop.
+        safe = safe_entries_before(st, master_end if side == "slave" else None)
+        loss = loss_percent(st)
+        cycles = st.get("cycles") or 0
+        ovr = 100.0 * st.get("overruns", 0) / cycles if cycles else None
+        rtt, wl, ct = (st.get(k, {}) for k in ("round_trip", "wakeup_latency", "compute_time"))
+        print("  %-6s %s: cycles %s overruns %s (%s%%) | received %s accepted %s lost %s -> loss "
+              "%s%% | safe entries %s (%s while the peer ran) final %s | rtt p50 %s p99 %s us | "
+              "wakeup p99 %s max %s us | compute p50 %s us"
+              % (side, tag, cycles, st.get("overruns"), "%.2f" % ovr if ovr is not None else "-",
+                 st.get("received"), st.get("accepted"), st.get("lost"),
+                 "%.2f" % loss if loss is not None else "-", st.get("safe_entries"), safe,
+                 st.get("final_state"), rtt.get("p50_us"), rtt.get("p99_us"), wl.get("p99_us"),
+                 wl.get("max_us"), ct.get("p50_us")), flush=True)
+        for e in st.get("events", []):
+            if e.get("kind") == "safe":
+                print("         safe entry at t %.3f s (%s, peer sample %.1f ms old)%s"
+                      % (e.get("t_s", 0), e.get("reason"), e.get("peer_age_ms", 0),
+                         "" if side == "master" or master_end is None or
+                         e.get("monotonic_ns", 0) < master_end else
+                         ": after the master stopped, not counted"))
+        check(st.get("ramp_ins", 0) >= 1, "%s (%s): coupled (%s ramp-ins)"
+              % (side, tag, st.get("ramp_ins")))
+        check(loss is not None and loss <= max_loss_pct, "%s (%s): loss %s%% <= %g%%"
+              % (side, tag, "%.2f" % loss if loss is not None else "?", max_loss_pct))
+        check(safe == 0, "%s (%s): no safe entry while the peer ran (%d)" % (side, tag, safe))
+        out[side] = {"loss_pct": loss, "safe_entries": safe, "overrun_pct": ovr}
+    return out

@@ -8,14 +8,19 @@
 
 #include "hapnet/control/bilateral.hpp"
 #include "hapnet/control/side_controller.hpp"
+#include "hapnet/control/supervisor.hpp"
 #include "hapnet/dds/dds.hpp"
+#include "hapnet/link/delay_line.hpp"
 #include "hapnet/node/can_drive.hpp"
-#include "hapnet/node/delay_line.hpp"
 #include "hapnet/node/realtime.hpp"
-#include "hapnet/node/supervisor.hpp"
 #include "hapnet/sim/scenario.hpp"
 
 namespace hapnet::node {
+
+using control::CouplingState;
+using control::SafeAction;
+using control::SafeReason;
+using control::WatchdogConfig;
 
 /// Everything a node needs.
 struct NodeConfig {
@@ -45,7 +50,7 @@ struct NodeConfig {
   /// StateSample (0 = StateSample).
   int payload_bytes = 0;
   /// Emulated delay and loss on the receive path (off by default).
-  LinkEmulatorConfig link_emulator;
+  link::Impairment link_emulator;
   double hold_kp_per_s2 = 1e4;   ///< Local position hold in the safe state. Unit: [1/s^2].
   double hold_kv_per_s = 200.0;  ///< Unit: [1/s].
 

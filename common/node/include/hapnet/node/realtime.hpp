@@ -11,7 +11,13 @@
 #include <string>
 #include <vector>
 
+#include "hapnet/latency/histogram.hpp"
+#include "hapnet/link/spsc_queue.hpp"
+
 namespace hapnet::node {
+
+using latency::LatencyHistogram;
+using link::SpscQueue;
 
 /// CLOCK_MONOTONIC now. Unit: [ns].
 std::int64_t MonotonicNs() noexcept;
@@ -29,24 +35,11 @@ struct RealtimeConfig {
 /// (for example without CAP_SYS_NICE); never throws.
 std::vector<std::string> ApplyRealtime(const RealtimeConfig& config);
 
-/// Histogram of durations in 1 us bins up to 20 ms, plus an overflow bin. No allocation after
-/// construction; Add() is wait-free.
-class LatencyHistogram {
- public:
-  static constexpr int kBins = 20000;
-  LatencyHistogram() : bins_(kBins + 1, 0) {}
-  void Add(std::int64_t ns) noexcept;
-  std::uint64_t count() const noexcept { return count_; }
-  std::int64_t max_ns() const noexcept { return max_ns_; }
-  /// The @p p-th percentile (0..100), at bin resolution (1 us). Unit: [ns].
-  std::int64_t Percentile(double p) const noexcept;
-  const std::vector<std::uint64_t>& bins() const noexcept { return bins_; }
-
- private:
-  std::vector<std::uint64_t> bins_;
-  std::uint64_t count_ = 0;
-  std::int64_t max_ns_ = 0;
-};
+/// Applies @p config's priority and CPU (never memory locking) to every thread of this process
+/// whose name is one of @p names: Cyclone DDS's receive and delivery threads ("recvUC" among
+/// them), which its XML configuration cannot all name. Setup only. @return warnings.
+std::vector<std::string> ApplyRealtimeToThreads(const std::vector<std::string>& names,
+                                                const RealtimeConfig& config);
 
 /// Fixed-rate timing with absolute deadlines.
 class LoopTimer {
@@ -68,38 +61,6 @@ class LoopTimer {
   std::int64_t period_ns_;
   std::int64_t deadline_ns_ = 0;
   std::uint64_t overruns_ = 0;
-};
-
-/// Fixed-capacity single-producer single-consumer queue, wait-free on both ends. Push fails (and
-/// counts) when full rather than blocking.
-template <class T, std::size_t N>
-class SpscQueue {
- public:
-  bool Push(const T& v) noexcept {
-    const std::size_t h = head_.load(std::memory_order_relaxed);
-    const std::size_t next = (h + 1) % N;
-    if (next == tail_.load(std::memory_order_acquire)) {
-      ++dropped_;
-      return false;
-    }
-    items_[h] = v;
-    head_.store(next, std::memory_order_release);
-    return true;
-  }
-  bool Pop(T& v) noexcept {
-    const std::size_t t = tail_.load(std::memory_order_relaxed);
-    if (t == head_.load(std::memory_order_acquire)) return false;
-    v = items_[t];
-    tail_.store((t + 1) % N, std::memory_order_release);
-    return true;
-  }
-  std::uint64_t dropped() const noexcept { return dropped_; }
-
- private:
-  T items_[N]{};
-  std::atomic<std::size_t> head_{0};
-  std::atomic<std::size_t> tail_{0};
-  std::uint64_t dropped_ = 0;
 };
 
 }  // namespace hapnet::node

@@ -10,6 +10,8 @@
 
 #include "hapnet/config/yaml_reader.hpp"
 #include "hapnet/control/side_controller.hpp"
+#include "hapnet/control/supervisor.hpp"
+#include "hapnet/link/delay_line.hpp"
 #include "hapnet/sim/plant.hpp"
 
 namespace hapnet::sim {
@@ -38,13 +40,9 @@ struct Phase {
   double cycles = 1.0;                  ///< n, oscillations over the phase.
 };
 
-/// Link between master and slave in the lockstep simulation (each direction alike).
-struct LinkParameters {
-  double delay_s = 0.0;    ///< Fixed one-way delay. Unit: [s].
-  double jitter_s = 0.0;   ///< Extra delay, uniform in [0, jitter_s]. Unit: [s].
-  double loss_rate = 0.0;  ///< Probability that a sample is lost, in [0, 1).
-  std::uint64_t seed = 1;  ///< Random seed of jitter and loss.
-};
+/// Link between master and slave in the lockstep simulation (each direction alike): the same
+/// impairment model as the nodes' link emulator.
+using LinkParameters = link::Impairment;
 
 /// A complete experiment.
 struct Scenario {
@@ -63,6 +61,9 @@ struct Scenario {
   double initial_grasp_m = 0.003;      ///< Grasp intent at t = 0. Unit: [m].
   BallParameters ball;
   LinkParameters link;
+  control::WatchdogConfig watchdog;  ///< The coupling supervisor of both sides.
+  double hold_kp_per_s2 = 1e4;       ///< Safe-state position hold. Unit: [1/s^2].
+  double hold_kv_per_s = 200.0;      ///< Unit: [1/s].
   std::vector<Phase> phases;
 
   int axes() const noexcept { return static_cast<int>(angles_deg.size()); }
@@ -83,6 +84,12 @@ Scenario LoadScenario(const std::string& path);
 
 /// Reads the `control:` mapping (keys as in docs/scenarios.md) over the values in @p c.
 void ReadControlConfig(config::MapReader m, control::ControlConfig& c);
+
+/// Reads a `watchdog:` section (peer_timeout_s, ramp_in_s, safe_ramp_s, safe_action,
+/// recouple_after_samples, hold_kp_per_s2, hold_kv_per_s) over the given defaults, for a loop of
+/// period @p period_s ([s]). The caller finishes @p m. @throws config::ConfigError.
+void ReadWatchdog(config::MapReader& m, control::WatchdogConfig& watchdog, double& hold_kp_per_s2,
+                  double& hold_kv_per_s, double period_s);
 
 /// The operator's intent of a scenario.
 class ScenarioIntent final : public IntentSource {

@@ -7,7 +7,7 @@
 #include <cstdint>
 #include <limits>
 
-namespace hapnet::node {
+namespace hapnet::link {
 
 /// Minimum of a value over its last kBuckets one-second buckets of samples. Buckets advance only
 /// when values arrive, so the minimum of before a pause in the stream survives a short pause
@@ -83,4 +83,4 @@ class DelayVariation {
   WindowedMinimum baseline_;
 };
 
-}  // namespace hapnet::node
+}  // namespace hapnet::link

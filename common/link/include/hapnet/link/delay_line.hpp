@@ -8,10 +8,11 @@
 #include <random>
 #include <vector>
 
-namespace hapnet::node {
+namespace hapnet::link {
 
-/// Emulated link impairments. All zero: off.
-struct LinkEmulatorConfig {
+/// The one link impairment model of hapnet: a fixed delay, a uniform jitter and Bernoulli loss,
+/// seeded. The lockstep simulation's links and the nodes' link emulator both use it. All zero: off.
+struct Impairment {
   double delay_s = 0.0;    ///< Fixed extra delay. Unit: [s].
   double jitter_s = 0.0;   ///< Extra delay uniform in [0, jitter_s]. Unit: [s].
   double loss_rate = 0.0;  ///< Probability of dropping a sample.
@@ -23,7 +24,7 @@ template <class T>
 class DelayLine {
  public:
   /// @param capacity most samples in flight (delay + jitter) x rate, with margin.
-  DelayLine(const LinkEmulatorConfig& config, std::size_t capacity)
+  DelayLine(const Impairment& config, std::size_t capacity)
       : config_(config), slots_(capacity), rng_(config.seed) {}
 
   /// Offers @p value arriving at @p now_ns. @return false if the emulated link lost it (or the
@@ -88,7 +89,7 @@ class DelayLine {
     std::uint64_t order = 0;
     bool used = false;
   };
-  LinkEmulatorConfig config_;
+  Impairment config_;
   std::vector<Slot> slots_;
   std::mt19937_64 rng_;
   std::uniform_real_distribution<double> uniform_{0.0, 1.0};
@@ -96,4 +97,4 @@ class DelayLine {
   std::size_t in_flight_ = 0;
 };
 
-}  // namespace hapnet::node
+}  // namespace hapnet::link

@@ -1,0 +1,141 @@
+#include "hapnet/control/bilateral_cycle.hpp"
+
+#include <algorithm>
+#include <stdexcept>
+#include <string>
+
+namespace hapnet::control {
+namespace {
+
+void RequireNonNegative(const char* name, double v) {
+  if (!(v >= 0.0 && v < 1e300)) {
+    throw std::invalid_argument(std::string(name) + " must be a finite number >= 0, got " +
+                                std::to_string(v));
+  }
+}
+
+}  // namespace
+
+BilateralCycle::BilateralCycle(const CycleConfig& config)
+    : config_(config),
+      controller_(config.side, config.axes, config.control),
+      supervisor_(config.watchdog) {
+  RequireNonNegative("hold_kp_per_s2", config.hold_kp_per_s2);
+  RequireNonNegative("hold_kv_per_s", config.hold_kv_per_s);
+  RequireNonNegative("watchdog.peer_timeout_s", config.watchdog.peer_timeout_s);
+  RequireNonNegative("watchdog.ramp_in_s", config.watchdog.ramp_in_s);
+  RequireNonNegative("watchdog.safe_ramp_s", config.watchdog.safe_ramp_s);
+  Reset(AxisVector::Zero(config.axes));
+}
+
+void BilateralCycle::Reset(const AxisVector& position_m) noexcept {
+  const int n = config_.axes;
+  controller_.Reset(position_m);
+  supervisor_ = CouplingSupervisor(config_.watchdog);
+  for (AxisVector* v : {&result_.current_A, &bilateral_current_, &safe_current_, &entry_current_,
+                        &last_current_, &alignment_offset_}) {
+    v->setZero(n);
+  }
+  aligned_peer_ = controller_.state();
+  hold_position_ = position_m;
+  start_position_ = position_m;
+  result_ = CycleResult{};
+  result_.current_A.setZero(n);
+  started_ = false;
+}
+
+void BilateralCycle::SafeCurrent(AxisVector& current) noexcept {
+  const int n = config_.axes;
+  if (config_.watchdog.safe_action == SafeAction::kDisable) {
+    current.setZero(n);
+    return;
+  }
+  const ControlConfig& c = config_.control;
+  const SideState& st = controller_.state();
+  const double mass_over_kt = c.nominal_mass_kg / c.nominal_force_constant_N_per_A;
+  std::uint32_t status = 0;
+  current.resize(n);
+  for (int i = 0; i < n; ++i) {
+    const double a = -config_.hold_kp_per_s2 * (st.position_m(i) - hold_position_(i)) -
+                     config_.hold_kv_per_s * st.velocity_m_per_s(i);
+    current(i) = LimitCurrent(
+        mass_over_kt * a + controller_.disturbance_N()(i) / c.nominal_force_constant_N_per_A,
+        c.current_limit_A, status);
+  }
+}
+
+const CycleResult& BilateralCycle::Step(double t_s, const AxisVector& position_m, bool drive_fault,
+                                        const PeerView& peer) noexcept {
+  const int n = config_.axes;
+  CycleResult& r = result_;
+  const SideState& local = controller_.Observe(position_m);
+  if (!started_) {
+    start_position_ = position_m;
+    started_ = true;
+  }
+  r.excursion_m = (position_m - start_position_).cwiseAbs().maxCoeff();
+
+  SupervisorInput in;
+  in.t_s = t_s;
+  in.have_peer = peer.state != nullptr && !config_.standalone;
+  in.peer_age_s = peer.age_s;
+  in.new_peer_sample = peer.new_sample;
+  in.drive_fault = drive_fault;
+  // A non-finite command of the last cycle (its axis already got 0 A) latches the safe state.
+  in.non_finite_command = (r.control_status & kNonFiniteCommand) != 0;
+  const SupervisorOutput sup = supervisor_.Step(in);
+  r.supervisor = sup;
+
+  if (sup.started_ramp_in) {
+    // The position error at the moment of coupling is taken out and fades with the ramp.
+    alignment_offset_ = local.position_m - peer.state->position_m;
+  }
+  if (sup.entered_safe) {
+    entry_current_ = last_current_;
+    hold_position_ = local.position_m;
+  }
+  if (sup.state == CouplingState::kWaiting) hold_position_ = local.position_m;
+
+  std::uint32_t status = 0;
+  SafeCurrent(safe_current_);
+  AxisVector& current = r.current_A;
+  switch (sup.state) {
+    case CouplingState::kWaiting:
+      current = safe_current_;
+      break;
+    case CouplingState::kRampingIn:
+    case CouplingState::kCoupled: {
+      const double w = sup.bilateral_weight;
+      // The peer seen through the fading alignment offset: no jump at the start of coupling.
+      aligned_peer_.position_m = peer.state->position_m + (1.0 - w) * alignment_offset_;
+      aligned_peer_.velocity_m_per_s = peer.state->velocity_m_per_s;
+      aligned_peer_.force_N = peer.state->force_N;
+      status = controller_.Command(aligned_peer_, w, bilateral_current_);
+      current = w * bilateral_current_ + (1.0 - w) * safe_current_;
+      break;
+    }
+    case CouplingState::kSafe: {
+      const double q = sup.safe_progress;
+      current = (1.0 - q) * entry_current_ + q * safe_current_;
+      if (sup.reason == SafeReason::kDriveFault || sup.reason == SafeReason::kNonFiniteCommand) {
+        current.setZero(n);
+      }
+      break;
+    }
+  }
+  for (int i = 0; i < n; ++i) {
+    current(i) = LimitCurrent(current(i), config_.control.current_limit_A, status);
+  }
+  r.control_status = status;
+  r.force_step_N = (current - last_current_).cwiseAbs().maxCoeff() *
+                   config_.control.nominal_force_constant_N_per_A;
+  last_current_ = current;
+  controller_.SetAppliedCurrent(current);
+  r.sample_status = (status & kCurrentSaturated ? kStatusSaturated : 0u) |
+                    (status & kNonFiniteCommand ? kStatusNonFinite : 0u) |
+                    (drive_fault ? kStatusDriveFault : 0u) |
+                    (sup.state == CouplingState::kSafe ? kStatusSafe : 0u);
+  return r;
+}
+
+}  // namespace hapnet::control

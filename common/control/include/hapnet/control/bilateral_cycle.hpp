@@ -1,0 +1,93 @@
+#pragma once
+/// @file
+/// One bilateral cycle of one side: everything a control period decides, as a pure function of
+/// the local drive reading and the newest peer state. The nodes (over DDS, on real or simulated
+/// drives) and the lockstep simulation call the same code, so every physics test runs the cycle
+/// that ships.
+///
+/// Per cycle: velocity, DOB and RFOB from the positions; the coupling supervisor (wait, soft
+/// ramp-in, coupled, safe); the alignment offset taken at the start of coupling, fading with the
+/// ramp; the blend of the bilateral and the safe command; the safe-state hold law; the current
+/// limit. No I/O, no allocation, no exceptions after construction.
+
+#include <cstdint>
+
+#include "hapnet/control/side_controller.hpp"
+#include "hapnet/control/supervisor.hpp"
+
+namespace hapnet::control {
+
+/// Status bits of a published sample (StateSample.status).
+enum SampleStatus : std::uint32_t {
+  kStatusSaturated = 1u << 0,   ///< A current was at its limit.
+  kStatusNonFinite = 1u << 1,   ///< A command was not finite (its axis got 0 A).
+  kStatusDriveFault = 1u << 2,  ///< The drives reported a fault.
+  kStatusSafe = 1u << 3,        ///< The side is in its safe state.
+};
+
+/// Parameters of a cycle.
+struct CycleConfig {
+  Side side = Side::kMaster;
+  int axes = 0;
+  ControlConfig control;
+  WatchdogConfig watchdog;
+  double hold_kp_per_s2 = 1e4;   ///< Local position hold in the safe state. Unit: [1/s^2].
+  double hold_kv_per_s = 200.0;  ///< Unit: [1/s].
+  bool standalone = false;       ///< Measure only: never couple (latency runs).
+};
+
+/// The peer as the cycle sees it in this period.
+struct PeerView {
+  const SideState* state = nullptr;  ///< The newest accepted peer state; nullptr before the first.
+  double age_s = 1e9;                ///< Estimated age of that state. Unit: [s].
+  bool new_sample = false;           ///< A new peer state was accepted for this cycle.
+};
+
+/// What one cycle decided: the current to apply, and what to publish.
+struct CycleResult {
+  AxisVector current_A;              ///< Current reference to apply now, limited. Unit: [A].
+  SupervisorOutput supervisor;       ///< Coupling state, weight and transitions of this cycle.
+  std::uint32_t control_status = 0;  ///< ControlStatus bits of this cycle.
+  std::uint32_t sample_status = 0;   ///< SampleStatus bits for the outgoing sample.
+  /// Largest change of any axis' command since the last cycle, as force. Unit: [N].
+  double force_step_N = 0.0;
+  /// Largest distance of any axis from its position at the first cycle. Unit: [m].
+  double excursion_m = 0.0;
+};
+
+/// The cycle of one side.
+class BilateralCycle {
+ public:
+  /// @throws std::invalid_argument on an out-of-range parameter.
+  explicit BilateralCycle(const CycleConfig& config);
+
+  /// Starts at rest at @p position_m ([m]): observers reset, waiting for the peer.
+  void Reset(const AxisVector& position_m) noexcept;
+
+  /// One control period at node time @p t_s ([s]) with this period's positions @p position_m
+  /// ([m]), whether the drives reported a fault, and the peer as seen now.
+  const CycleResult& Step(double t_s, const AxisVector& position_m, bool drive_fault,
+                          const PeerView& peer) noexcept;
+
+  /// The local state of the last Step(), with the current applied: the sample to publish.
+  const SideState& local() const noexcept { return controller_.state(); }
+  const CycleResult& result() const noexcept { return result_; }
+  CouplingState state() const noexcept { return supervisor_.state(); }
+  SafeReason reason() const noexcept { return supervisor_.reason(); }
+  const SideController& controller() const noexcept { return controller_; }
+  const CycleConfig& config() const noexcept { return config_; }
+
+ private:
+  void SafeCurrent(AxisVector& current) noexcept;
+
+  CycleConfig config_;
+  SideController controller_;
+  CouplingSupervisor supervisor_;
+  CycleResult result_;
+  AxisVector bilateral_current_, safe_current_, entry_current_, last_current_;
+  AxisVector hold_position_, alignment_offset_, start_position_;
+  SideState aligned_peer_;
+  bool started_ = false;
+};
+
+}  // namespace hapnet::control

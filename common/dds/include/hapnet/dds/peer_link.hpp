@@ -1,0 +1,62 @@
+#pragma once
+/// @file
+/// The peer link over Cyclone DDS: this side's sample is written from the loop thread straight
+/// to a best-effort writer (a non-blocking UDP send; best-effort writers never wait for acks or
+/// history), and the peer's samples are taken in a Cyclone data-available listener, on Cyclone's
+/// own receive thread, into a wait-free queue that the loop drains each cycle. No thread of
+/// hapnet's own sits between the loop and the sockets, and no wake-up is needed per sample.
+///
+/// Latency runs with a payload exchange LatencyProbe samples on the "_probe" topics instead.
+
+#include <atomic>
+#include <cstdint>
+#include <memory>
+#include <vector>
+
+#include "hapnet/control/bilateral.hpp"
+#include "hapnet/dds/dds.hpp"
+#include "hapnet/link/peer_link.hpp"
+#include "hapnet/link/spsc_queue.hpp"
+
+namespace hapnet::dds {
+
+/// Size of the wire type hapnet::msg::StateSample in memory. Unit: [byte].
+int StateSampleBytes() noexcept;
+
+class DdsPeerLink final : public link::PeerLink {
+ public:
+  /// Creates the writer of this side's topic and the reader of the peer's ("<prefix>master_state"
+  /// and "<prefix>slave_state", or the "_probe" topics when @p payload_bytes > 0).
+  /// @throws DdsError during set-up.
+  DdsPeerLink(const Participant& participant, control::Side side, int axes, int payload_bytes = 0);
+  ~DdsPeerLink() override;
+  DdsPeerLink(const DdsPeerLink&) = delete;
+  DdsPeerLink& operator=(const DdsPeerLink&) = delete;
+
+  bool Publish(const link::PeerSample& sample, std::int64_t now_monotonic_ns,
+               std::int64_t now_realtime_ns) noexcept override;
+  int Receive(link::Arrival* out, int max) noexcept override;
+  link::LinkCounters counters() const noexcept override;
+
+  /// The reader and writer handles (the DDS Security peer watch matches against them).
+  dds_entity_t reader() const noexcept { return reader_.get(); }
+  dds_entity_t writer() const noexcept { return writer_.get(); }
+
+ private:
+  static void OnDataAvailable(dds_entity_t reader, void* arg);
+  void TakeAll(dds_entity_t reader) noexcept;
+
+  int axes_;
+  int payload_bytes_;
+  std::vector<std::uint8_t> payload_;
+  Entity writer_topic_, reader_topic_;
+  Entity writer_, reader_;
+  // Filled by Cyclone's receive thread (single producer: Cyclone serialises a reader's
+  // listener calls), drained by the loop.
+  link::SpscQueue<link::Arrival, 256> inbound_;
+  std::uint64_t sent_ = 0, send_errors_ = 0;  // loop thread
+  std::atomic<std::uint64_t> overflow_{0};
+  std::atomic<bool> closing_{false};
+};
+
+}  // namespace hapnet::dds

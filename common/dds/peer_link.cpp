@@ -1,0 +1,172 @@
+#include "hapnet/dds/peer_link.hpp"
+
+#include <time.h>
+
+#include <cstring>
+
+#include "hapnet.h"
+
+namespace hapnet::dds {
+namespace {
+
+std::int64_t Now(clockid_t clock) noexcept {
+  timespec ts{};
+  clock_gettime(clock, &ts);
+  return static_cast<std::int64_t>(ts.tv_sec) * 1'000'000'000 + ts.tv_nsec;
+}
+
+void ToWire(const link::PeerSample& s, hapnet_msg_StateSample& m) noexcept {
+  m.side = s.side;
+  m.axes = s.axes;
+  m.phase = s.phase;
+  m.coupling_state = s.coupling_state;
+  m.status = s.status;
+  m.session_id = s.session_id;
+  m.sequence_number = s.sequence;
+  m.sample_time_ns = s.sample_time_ns;
+  m.monotonic_time_ns = s.monotonic_time_ns;
+  std::memcpy(m.position_m, s.position_m, sizeof m.position_m);
+  std::memcpy(m.velocity_m_per_s, s.velocity_m_per_s, sizeof m.velocity_m_per_s);
+  std::memcpy(m.force_N, s.force_N, sizeof m.force_N);
+  std::memcpy(m.current_A, s.current_A, sizeof m.current_A);
+  m.coupling = s.coupling;
+  m.echo_sequence = s.echo_sequence;
+  m.echo_hold_ns = s.echo_hold_ns;
+  m.last_round_trip_ns = s.last_round_trip_ns;
+}
+
+void FromWire(const hapnet_msg_StateSample& m, link::PeerSample& s) noexcept {
+  s.side = m.side;
+  s.axes = m.axes;
+  s.phase = m.phase;
+  s.coupling_state = m.coupling_state;
+  s.status = m.status;
+  s.session_id = m.session_id;
+  s.sequence = m.sequence_number;
+  s.sample_time_ns = m.sample_time_ns;
+  s.monotonic_time_ns = m.monotonic_time_ns;
+  std::memcpy(s.position_m, m.position_m, sizeof s.position_m);
+  std::memcpy(s.velocity_m_per_s, m.velocity_m_per_s, sizeof s.velocity_m_per_s);
+  std::memcpy(s.force_N, m.force_N, sizeof s.force_N);
+  std::memcpy(s.current_A, m.current_A, sizeof s.current_A);
+  s.coupling = m.coupling;
+  s.echo_sequence = m.echo_sequence;
+  s.echo_hold_ns = m.echo_hold_ns;
+  s.last_round_trip_ns = m.last_round_trip_ns;
+}
+
+}  // namespace
+
+int StateSampleBytes() noexcept { return static_cast<int>(sizeof(hapnet_msg_StateSample)); }
+
+DdsPeerLink::DdsPeerLink(const Participant& participant, control::Side side, int axes,
+                         int payload_bytes)
+    : axes_(axes), payload_bytes_(payload_bytes) {
+  const bool probe = payload_bytes > 0;
+  const dds_topic_descriptor_t* desc =
+      probe ? &hapnet_msg_LatencyProbe_desc : &hapnet_msg_StateSample_desc;
+  const std::string suffix = probe ? "_probe" : "_state";
+  const std::string own = control::SideName(side);
+  const std::string peer = side == control::Side::kMaster ? "slave" : "master";
+  if (probe) payload_.assign(static_cast<std::size_t>(payload_bytes), 0xA5);
+  writer_topic_ = CreateTopic(participant, desc, own + suffix);
+  reader_topic_ = CreateTopic(participant, desc, peer + suffix);
+  dds_qos_t* qos = CreateRealtimeQos();
+  writer_ = Entity(dds_create_writer(participant.get(), writer_topic_.get(), qos, nullptr));
+  dds_listener_t* listener = dds_create_listener(this);
+  dds_lset_data_available(listener, &DdsPeerLink::OnDataAvailable);
+  reader_ = Entity(dds_create_reader(participant.get(), reader_topic_.get(), qos, listener));
+  dds_delete_listener(listener);
+  dds_delete_qos(qos);
+  Check(writer_.get(), "dds_create_writer " + own + suffix);
+  Check(reader_.get(), "dds_create_reader " + peer + suffix);
+}
+
+DdsPeerLink::~DdsPeerLink() {
+  // Detach the listener before the queue goes: Cyclone waits for a running callback to return.
+  closing_.store(true);
+  if (reader_.get() > 0) dds_set_listener(reader_.get(), nullptr);
+}
+
+void DdsPeerLink::OnDataAvailable(dds_entity_t reader, void* arg) {
+  static_cast<DdsPeerLink*>(arg)->TakeAll(reader);
+}
+
+void DdsPeerLink::TakeAll(dds_entity_t reader) noexcept {
+  constexpr int kMax = 16;
+  void* loans[kMax];
+  dds_sample_info_t infos[kMax];
+  while (!closing_.load(std::memory_order_relaxed)) {
+    for (void*& l : loans) l = nullptr;
+    const dds_return_t k = dds_take(reader, loans, infos, kMax, kMax);
+    if (k <= 0) return;
+    const std::int64_t rx = Now(CLOCK_MONOTONIC);
+    const std::int64_t rx_realtime = Now(CLOCK_REALTIME);
+    for (int i = 0; i < k; ++i) {
+      if (!infos[i].valid_data) continue;
+      link::Arrival a;
+      a.rx_monotonic_ns = rx;
+      a.rx_realtime_ns = rx_realtime;
+      a.source_time_ns = infos[i].source_timestamp;
+      if (payload_bytes_ > 0) {
+        // Probe samples stand for state samples at rest: only sequence and echo fields matter.
+        const auto* p = static_cast<const hapnet_msg_LatencyProbe*>(loans[i]);
+        a.sample.side = p->side;
+        a.sample.axes = static_cast<std::uint8_t>(axes_);
+        a.sample.session_id = p->session_id;
+        a.sample.sequence = p->sequence_number;
+        a.sample.echo_sequence = p->echo_sequence;
+        a.sample.echo_hold_ns = p->echo_hold_ns;
+      } else {
+        FromWire(*static_cast<const hapnet_msg_StateSample*>(loans[i]), a.sample);
+      }
+      if (!inbound_.Push(a)) overflow_.fetch_add(1, std::memory_order_relaxed);
+    }
+    dds_return_loan(reader, loans, k);
+    if (k < kMax) return;
+  }
+}
+
+bool DdsPeerLink::Publish(const link::PeerSample& sample, std::int64_t /*now_monotonic_ns*/,
+                          std::int64_t now_realtime_ns) noexcept {
+  dds_return_t rc = 0;
+  if (payload_bytes_ > 0) {
+    hapnet_msg_LatencyProbe probe{};
+    probe.side = sample.side;
+    probe.session_id = sample.session_id;
+    probe.sequence_number = sample.sequence;
+    probe.echo_sequence = sample.echo_sequence;
+    probe.echo_hold_ns = sample.echo_hold_ns;
+    probe.payload._maximum = static_cast<std::uint32_t>(payload_.size());
+    probe.payload._length = static_cast<std::uint32_t>(payload_.size());
+    probe.payload._buffer = payload_.data();
+    probe.payload._release = false;
+    rc = dds_write_ts(writer_.get(), &probe, now_realtime_ns);
+  } else {
+    hapnet_msg_StateSample m;
+    ToWire(sample, m);
+    rc = dds_write_ts(writer_.get(), &m, now_realtime_ns);
+  }
+  if (rc < 0) {
+    ++send_errors_;
+    return false;
+  }
+  ++sent_;
+  return true;
+}
+
+int DdsPeerLink::Receive(link::Arrival* out, int max) noexcept {
+  int k = 0;
+  while (k < max && inbound_.Pop(out[k])) ++k;
+  return k;
+}
+
+link::LinkCounters DdsPeerLink::counters() const noexcept {
+  link::LinkCounters c;
+  c.sent = sent_;
+  c.send_errors = send_errors_;
+  c.receive_overflow = overflow_.load(std::memory_order_relaxed);
+  return c;
+}
+
+}  // namespace hapnet::dds

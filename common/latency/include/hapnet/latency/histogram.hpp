@@ -1,0 +1,35 @@
+#pragma once
+/// @file
+/// Durations in fixed 1 us bins, and the one percentile definition of hapnet (nearest rank),
+/// shared by the loop histograms, the node statistics and the latency reports.
+
+#include <cstddef>
+#include <cstdint>
+#include <vector>
+
+namespace hapnet::latency {
+
+/// 0-based index of the @p p-th percentile (0..100) of @p count sorted values by the nearest-rank
+/// method: the smallest value with at least p % of the values at or below it.
+std::size_t NearestRankIndex(double p, std::size_t count) noexcept;
+
+/// Histogram of durations in 1 us bins up to 20 ms, plus an overflow bin. No allocation after
+/// construction; Add() is wait-free.
+class LatencyHistogram {
+ public:
+  static constexpr int kBins = 20000;
+  LatencyHistogram() : bins_(kBins + 1, 0) {}
+  void Add(std::int64_t ns) noexcept;
+  std::uint64_t count() const noexcept { return count_; }
+  std::int64_t max_ns() const noexcept { return max_ns_; }
+  /// The @p p-th percentile (0..100), at bin resolution (1 us). Unit: [ns].
+  std::int64_t Percentile(double p) const noexcept;
+  const std::vector<std::uint64_t>& bins() const noexcept { return bins_; }
+
+ private:
+  std::vector<std::uint64_t> bins_;
+  std::uint64_t count_ = 0;
+  std::int64_t max_ns_ = 0;
+};
+
+}  // namespace hapnet::latency

@@ -1,0 +1,149 @@
+#include "hapnet/link/peer_inbox.hpp"
+
+#include <cmath>
+
+#include "hapnet/latency/record.hpp"
+
+namespace hapnet::link {
+
+void ToSideState(const PeerSample& s, int axes, control::SideState& st) noexcept {
+  st.position_m.resize(axes);
+  st.velocity_m_per_s.resize(axes);
+  st.force_N.resize(axes);
+  st.current_A.resize(axes);
+  for (int i = 0; i < axes; ++i) {
+    st.position_m(i) = s.position_m[i];
+    st.velocity_m_per_s(i) = s.velocity_m_per_s[i];
+    st.force_N(i) = s.force_N[i];
+    st.current_A(i) = s.current_A[i];
+  }
+}
+
+void FromSideState(const control::SideState& st, PeerSample& s) noexcept {
+  const int n = static_cast<int>(st.position_m.size());
+  for (int i = 0; i < kMaxAxes; ++i) {
+    const bool used = i < n;
+    s.position_m[i] = used ? st.position_m(i) : 0.0;
+    s.velocity_m_per_s[i] = used ? st.velocity_m_per_s(i) : 0.0;
+    s.force_N[i] = used ? st.force_N(i) : 0.0;
+    s.current_A[i] = used ? st.current_A(i) : 0.0;
+  }
+}
+
+PeerInbox::PeerInbox(control::Side own_side, int axes, const Impairment& impairment, double rate_hz,
+                     latency::LatencyRecord* record)
+    : peer_side_(own_side == control::Side::kMaster ? 1 : 0),
+      axes_(axes),
+      record_(record),
+      sent_monotonic_(kSendRing, 0),
+      sent_realtime_(kSendRing, 0),
+      sent_sequence_(kSendRing, 0) {
+  if (impairment.enabled()) {
+    const double in_flight_s = impairment.delay_s + impairment.jitter_s;
+    emulator_ = std::make_unique<DelayLine<Arrival>>(
+        impairment, static_cast<std::size_t>(std::ceil(in_flight_s * rate_hz * 1.5)) + 16);
+  }
+  ToSideState(newest_.sample, axes, newest_state_);
+}
+
+bool PeerInbox::Valid(const PeerSample& s) const noexcept {
+  if (s.side != peer_side_ || s.axes != axes_ || s.sequence == 0) return false;
+  for (int i = 0; i < axes_; ++i) {
+    if (!std::isfinite(s.position_m[i]) || !std::isfinite(s.velocity_m_per_s[i]) ||
+        !std::isfinite(s.force_N[i])) {
+      return false;
+    }
+  }
+  return std::isfinite(s.coupling);
+}
+
+void PeerInbox::Offer(const Arrival& a) noexcept {
+  ++counters_.received;
+  if (!Valid(a.sample)) {
+    ++counters_.invalid;
+    return;
+  }
+  const auto verdict = tracker_.Offer(a.sample.session_id, a.sample.sequence);
+  counters_.accepted = tracker_.accepted();
+  counters_.lost = tracker_.lost();
+  counters_.duplicates = tracker_.duplicates();
+  counters_.out_of_order = tracker_.out_of_order();
+  counters_.sessions = tracker_.sessions();
+  if (verdict != PeerSequenceTracker::Verdict::kAccepted) return;
+  if (emulator_) {
+    emulator_->Push(a, a.rx_monotonic_ns);
+    counters_.emulated_lost = emulator_->lost();
+  } else {
+    Deliver(a, a.rx_monotonic_ns);
+  }
+}
+
+void PeerInbox::NoteSent(std::uint64_t sequence, std::int64_t monotonic_ns,
+                         std::int64_t realtime_ns) noexcept {
+  const std::size_t i = sequence % kSendRing;
+  sent_sequence_[i] = sequence;
+  sent_monotonic_[i] = monotonic_ns;
+  sent_realtime_[i] = realtime_ns;
+}
+
+void PeerInbox::Deliver(const Arrival& a, std::int64_t arrival_ns) noexcept {
+  const PeerSample& s = a.sample;
+  if (have_peer_ && s.session_id == newest_.sample.session_id &&
+      s.sequence <= newest_.sample.sequence) {
+    ++counters_.stale;
+    return;
+  }
+  ++counters_.delivered;
+  if (s.session_id != delay_session_) {
+    delay_variation_.Reset();
+    delay_session_ = s.session_id;
+  }
+  // The peer's monotonic clock where the sample has it (never stepped); latency probes carry only
+  // the realtime source timestamp.
+  const std::int64_t rx_realtime = a.rx_realtime_ns + (arrival_ns - a.rx_monotonic_ns);
+  excess_ns_ = s.monotonic_time_ns != 0 ? delay_variation_.Add(s.monotonic_time_ns, arrival_ns)
+                                        : delay_variation_.Add(a.source_time_ns, rx_realtime);
+  std::int64_t rtt = 0;
+  std::int64_t t1 = 0;
+  if (s.echo_sequence != 0) {
+    const std::size_t i = s.echo_sequence % kSendRing;
+    if (sent_sequence_[i] == s.echo_sequence) {
+      rtt = arrival_ns - sent_monotonic_[i] - s.echo_hold_ns;
+      t1 = sent_realtime_[i];
+    }
+    if (rtt > 0 && rtt < 10'000'000'000LL) {
+      round_trip_.Add(rtt);
+      last_rtt_ns_ = rtt;
+      rtt_floor_ns_ = rtt_floor_.Add(rtt, arrival_ns);
+    } else {
+      rtt = 0;
+    }
+  }
+  if (record_ != nullptr) {
+    record_->Add({s.sequence, s.echo_sequence, t1, a.source_time_ns - s.echo_hold_ns,
+                  a.source_time_ns, rx_realtime, rtt});
+  }
+  newest_ = a;
+  newest_.rx_monotonic_ns = arrival_ns;
+  newest_.rx_realtime_ns = rx_realtime;
+  have_peer_ = true;
+  fresh_ = true;
+}
+
+bool PeerInbox::Update(std::int64_t now_ns) noexcept {
+  if (emulator_) {
+    emulator_->Release(now_ns, [this](const Arrival& a, std::int64_t due) { Deliver(a, due); });
+  }
+  const bool fresh = fresh_;
+  fresh_ = false;
+  if (fresh) ToSideState(newest_.sample, axes_, newest_state_);
+  return fresh;
+}
+
+double PeerInbox::AgeS(std::int64_t now_ns) const noexcept {
+  if (!have_peer_) return 1e9;
+  const double transit_s = 1e-9 * static_cast<double>(rtt_floor_ns_ / 2 + excess_ns_);
+  return static_cast<double>(now_ns - newest_.rx_monotonic_ns) * 1e-9 + transit_s;
+}
+
+}  // namespace hapnet::link

@@ -1,0 +1,18 @@
+# deploy/config/analyzer.yaml with the short grasp scenario's phase labels (analyzer configs
+# have no base:). Paths are relative to this file.
+scenario: grasp-short.yaml
+dds:
+  domain: 0
+  topic_prefix: hapnet_
+  config_file: cyclonedds-observer.xml   # receive thread at normal priority (see there)
+floors:
+  position_m: 1.0e-9
+  force_N: 0.05
+output:
+  recording: ""
+  modes: ""
+duration_s: 0
+idle_stop_s: 0
+status_interval_s: 1.0
+pairing_wait_s: 0.02
+max_pair_skew_s: 0.1

@@ -1,0 +1,125 @@
+#!/usr/bin/python3
+"""Integration test: master and slave on simulated drives at 10 kHz over Cyclone DDS on loopback
+(the shipped loopback configs, --rate 10000), about 6 s of coupled operation, with the live
+analyzer recording both topics. Checks from the nodes' statistics loss <= 1% on both sides and
+no safe entry, and from the recording the steady-grasp tracking bounds of the paper scenario.
+
+The scenario is tests/integration/config/grasp-short.yaml (paper.yaml's plant, hand and ball;
+2 s of free motion, then a grasp that lasts beyond the end of the run), so that the run has
+about 2 s of steady grasp; the configs beside it are the shipped ones pointing at it.
+
+Usage: test_pair_10khz.py --build BUILD_DIR --source SOURCE_DIR [--keep]
+Exit code 0 on success, 1 on a failed check, 2 on a set-up error. Stdlib only.
+"""
+
+import os
+import sys
+import time
+
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+import itest  # noqa: E402
+from itest import check  # noqa: E402
+
+DOMAIN = 160                      # this test's own DDS domain
+PREFIX = "itest_pair10k_%d_" % os.getpid()
+RATE_HZ = 10000
+# Master --duration: discovery and the 1 s ramp-in take 1.0-1.5 s of it, which leaves about 6 s
+# coupled. The scenario (7 s from coupling) is longer, so the duration always ends the run.
+DURATION_S = 7.5
+DEADLINE_S = 80.0                 # whole test, below the CTest TIMEOUT of 120 s
+MAX_LOSS_PCT = 1.0                # issue 10: loss <= 1% at 10 kHz, each side
+
+# Steady grasp as in test_loopback.py: more than 2 s after the grasp segment began. The bounds
+# are the stated ones for paper.yaml at 10 kHz (docs/control.md, tests/test_bilateral.cpp); the
+# 0.5 um / 0.025 N of test_loopback.py were measured at 1 kHz and do not apply here: at 10 kHz the
+# encoder's 10 nm quantum differentiated ten times as often gives a force sum of 0.052 N already
+# in the lockstep simulation of this scenario.
+GRASP_STEADY_AFTER_S = 2.0
+GRASP_MAX_DX_M = 20e-6            # max |m_x - s_x| in steady contact
+GRASP_MAX_FSUM_N = 0.1            # max |m_f + s_f| in steady contact
+MIN_STEADY_ROWS = RATE_HZ         # 1 s of steady grasp recorded (about 2 s expected)
+AXES = 5
+
+
+def main():
+    t_begin = time.monotonic()
+    args = itest.parse_arguments(("master", "slave", "analyzer"))
+    if args is None:
+        return 2
+    exe = args.exe
+    # Absolute paths: the configs' base: is resolved against them.
+    cfg = os.path.join(args.source, "tests", "integration", "config")
+    configs = {side: os.path.join(cfg, "%s-grasp-short.yaml" % side) for side in ("master", "slave")}
+    work, f = itest.work_dir("pair10k", " domain", DOMAIN, " prefix", PREFIX)
+    common = ["--domain", str(DOMAIN), "--topic-prefix", PREFIX]
+    env = dict(os.environ)
+    env.pop("CYCLONEDDS_URI", None)  # the configs name their Cyclone XML themselves
+
+    procs = itest.Processes(work, env, deadline=t_begin + DEADLINE_S)
+    try:
+        # The analyzer is the instrument, not part of the pair: niced, and its Cyclone config
+        # (cyclonedds-observer.xml) has no real-time receive thread, which at 10 kHz would
+        # compete with the nodes' (measured: loss 13-17% with it at priority 78, 9-11% as here,
+        # 12-14% without an analyzer).
+        procs.start("analyzer", ["nice", "-n", "10", exe["analyzer"], "live", "-c",
+                                 os.path.join(cfg, "analyzer-grasp-short.yaml")] + common +
+                    ["--recording", f("rec.csv"), "--output", f("modes.csv"), "-q"])
+        time.sleep(0.3)
+        rc = itest.run_pair(procs, exe, configs, "10k", common + ["--rate", str(RATE_HZ), "-q"],
+                            DURATION_S, lambda side: f(side + "-stats.json"),
+                            also_stop=("analyzer",))
+    finally:
+        procs.close()
+
+    print("== exit codes:", rc)
+    for name, code in sorted(rc.items()):
+        check(code == 0, "%s exit code 0 (got %s)" % (name, code))
+
+    print("== node statistics (10 kHz, master --duration %g s)" % DURATION_S)
+    stats = {side: itest.load_json(f(side + "-stats.json"), side + " stats JSON")
+             for side in ("master", "slave")}
+    itest.check_pair(stats, "10k", DURATION_S, MAX_LOSS_PCT)
+    coupled = [e["t_s"] for e in stats["master"].get("events", []) if e.get("kind") == "coupled"]
+    if coupled:
+        print("  master coupled at t %.3f s: %.2f s of coupled operation"
+              % (coupled[0], DURATION_S - coupled[0]))
+
+    print("== steady-grasp tracking (recording %s)" % f("rec.csv"))
+    try:
+        meta, header, rows = itest.read_recording(f("rec.csv"))
+    except (OSError, StopIteration) as e:
+        check(False, "recording readable: %s" % e)
+        rows, header, meta = [], [], {}
+    col = {c: i for i, c in enumerate(header)}
+    need = ["t", "phase"] + ["%s_%s%d" % (s, q, k) for s in "ms" for q in "xf"
+                             for k in range(1, AXES + 1)]
+    missing = [c for c in need if c not in col]
+    check(not missing, "recording has columns t, phase, m/s_x1..5, m/s_f1..5 (missing %s)" % missing)
+    print("  rows: %d, %s" % (len(rows), itest.tail(procs.log("analyzer"), 3).strip()))
+    if rows and not missing:
+        num = lambda r, c: float(r[col[c]])
+        times = [num(r, "t") for r in rows]
+        starts = itest.segments([r[col["phase"]] for r in rows], times, "grasp")
+        steady = [i for i, (t, s0) in enumerate(zip(times, starts))
+                  if s0 is not None and t - s0 > GRASP_STEADY_AFTER_S]
+        check(len(steady) >= MIN_STEADY_ROWS, "at least %d steady grasp rows (%d)"
+              % (MIN_STEADY_ROWS, len(steady)))
+        if steady:
+            dx = max((max(abs(num(rows[i], "m_x%d" % k) - num(rows[i], "s_x%d" % k))
+                          for k in range(1, AXES + 1)), times[i]) for i in steady)
+            fs = max((max(abs(num(rows[i], "m_f%d" % k) + num(rows[i], "s_f%d" % k))
+                          for k in range(1, AXES + 1)), times[i]) for i in steady)
+            print("  measured: steady grasp (t %.2f-%.2f s) max|m_x-s_x| = %.3f um (t %.3f s), "
+                  "max|m_f+s_f| = %.4f N (t %.3f s)"
+                  % (times[steady[0]], times[steady[-1]], dx[0] * 1e6, dx[1], fs[0], fs[1]))
+            check(dx[0] < GRASP_MAX_DX_M, "steady grasp max|m_x-s_x| %.3f um < %.0f um"
+                  % (dx[0] * 1e6, GRASP_MAX_DX_M * 1e6))
+            check(fs[0] < GRASP_MAX_FSUM_N, "steady grasp max|m_f+s_f| %.4f N < %.2f N"
+                  % (fs[0], GRASP_MAX_FSUM_N))
+
+    print("== total %.1f s" % (time.monotonic() - t_begin))
+    return itest.finish(work, args.keep, logs=("master-10k", "slave-10k", "analyzer"))
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,143 @@
+#!/usr/bin/python3
+"""Integration test: the loopback master/slave pair (shipped configs, simulated drives) while
+every core is kept busy by normal-priority C++ compiles (deploy/compile-load.sh), first at
+1 kHz for 8 s, then at 10 kHz for 6 s. Checks on both sides of both runs: no safe entry and
+loss <= 1%. The nodes' real-time scheduling (SCHED_FIFO, from their config) is what should keep
+them unaffected, so without the privilege to set it the test exits 77 (CTest: skipped).
+
+Usage: test_pair_under_load.py --build BUILD_DIR --source SOURCE_DIR [--keep]
+Exit code 0 on success, 1 on a failed check, 2 on a set-up error, 77 without SCHED_FIFO.
+Stdlib only.
+"""
+
+import os
+import re
+import signal
+import subprocess
+import sys
+import time
+
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+import itest  # noqa: E402
+from itest import check  # noqa: E402
+
+DOMAIN = 161                      # this test's own DDS domain
+PREFIX = "itest_pairload_%d_" % os.getpid()
+RUNS = (("1k", 1000, 8.0), ("10k", 10000, 6.0))   # tag, rate [Hz], master --duration [s]
+PRIORITY = 80                     # realtime.priority of deploy/config/{master,slave}.yaml
+WARM_UP_S = 3.0                   # the compiles are past their start-up before the first run
+MIN_BUSY_PCT = 90.0               # the load did keep the cores busy
+MAX_LOSS_PCT = 1.0
+DEADLINE_S = 100.0                # whole test, below the CTest TIMEOUT of 150 s
+
+
+def sched_fifo_refused(priority):
+    """None when a child process may switch itself to SCHED_FIFO at priority, as the nodes do;
+    otherwise why not."""
+    r = subprocess.run([sys.executable, "-c", "import os; os.sched_setscheduler(0, "
+                        "os.SCHED_FIFO, os.sched_param(%d))" % priority],
+                       capture_output=True, text=True, timeout=30)
+    return None if r.returncode == 0 else (r.stderr.strip().splitlines() or ["?"])[-1]
+
+
+def cpu_times():
+    """(busy, total) jiffies of all cores from /proc/stat (iowait counts as idle)."""
+    with open("/proc/stat") as f:
+        v = [int(x) for x in f.readline().split()[1:]]
+    idle = v[3] + v[4]
+    return sum(v[:8]) - idle, sum(v[:8])
+
+
+class CompileLoad:
+    """deploy/compile-load.sh in its own session; stop() ends its whole process group."""
+
+    def __init__(self, source, log):
+        self.log = open(log, "wb")
+        self.proc = subprocess.Popen(["bash", os.path.join(source, "deploy", "compile-load.sh")],
+                                     stdout=self.log, stderr=subprocess.STDOUT,
+                                     stdin=subprocess.DEVNULL, start_new_session=True)
+
+    def running(self):
+        return self.proc.poll() is None
+
+    def stop(self):
+        try:
+            os.killpg(self.proc.pid, signal.SIGTERM)
+            self.proc.wait(timeout=15)
+        except (ProcessLookupError, subprocess.TimeoutExpired):
+            pass
+        try:
+            os.killpg(self.proc.pid, signal.SIGKILL)  # whatever is left of the group
+        except ProcessLookupError:
+            pass
+        self.proc.wait()
+        self.log.close()
+
+
+def main():
+    t_begin = time.monotonic()
+    args = itest.parse_arguments(("master", "slave"))
+    if args is None:
+        return 2
+    refused = sched_fifo_refused(PRIORITY)
+    if refused:
+        print("skipped: SCHED_FIFO %d refused here (%s); the nodes need it to hold their rate "
+              "under load" % (PRIORITY, refused))
+        return 77
+    # CTest's timeout or a ^C: the finally blocks below still stop the load and the nodes.
+    signal.signal(signal.SIGTERM, lambda *_: sys.exit(143))
+    exe = args.exe
+    cfg = os.path.join(args.source, "deploy", "config")
+    configs = {side: os.path.join(cfg, side + ".yaml") for side in ("master", "slave")}
+    work, f = itest.work_dir("pairload", " domain", DOMAIN, " prefix", PREFIX)
+    env = dict(os.environ)
+    env.pop("CYCLONEDDS_URI", None)  # the configs name their Cyclone XML themselves
+
+    results, busy, rc = {}, {}, {}
+    load = CompileLoad(args.source, f("compile-load.log"))
+    try:
+        print("== compile load on %d cores (normal priority), %g s warm-up"
+              % (os.cpu_count(), WARM_UP_S), flush=True)
+        time.sleep(WARM_UP_S)
+        for tag, rate, duration in RUNS:
+            procs = itest.Processes(work, env, deadline=t_begin + DEADLINE_S)
+            b0 = cpu_times()
+            try:
+                rc.update(itest.run_pair(
+                    procs, exe, configs, tag,
+                    ["--domain", str(DOMAIN), "--topic-prefix", PREFIX + tag + "_", "--rate",
+                     str(rate), "-q"], duration, lambda side, t=tag: f("%s-%s.json" % (side, t))))
+            finally:
+                procs.close()
+            b1 = cpu_times()
+            busy[tag] = 100.0 * (b1[0] - b0[0]) / max(1, b1[1] - b0[1])
+            check(load.running(), "compile load still running after the %s run" % tag)
+    finally:
+        load.stop()
+    print("== compile load: %s" % itest.tail(f("compile-load.log"), 1).strip())
+
+    print("== exit codes:", rc)
+    for name, code in sorted(rc.items()):
+        check(code == 0, "%s exit code 0 (got %s)" % (name, code))
+    for tag, rate, duration in RUNS:
+        print("== %s: %d Hz, master --duration %g s, cores %.1f%% busy"
+              % (tag, rate, duration, busy[tag]))
+        check(busy[tag] >= MIN_BUSY_PCT, "%s: cores kept busy by the load (%.1f%% >= %g%%)"
+              % (tag, busy[tag], MIN_BUSY_PCT))
+        stats = {side: itest.load_json(f("%s-%s.json" % (side, tag)), "%s %s stats JSON"
+                                       % (side, tag)) for side in ("master", "slave")}
+        results[tag] = itest.check_pair(stats, tag, duration, MAX_LOSS_PCT)
+        for side in ("master", "slave"):
+            log = itest.read_text(f("%s-%s.log" % (side, tag)))
+            check(not re.search(r"SCHED_FIFO.*refused", log), "%s (%s): SCHED_FIFO granted "
+                  "(no refusal in its log)" % (side, tag))
+    print("== summary: " + "; ".join(
+        "%s %s loss %.2f%% safe %d" % (tag, side, r["loss_pct"] or 0.0, r["safe_entries"])
+        for tag, res in results.items() for side, r in res.items()))
+    print("== total %.1f s" % (time.monotonic() - t_begin))
+    return itest.finish(work, args.keep, logs=["%s-%s" % (side, tag) for tag, _, _ in RUNS
+                                               for side in ("master", "slave")])
+
+
+if __name__ == "__main__":
+    sys.exit(main())
