@@ -438,3 +438,58 @@ TEST(DelayLine, DelaysAndLosesAsConfigured) {
   EXPECT_GT(reordered, 0) << "jitter larger than the sample period reorders samples";
   EXPECT_EQ(static_cast<int>(delays.size()) + static_cast<int>(line.in_flight()), pushed);
 }
+
+// Two nodes wired through the in-process link, stepped from this thread: they couple, go safe
+// once the link is cut and the newest sample is older than the timeout, and re-couple softly.
+TEST(BilateralNode, InProcessPairCouplesGoesSafeWhenCutAndRecouples) {
+  InProcessLink wire;
+  LinkEnd* ends[2] = {nullptr, nullptr};
+  auto make = [&](control::Side side) {
+    NodeConfig c = LoadNodeConfig(
+        kConfigDir + (side == control::Side::kMaster ? "/master.yaml" : "/slave.yaml"), side);
+    c.watchdog.ramp_in_s = 0.05;
+    c.watchdog.peer_timeout_s = 0.05;
+    c.link_emulator.delay_s = 0.002;  // a round trip of 4 ms (plus the stepping)
+    auto end =
+        std::make_unique<LinkEnd>(side == control::Side::kMaster ? wire.master() : wire.slave());
+    ends[side == control::Side::kMaster ? 0 : 1] = end.get();
+    auto plant = sim::MakeSidePlant(c.scenario, side, c.plant_substeps);
+    return std::make_unique<BilateralNode>(
+        c, std::make_unique<SimulatedDrive>(std::move(plant), side == control::Side::kMaster),
+        std::move(end));
+  };
+  auto master = make(control::Side::kMaster);
+  auto slave = make(control::Side::kSlave);
+  double t = 0.0;
+  auto step = [&](int cycles) {
+    for (int k = 0; k < cycles; ++k, t += 1e-3) {
+      master->Cycle(t, 0);
+      slave->Cycle(t, 0);
+      std::this_thread::sleep_for(std::chrono::microseconds(1000));  // the age is wall time
+    }
+  };
+  step(120);
+  ASSERT_EQ(master->state(), CouplingState::kCoupled);
+  ASSERT_EQ(slave->state(), CouplingState::kCoupled);
+  ends[0]->cut = ends[1]->cut = true;
+  const auto cut = std::chrono::steady_clock::now();
+  while (master->state() != CouplingState::kSafe &&
+         std::chrono::steady_clock::now() - cut < std::chrono::seconds(2)) {
+    step(1);
+  }
+  const double detect_s =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - cut).count();
+  EXPECT_EQ(master->state(), CouplingState::kSafe);
+  EXPECT_GE(detect_s, 0.045);
+  EXPECT_LT(detect_s, 0.5) << "safe within the timeout plus scheduling";
+  ends[0]->cut = ends[1]->cut = false;
+  step(200);  // 20 fresh samples, then a 50 ms ramp-in
+  EXPECT_EQ(master->state(), CouplingState::kCoupled);
+  EXPECT_EQ(slave->state(), CouplingState::kCoupled);
+  master->Finish();
+  EXPECT_EQ(master->stats().safe_entries, 1u);
+  EXPECT_EQ(master->stats().ramp_ins, 2u);
+  EXPECT_GT(master->stats().round_trip.count(), 100u);
+  EXPECT_GE(master->stats().round_trip.Percentile(50), 4'000'000);
+  EXPECT_LT(master->stats().max_ramp_force_step_N, 1.0) << "re-coupling is soft";
+}

@@ -24,6 +24,10 @@ BilateralCycle::BilateralCycle(const CycleConfig& config)
   RequireNonNegative("hold_kv_per_s", config.hold_kv_per_s);
   RequireNonNegative("watchdog.peer_timeout_s", config.watchdog.peer_timeout_s);
   RequireNonNegative("watchdog.ramp_in_s", config.watchdog.ramp_in_s);
+  if (!(config.watchdog.ramp_in_s > 0.0)) {
+    throw std::invalid_argument("watchdog.ramp_in_s must be > 0 (a soft coupling), got " +
+                                std::to_string(config.watchdog.ramp_in_s));
+  }
   RequireNonNegative("watchdog.safe_ramp_s", config.watchdog.safe_ramp_s);
   Reset(AxisVector::Zero(config.axes));
 }
