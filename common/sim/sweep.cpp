@@ -1,5 +1,6 @@
 #include "hapnet/sim/sweep.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 
@@ -21,7 +22,11 @@ std::vector<SweepPoint> RunSweep(const Scenario& scenario, const std::vector<dou
       LinkParameters link = scenario.link;
       link.delay_s = delay;
       link.loss_rate = loss;
-      LockstepSimulation s(scenario, link);
+      // The sweep measures the coupling, not the watchdog: the timeout stays above the delay.
+      Scenario swept = scenario;
+      swept.watchdog.peer_timeout_s =
+          std::max(scenario.watchdog.peer_timeout_s, 2.0 * (delay + link.jitter_s) + 0.05);
+      LockstepSimulation s(swept, link);
       SweepPoint p;
       p.delay_s = delay;
       p.loss_rate = loss;
@@ -56,7 +61,7 @@ std::vector<SweepPoint> RunSweep(const Scenario& scenario, const std::vector<dou
           }
         }
       }
-      if (s.stats().non_finite_cycles > 0) p.stable = false;
+      if (s.stats().non_finite_cycles > 0 || s.stats().safe_entries > 0) p.stable = false;
       const double n = samples ? static_cast<double>(samples) : 1.0;
       p.rms_position_error_m = std::sqrt(sq_x / n);
       p.rms_force_sum_N = std::sqrt(sq_f / n);
