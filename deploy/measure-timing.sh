@@ -1,13 +1,19 @@
 #!/usr/bin/env bash
 # Measures, in one run on this machine, our loop timing and node-to-node round trip over Cyclone
-# DDS on loopback, beside the standard references:
+# DDS on loopback, beside the standard references, and checks them against the goals of issue 10:
 #  (a) wakeup latency of our fixed-rate loops (slave + master, simulated drives) at 1 kHz and
 #      10 kHz, against cyclictest (rt-tests) at the same periods, SCHED_FIFO 80, mlockall;
 #  (b) round trip master <-> slave at both rates, against ddsperf ping/pong at the same rates, best effort,
-#      600-byte keyed samples (our StateSample is about 580 bytes).
-# Prints a table with our/reference ratios and writes it to OUT/timing.md. Takes about 75 s.
+#      600-byte keyed samples (our StateSample is about 580 bytes);
+#  (c) the pair at both rates again while deploy/compile-load.sh keeps every core busy with
+#      normal-priority C++ compiles: safe entries and loss.
+# Prints one table with our/reference ratios, the goal and pass/fail, and writes it to
+# OUT/timing.md, with every number and ratio in OUT/timing.json. Takes 8 runs' time plus about
+# 12 s (95 s at the default 10 s per run; 70 s without the load runs). It measures; a failed goal
+# does not change its exit code.
 # Usage: deploy/measure-timing.sh [out dir]     (default out/timing)
-# Environment: BUILD (build), HAPNET_DOMAIN (default 170), HAPNET_TIMING_S (default 10 s per run).
+# Environment: BUILD (build), HAPNET_DOMAIN (default 170), HAPNET_TIMING_S (default 10 s per run),
+# HAPNET_TIMING_LOAD (default 1; 0 skips the runs under load).
 # As root, installs rt-tests with apt-get when cyclictest is missing; otherwise skips cyclictest.
 set -euo pipefail
 root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
@@ -17,6 +23,7 @@ bin="${BUILD:-build}/bin"
 domain="${HAPNET_DOMAIN:-170}"
 prefix="hapnet_timing_$$_"
 dur="${HAPNET_TIMING_S:-10}"
+with_load="${HAPNET_TIMING_LOAD:-1}"
 py=/usr/bin/python3
 mkdir -p "$out"
 for exe in hapnet-master hapnet-slave; do
@@ -27,9 +34,10 @@ done
 source deploy/node-pair.sh
 
 # --- (a) our loops at 1 kHz and 10 kHz -------------------------------------------------------
-run_nodes() {  # rate tag
-  echo "== nodes at $1 Hz for $dur s"
-  run_pair "$2" "$dur" --domain "$domain" --topic-prefix "${prefix}${2}_" --rate "$1" \
+run_nodes() {  # rate tag [what]
+  echo "== nodes at $1 Hz for $dur s${3:-}"
+  rm -f "$out/master-$2.json" "$out/slave-$2.json"  # no figures of an earlier run
+  run_pair "$2" "$dur" --domain "$domain" --topic-prefix "${prefix}${2//-/_}_" --rate "$1" \
     --duration "$dur" -q
 }
 run_nodes 1000 1k
@@ -86,10 +94,39 @@ else
   ddsperf_note="ddsperf not installed (package cyclonedds-tools): skipped"
 fi
 
+# --- (c) the pair under load -------------------------------------------------------------------
+# compile-load.sh leads its own process group: stopping the group stops every compile, also when
+# this script ends early (the trap); and it stops by itself if this script is gone (SIGKILL).
+load_pid=""
+stop_load() {
+  [ -n "$load_pid" ] || return 0
+  kill -TERM -- "-$load_pid" 2>/dev/null || kill -TERM "$load_pid" 2>/dev/null || true
+  wait "$load_pid" 2>/dev/null || true
+  kill -KILL -- "-$load_pid" 2>/dev/null || true
+  load_pid=""
+}
+trap 'stop_load; cleanup_children' EXIT
+rm -f "$out"/cpu-*-load.txt "$out"/{master,slave}-*-load.json
+if [ "$with_load" != 0 ]; then
+  echo "== compile load: $(nproc) loops of g++ -O2 (deploy/compile-load.sh), 3 s warm-up"
+  bash deploy/compile-load.sh --while-pid $$ >"$out/compile-load.log" 2>&1 &
+  load_pid=$!
+  sleep 3
+  for r in 1000:1k 10000:10k; do
+    head -n 1 /proc/stat >"$out/cpu-${r#*:}-load.txt"  # how busy the cores were, for the notes
+    run_nodes "${r%%:*}" "${r#*:}-load" " under load"
+    head -n 1 /proc/stat >>"$out/cpu-${r#*:}-load.txt"
+    kill -0 "$load_pid" 2>/dev/null || echo "   compile load died (see $out/compile-load.log)"
+  done
+  stop_load
+fi
+
 # --- the table ---------------------------------------------------------------------------------
-"$py" - "$out" "$dur" "$cyclic_note" "$ddsperf_note" <<'PY'
-import json, os, re, statistics, sys
+"$py" - "$out" "$dur" "$cyclic_note" "$ddsperf_note" "$with_load" <<'PY'
+import json, math, os, re, statistics, sys
 out, dur, cyc_note, dp_note = sys.argv[1], float(sys.argv[2]), sys.argv[3], sys.argv[4]
+with_load = sys.argv[5] != "0"
+INF = float("inf")
 
 def stats(side, tag):
     try:
@@ -147,61 +184,173 @@ def ddsperf(tag):
     return dict(p50=statistics.median(p50), p99=statistics.median(p99),
                 p99_worst=max(p99), max=max(mx), count=cnt, windows=len(p50))
 
+def loss_pct(st):
+    """Peer samples lost in % of those the peer sent: lost / (accepted + lost)."""
+    n = st["lost"] + st["accepted"]
+    return 100.0 * st["lost"] / n if n else 0.0
+
+def overrun_pct(st):
+    return 100.0 * st["overruns"] / st["cycles"] if st["cycles"] else None
+
+def loop_end_ns(st):
+    """CLOCK_MONOTONIC end of a node's --duration run: its origin (an event's cycle time less its
+    wakeup latency and node time) plus the duration. None without events."""
+    for e in st.get("events", []):
+        return e["monotonic_ns"] - e["wake_latency_ms"] * 1e6 - e["t_s"] * 1e9 + dur * 1e9
+    return None
+
+def safe_while_peer_ran(st, peer):
+    """Safe entries before the peer's loop ended. Both nodes stop at their own --duration, a few
+    ms apart; the one that runs on goes safe peer_timeout_s after the other stopped, and that
+    entry is the end of the run, not a fault. Entries not listed in events always count."""
+    end = loop_end_ns(peer) if peer else None
+    if end is None:
+        return st["safe_entries"]
+    return st["safe_entries"] - sum(1 for e in st.get("events", [])
+                                    if e["kind"] == "safe" and e["monotonic_ns"] >= end)
+
+def cpu_busy(tag):
+    """% of the cores' time not idle during a run, from /proc/stat before and after it."""
+    try:
+        lines = open(os.path.join(out, "cpu-%s.txt" % tag)).read().splitlines()
+        a, b = ([int(x) for x in l.split()[1:9]] for l in lines[:2])
+    except (OSError, ValueError):
+        return None
+    total = sum(b) - sum(a)
+    idle = (b[3] + b[4]) - (a[3] + a[4])
+    return 100.0 * (total - idle) / total if total > 0 else None
+
 def fmt(v, nd=1):
     if v is None:
         return "-"
-    if v == float("inf"):
+    if v == INF:
         return "> 2000"
     return ("%." + str(nd) + "f") % v
 
 rows = []
-def row(metric, m, s, ref, nd=1):
+def row(metric, m, s, ref=None, nd=1, goal=None):
+    """One table row; ours is the worse (larger) of master and slave. goal: ("ratio", limit) on
+    ours/ref or ("value", limit) on ours itself, met when <= limit."""
     vals = [v for v in (m, s) if v is not None]
     ours = max(vals) if vals else None
-    ratio = "-" if ours is None or ref in (None, 0) or ref == float("inf") else "%.2f" % (ours / ref)
-    rows.append((metric, fmt(m, nd), fmt(s, nd), fmt(ref, nd), ratio))
+    ratio = None if ours is None or ref in (None, 0) or ref == INF else ours / ref
+    verdict, goal_text = None, ""
+    if goal:
+        kind, limit = goal
+        x = ratio if kind == "ratio" else ours
+        verdict = None if x is None else bool(x <= limit)
+        goal_text = ("ratio <= %g" % limit if kind == "ratio" else
+                     "0" if limit == 0 else "<= %g" % limit)
+    rows.append(dict(metric=metric, master=m, slave=s, reference=ref, ratio=ratio, goal=goal_text,
+                     goal_kind=goal and goal[0], goal_limit=goal and goal[1], passed=verdict,
+                     digits=nd))
 
-for tag, rate, period in (("1k", 1000, 1000), ("10k", 10000, 100)):
+def side_vals(tag, fn):
     ms, ss = stats("master", tag), stats("slave", tag)
-    ct = cyclictest(tag)
-    g = lambda st, k: st["wakeup_latency"][k] if st else None
-    row("%s: wakeup latency p50 [us]" % tag, g(ms, "p50_us"), g(ss, "p50_us"), ct and ct["p50"])
-    row("%s: wakeup latency p99 [us]" % tag, g(ms, "p99_us"), g(ss, "p99_us"), ct and ct["p99"])
-    row("%s: wakeup latency max [us]" % tag, g(ms, "max_us"), g(ss, "max_us"), ct and ct["max"])
-    row("%s: overruns" % tag, ms and ms["overruns"], ss and ss["overruns"], None, 0)
-    rate_of = lambda st: st["cycles"] / dur if st else None
-    row("%s: achieved rate [Hz] (cycles/%g s)" % (tag, dur), rate_of(ms), rate_of(ss),
-        float(rate), 1)
-    row("%s: compute time p99 [us]" % tag, ms and ms["compute_time"]["p99_us"],
-        ss and ss["compute_time"]["p99_us"], None)
+    return (fn(ms, ss) if ms else None), (fn(ss, ms) if ss else None)
+
+def hist(key, pct):
+    """A histogram percentile of a node; None where it has no samples."""
+    return lambda st, _peer: st[key][pct] if st[key]["count"] else None
+
+cts, dps, nodes = {}, {}, {}
+for tag, rate in (("1k", 1000), ("10k", 10000)):
+    ct = cts[tag] = cyclictest(tag)
+    g10 = tag == "10k"
+    row("%s: wakeup latency p50 [us]" % tag, *side_vals(tag, hist("wakeup_latency", "p50_us")),
+        ct and ct["p50"])
+    row("%s: wakeup latency p99 [us]" % tag, *side_vals(tag, hist("wakeup_latency", "p99_us")),
+        ct and ct["p99"], goal=("ratio", 1.2))
+    row("%s: wakeup latency max [us]" % tag, *side_vals(tag, hist("wakeup_latency", "max_us")),
+        ct and ct["max"])
+    row("%s: overruns" % tag, *side_vals(tag, lambda st, _: st["overruns"]), nd=0)
+    row("%s: overruns [%% of cycles]" % tag, *side_vals(tag, lambda st, _: overrun_pct(st)),
+        nd=2, goal=("value", 2.0) if g10 else None)
+    row("%s: achieved rate [Hz] (cycles/%g s)" % (tag, dur),
+        *side_vals(tag, lambda st, _: st["cycles"] / dur), float(rate))
+    row("%s: compute time p50 [us]" % tag, *side_vals(tag, hist("compute_time", "p50_us")),
+        goal=("value", 5.0))
+    row("%s: compute time p99 [us]" % tag, *side_vals(tag, hist("compute_time", "p99_us")))
 overflow = False
-dps = {}
 for tag in ("1k", "10k"):
-    ms, ss = stats("master", tag), stats("slave", tag)
-    rt = lambda st, k: st["round_trip"][k] if st and st["round_trip"]["count"] else None
-    for st in (ms, ss):
+    for st in (stats("master", tag), stats("slave", tag)):
         if st and st["round_trip"]["count"] and st["round_trip"]["p50_us"] >= 20000:
             overflow = True
     ref = dps[tag] = ddsperf(tag)
-    row("%s: round trip p50 [us]" % tag, rt(ms, "p50_us"), rt(ss, "p50_us"), ref and ref["p50"])
-    row("%s: round trip p99 [us]" % tag, rt(ms, "p99_us"), rt(ss, "p99_us"), ref and ref["p99"])
-    row("%s: round trip max [us]" % tag, rt(ms, "max_us"), rt(ss, "max_us"), ref and ref["max"])
-    row("%s: lost samples" % tag, ms and ms["lost"], ss and ss["lost"], None, 0)
+    g1, g10 = tag == "1k", tag == "10k"
+    row("%s: round trip p50 [us]" % tag, *side_vals(tag, hist("round_trip", "p50_us")),
+        ref and ref["p50"], goal=("ratio", 1.5 if g1 else 2.0))
+    row("%s: round trip p99 [us]" % tag, *side_vals(tag, hist("round_trip", "p99_us")),
+        ref and ref["p99"], goal=("ratio", 2.0) if g1 else None)
+    row("%s: round trip max [us]" % tag, *side_vals(tag, hist("round_trip", "max_us")),
+        ref and ref["max"])
+    row("%s: lost samples" % tag, *side_vals(tag, lambda st, _: st["lost"]), nd=0)
+    row("%s: loss [%%] lost/(accepted+lost)" % tag, *side_vals(tag, lambda st, _: loss_pct(st)),
+        nd=2, goal=("value", 1.0) if g10 else None)
+    row("%s: safe entries" % tag, *side_vals(tag, safe_while_peer_ran), nd=0,
+        goal=("value", 0) if g10 else None)
+busy = {}
+if with_load:
+    for tag in ("1k-load", "10k-load"):
+        name = tag.replace("-load", " under load")
+        busy[tag] = cpu_busy(tag)
+        row("%s: safe entries" % name, *side_vals(tag, safe_while_peer_ran), nd=0,
+            goal=("value", 0))
+        row("%s: loss [%%]" % name, *side_vals(tag, lambda st, _: loss_pct(st)), nd=2,
+            goal=("value", 1.0))
+        row("%s: overruns [%% of cycles]" % name, *side_vals(tag, lambda st, _: overrun_pct(st)),
+            nd=2)
+        row("%s: wakeup latency p99 [us]" % name, *side_vals(tag, hist("wakeup_latency", "p99_us")))
+        row("%s: wakeup latency max [us]" % name, *side_vals(tag, hist("wakeup_latency", "max_us")))
+        row("%s: round trip p99 [us]" % name, *side_vals(tag, hist("round_trip", "p99_us")))
+for tag in ("1k", "10k") + (("1k-load", "10k-load") if with_load else ()):
+    nodes[tag] = {}
+    for side, peer in (("master", "slave"), ("slave", "master")):
+        st, pst = stats(side, tag), stats(peer, tag)
+        if not st:
+            continue
+        nodes[tag][side] = dict(
+            {k: st[k] for k in ("cycles", "overruns", "received", "accepted", "lost",
+                                "safe_entries", "final_state", "wakeup_latency", "compute_time",
+                                "round_trip", "peer_age")},
+            overrun_pct=overrun_pct(st), loss_pct=loss_pct(st),
+            safe_entries_while_peer_ran=safe_while_peer_ran(st, pst))
 
-lines = ["| metric | ours: master | ours: slave | reference | ours/ref |",
-         "|---|---|---|---|---|"]
-lines += ["| %s | %s | %s | %s | %s |" % r for r in rows]
+verdict = {True: "pass", False: "FAIL", None: "n/a"}
+lines = ["| metric | ours: master | ours: slave | reference | ours/ref | goal | pass |",
+         "|---|---|---|---|---|---|---|"]
+for r in rows:
+    lines.append("| %s | %s | %s | %s | %s | %s | %s |" % (
+        r["metric"], fmt(r["master"], r["digits"]), fmt(r["slave"], r["digits"]),
+        fmt(r["reference"], 1), "-" if r["ratio"] is None else "%.2f" % r["ratio"], r["goal"],
+        verdict[r["passed"]] if r["goal"] else ""))
+goal_rows = [r for r in rows if r["goal"]]
+tally = {k: sum(1 for r in goal_rows if r["passed"] is v)
+         for k, v in (("pass", True), ("fail", False), ("no_data", None))}
 notes = [
-    "ours/ref uses the worse of master and slave.",
+    "Goals: issue 10, judged on the worse of master and slave (ours/ref as well); n/a: no "
+    "figure (reference or node missing). %d pass, %d fail, %d n/a."
+    % (tally["pass"], tally["fail"], tally["no_data"]),
     "References: wakeup latency = cyclictest -q -m -p 80 -t1 -h 2000, -i 1000 -l %d (1k) and "
     "-i 100 -l %d (10k), p50/p99 from its 1 us histogram; round trip = ddsperf -u -T KS ping 1kHz "
     "(10kHz) "
     "size 600 / pong (best effort like our topics, 600-byte keyed samples; our StateSample is "
     "~580 bytes), reported values doubled (ddsperf prints half the round trip), p50/p99 = median "
     "of its 1 s windows, max = overall." % (dur * 1000, dur * 10000),
-    "Ours: SCHED_FIFO 80 loop (if permitted), simulated drives, %g s per rate; round trip is "
-    "NTP-style (the peer's hold time removed)." % dur,
+    "Ours: SCHED_FIFO 80 loop (if permitted), simulated drives, shipped loopback configs, %g s per "
+    "run; round trip is NTP-style (the peer's hold time removed); loss = lost/(accepted+lost) of "
+    "the peer's samples." % dur,
+    "Safe entries count those before the peer's loop ended: both nodes stop at their own "
+    "--duration, a few ms apart, and the one still running goes safe 50 ms later; that entry is "
+    "the end of the run (the JSON has the raw count too).",
 ]
+if with_load:
+    notes.append("Under load: deploy/compile-load.sh, %d loops of g++ -O2 on a source with "
+                 "<regex>, <iostream>, <map> and Eigen, at normal priority, during both runs; "
+                 "cores busy %s%% (1k run), %s%% (10k run)."
+                 % (os.cpu_count(), fmt(busy.get("1k-load")), fmt(busy.get("10k-load"))))
+else:
+    notes.append("Runs under load skipped (HAPNET_TIMING_LOAD=0).")
 if overflow:
     notes.append("Our latency histograms have 20000 bins of 1 us: a percentile beyond 20 ms reads "
                  "as the maximum (p50 = p99 = max), i.e. most round trips took longer than 20 ms. "
@@ -216,15 +365,33 @@ for tag, dp in dps.items():
     if dp:
         notes.append("ddsperf %s: %d round trips in %d windows, worst-window p99 %.1f us."
                      % (tag, dp["count"], dp["windows"], dp["p99_worst"]))
-for tag in ("1k", "10k"):
-    ct = cyclictest(tag)
+for tag, ct in cts.items():
     if ct:
         notes.append("cyclictest %s: %d samples, avg %.0f us, histogram overflows %d."
                      % (tag, ct["count"], ct.get("avg", float("nan")), ct.get("overflows", 0)))
 text = "\n".join(lines) + "\n\n" + "\n".join("- " + n for n in notes) + "\n"
 with open(os.path.join(out, "timing.md"), "w") as f:
     f.write(text)
+
+def clean(v):
+    """JSON without Infinity/NaN: an overflowed cyclictest percentile becomes "> 2000"."""
+    if isinstance(v, float) and not math.isfinite(v):
+        return "> 2000" if v == INF else None
+    if isinstance(v, dict):
+        return {k: clean(x) for k, x in v.items()}
+    if isinstance(v, (list, tuple)):
+        return [clean(x) for x in v]
+    return v
+
+report = dict(duration_s=dur, goals=tally,
+              rows=[{k: v for k, v in r.items() if k != "digits"} for r in rows],
+              nodes=nodes, references=dict(cyclictest=cts, ddsperf=dps),
+              load=dict(enabled=with_load, loops=os.cpu_count() if with_load else 0,
+                        cpu_busy_pct=busy),
+              notes=notes)
+with open(os.path.join(out, "timing.json"), "w") as f:
+    json.dump(clean(report), f, indent=1)
 print()
 print(text)
-print("written to %s/timing.md (raw outputs beside it)" % out)
+print("written to %s/timing.md and timing.json (raw outputs beside them)" % out)
 PY

@@ -65,6 +65,8 @@ DdsSettings ReadDdsSettings(MapReader& d, const std::string& config_file,
   DdsSettings s;
   s.domain = static_cast<int>(d.Integer("domain", s.domain, 0, 230));
   s.topic_prefix = d.String("topic_prefix", s.topic_prefix);
+  s.publish_from_thread = d.String("publish_from", s.publish_from_thread ? "thread" : "loop",
+                                   {"loop", "thread"}) == "thread";
   for (char ch : s.topic_prefix) {
     if (!(std::isalnum(static_cast<unsigned char>(ch)) || ch == '_' || ch == '/')) {
       d.Fail("topic_prefix",

@@ -60,7 +60,7 @@ void FromWire(const hapnet_msg_StateSample& m, link::PeerSample& s) noexcept {
 int StateSampleBytes() noexcept { return static_cast<int>(sizeof(hapnet_msg_StateSample)); }
 
 DdsPeerLink::DdsPeerLink(const Participant& participant, control::Side side, int axes,
-                         int payload_bytes)
+                         int payload_bytes, bool publish_from_thread)
     : axes_(axes), payload_bytes_(payload_bytes) {
   const bool probe = payload_bytes > 0;
   const dds_topic_descriptor_t* desc =
@@ -80,11 +80,34 @@ DdsPeerLink::DdsPeerLink(const Participant& participant, control::Side side, int
   dds_delete_qos(qos);
   Check(writer_.get(), "dds_create_writer " + own + suffix);
   Check(reader_.get(), "dds_create_reader " + peer + suffix);
+  if (publish_from_thread) {
+    if (sem_init(&send_signal_, 0, 0) != 0) throw DdsError("sem_init failed");
+    sender_ = std::thread([this] { SendLoop(); });
+  }
+}
+
+void DdsPeerLink::SendLoop() noexcept {
+  while (!closing_.load(std::memory_order_relaxed)) {
+    sem_wait(&send_signal_);
+    Outgoing o;
+    while (outbound_.Pop(o)) {
+      if (Write(o.sample, o.source_time_ns)) {
+        thread_sent_.fetch_add(1, std::memory_order_relaxed);
+      } else {
+        thread_errors_.fetch_add(1, std::memory_order_relaxed);
+      }
+    }
+  }
 }
 
 DdsPeerLink::~DdsPeerLink() {
   // Detach the listener before the queue goes: Cyclone waits for a running callback to return.
   closing_.store(true);
+  if (sender_.joinable()) {
+    sem_post(&send_signal_);
+    sender_.join();
+    sem_destroy(&send_signal_);
+  }
   if (reader_.get() > 0) dds_set_listener(reader_.get(), nullptr);
 }
 
@@ -129,6 +152,24 @@ void DdsPeerLink::TakeAll(dds_entity_t reader) noexcept {
 
 bool DdsPeerLink::Publish(const link::PeerSample& sample, std::int64_t /*now_monotonic_ns*/,
                           std::int64_t now_realtime_ns) noexcept {
+  if (sender_.joinable()) {
+    if (!outbound_.Push({sample, now_realtime_ns})) {
+      outbound_full_.fetch_add(1, std::memory_order_relaxed);
+      return false;
+    }
+    sem_post(&send_signal_);
+    return true;
+  }
+  const bool ok = Write(sample, now_realtime_ns);
+  if (ok) {
+    ++sent_;
+  } else {
+    ++send_errors_;
+  }
+  return ok;
+}
+
+bool DdsPeerLink::Write(const link::PeerSample& sample, std::int64_t now_realtime_ns) noexcept {
   dds_return_t rc = 0;
   if (payload_bytes_ > 0) {
     hapnet_msg_LatencyProbe probe{};
@@ -147,12 +188,7 @@ bool DdsPeerLink::Publish(const link::PeerSample& sample, std::int64_t /*now_mon
     ToWire(sample, m);
     rc = dds_write_ts(writer_.get(), &m, now_realtime_ns);
   }
-  if (rc < 0) {
-    ++send_errors_;
-    return false;
-  }
-  ++sent_;
-  return true;
+  return rc >= 0;
 }
 
 int DdsPeerLink::Receive(link::Arrival* out, int max) noexcept {
@@ -163,8 +199,9 @@ int DdsPeerLink::Receive(link::Arrival* out, int max) noexcept {
 
 link::LinkCounters DdsPeerLink::counters() const noexcept {
   link::LinkCounters c;
-  c.sent = sent_;
-  c.send_errors = send_errors_;
+  c.sent = sent_ + thread_sent_.load(std::memory_order_relaxed);
+  c.send_errors = send_errors_ + thread_errors_.load(std::memory_order_relaxed) +
+                  outbound_full_.load(std::memory_order_relaxed);
   c.receive_overflow = overflow_.load(std::memory_order_relaxed);
   return c;
 }

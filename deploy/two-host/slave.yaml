@@ -40,6 +40,7 @@ realtime:
 dds:
   domain: 0                   # the same on master, slave and analyzer
   topic_prefix: hapnet_       # one prefix per master/slave pair sharing a network
+  publish_from: thread        # a real link can go down: a blocking send must not stall the loop
   config_file: cyclonedds-slave-host.xml   # interface and peer addresses of this host
   security:
     enabled: true             # DDS Security: authenticated, access-controlled, encrypted

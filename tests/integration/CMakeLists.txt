@@ -33,3 +33,15 @@ add_test(NAME dds_security
                  --build ${PROJECT_BINARY_DIR} --source ${PROJECT_SOURCE_DIR})
 set_tests_properties(dds_security PROPERTIES RUN_SERIAL TRUE LABELS "integration;security"
                      TIMEOUT 150)
+# Issue 10's goals as tests: the pair at 10 kHz (loss, safe entries, steady-grasp tracking), and
+# the pair at 1 and 10 kHz under a compile load on every core; the latter needs SCHED_FIFO and
+# is skipped (77) without it.
+add_test(NAME pair_10khz
+         COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/test_pair_10khz.py
+                 --build ${PROJECT_BINARY_DIR} --source ${PROJECT_SOURCE_DIR})
+set_tests_properties(pair_10khz PROPERTIES RUN_SERIAL TRUE LABELS integration TIMEOUT 120)
+add_test(NAME pair_under_load
+         COMMAND /usr/bin/python3 ${CMAKE_CURRENT_SOURCE_DIR}/test_pair_under_load.py
+                 --build ${PROJECT_BINARY_DIR} --source ${PROJECT_SOURCE_DIR})
+set_tests_properties(pair_under_load PROPERTIES RUN_SERIAL TRUE LABELS "integration;load"
+                     TIMEOUT 150 SKIP_RETURN_CODE 77)

@@ -49,7 +49,8 @@ def main():
     exe = args.exe
     # Absolute paths: the configs' base: is resolved against them.
     cfg = os.path.join(args.source, "tests", "integration", "config")
-    configs = {side: os.path.join(cfg, "%s-grasp-short.yaml" % side) for side in ("master", "slave")}
+    configs = {side: os.path.join(cfg, "%s-grasp-short.yaml" % side)
+               for side in ("master", "slave")}
     work, f = itest.work_dir("pair10k", " domain", DOMAIN, " prefix", PREFIX)
     common = ["--domain", str(DOMAIN), "--topic-prefix", PREFIX]
     env = dict(os.environ)
@@ -94,7 +95,8 @@ def main():
     need = ["t", "phase"] + ["%s_%s%d" % (s, q, k) for s in "ms" for q in "xf"
                              for k in range(1, AXES + 1)]
     missing = [c for c in need if c not in col]
-    check(not missing, "recording has columns t, phase, m/s_x1..5, m/s_f1..5 (missing %s)" % missing)
+    check(not missing, "recording has columns t, phase, m/s_x1..5, m/s_f1..5 (missing %s)"
+          % missing)
     print("  rows: %d, %s" % (len(rows), itest.tail(procs.log("analyzer"), 3).strip()))
     if rows and not missing:
         num = lambda r, c: float(r[col[c]])

@@ -26,7 +26,10 @@ PREFIX = "itest_pairload_%d_" % os.getpid()
 RUNS = (("1k", 1000, 8.0), ("10k", 10000, 6.0))   # tag, rate [Hz], master --duration [s]
 PRIORITY = 80                     # realtime.priority of deploy/config/{master,slave}.yaml
 WARM_UP_S = 3.0                   # the compiles are past their start-up before the first run
-MIN_BUSY_PCT = 90.0               # the load did keep the cores busy
+# The load did keep the cores busy: measured 85-100% busy during the runs under load, against 4%
+# (1 kHz) and 48% (10 kHz) for the pair alone. Below 100% because a compile preempted by the
+# nodes' real-time threads is not always moved at once to the other core.
+MIN_BUSY_PCT = 75.0
 MAX_LOSS_PCT = 1.0
 DEADLINE_S = 100.0                # whole test, below the CTest TIMEOUT of 150 s
 
@@ -53,7 +56,9 @@ class CompileLoad:
 
     def __init__(self, source, log):
         self.log = open(log, "wb")
-        self.proc = subprocess.Popen(["bash", os.path.join(source, "deploy", "compile-load.sh")],
+        # --while-pid: the load ends with this test even if the test is SIGKILLed.
+        self.proc = subprocess.Popen(["bash", os.path.join(source, "deploy", "compile-load.sh"),
+                                      "--while-pid", str(os.getpid())],
                                      stdout=self.log, stderr=subprocess.STDOUT,
                                      stdin=subprocess.DEVNULL, start_new_session=True)
 

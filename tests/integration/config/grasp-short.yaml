@@ -3,7 +3,8 @@
 # master's --duration ends it), which gives about 2 s of steady grasp. See docs/scenarios.md.
 base: ../../../deploy/scenarios/paper.yaml
 name: paper-grasp-short
-description: The paper scenario's hand and ball; open and close once in the air, then grasp and hold.
+description: >-
+  The paper scenario's hand and ball; open and close once in the air, then grasp and hold.
 phases:
   - label: free         # open and close the hand once in the air
     duration_s: 2.0

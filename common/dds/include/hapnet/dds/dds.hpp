@@ -29,6 +29,10 @@ struct DdsSettings {
   /// Cyclone DDS XML file (interfaces, peers); empty: Cyclone's default or $CYCLONEDDS_URI.
   std::string config_file;
   SecuritySettings security;  ///< DDS Security credentials; off unless security.enabled.
+  /// Write from the loop thread (fastest; right where a send can never block, as on loopback)
+  /// or from a sender thread woken per sample (needed where a link can go down: a blocking UDP
+  /// send then waits seconds for ARP to give up).
+  bool publish_from_thread = false;
 };
 
 /// Owns one DDS entity handle; deletes it on destruction.

@@ -8,9 +8,12 @@
 ///
 /// Latency runs with a payload exchange LatencyProbe samples on the "_probe" topics instead.
 
+#include <semaphore.h>
+
 #include <atomic>
 #include <cstdint>
 #include <memory>
+#include <thread>
 #include <vector>
 
 #include "hapnet/control/bilateral.hpp"
@@ -28,7 +31,9 @@ class DdsPeerLink final : public link::PeerLink {
   /// Creates the writer of this side's topic and the reader of the peer's ("<prefix>master_state"
   /// and "<prefix>slave_state", or the "_probe" topics when @p payload_bytes > 0).
   /// @throws DdsError during set-up.
-  DdsPeerLink(const Participant& participant, control::Side side, int axes, int payload_bytes = 0);
+  /// @param publish_from_thread write from a sender thread (DdsSettings::publish_from_thread).
+  DdsPeerLink(const Participant& participant, control::Side side, int axes, int payload_bytes = 0,
+              bool publish_from_thread = false);
   ~DdsPeerLink() override;
   DdsPeerLink(const DdsPeerLink&) = delete;
   DdsPeerLink& operator=(const DdsPeerLink&) = delete;
@@ -44,6 +49,8 @@ class DdsPeerLink final : public link::PeerLink {
 
  private:
   static void OnDataAvailable(dds_entity_t reader, void* arg);
+  bool Write(const link::PeerSample& sample, std::int64_t source_time_ns) noexcept;
+  void SendLoop() noexcept;
   void TakeAll(dds_entity_t reader) noexcept;
 
   int axes_;
@@ -57,6 +64,14 @@ class DdsPeerLink final : public link::PeerLink {
   std::uint64_t sent_ = 0, send_errors_ = 0;  // loop thread
   std::atomic<std::uint64_t> overflow_{0};
   std::atomic<bool> closing_{false};
+  struct Outgoing {
+    link::PeerSample sample;
+    std::int64_t source_time_ns;
+  };
+  link::SpscQueue<Outgoing, 64> outbound_;  // loop -> sender thread (publish_from_thread only)
+  sem_t send_signal_{};
+  std::atomic<std::uint64_t> thread_sent_{0}, thread_errors_{0}, outbound_full_{0};
+  std::thread sender_;
 };
 
 }  // namespace hapnet::dds
