@@ -13,8 +13,9 @@ if [ "$(ps -o pgid= -p $$ | tr -d ' ')" != "$$" ]; then exec setsid bash "$0" "$
 watch=""
 if [ "${1:-}" = --while-pid ]; then watch="$2"; shift 2; fi
 loops="${1:-$(nproc)}"
-command -v g++ >/dev/null && [ -f /usr/include/eigen3/Eigen/Dense ] ||
-  { echo "compile-load: needs g++ and Eigen (deploy/setup-deps.sh)"; exit 2; }
+if ! command -v g++ >/dev/null || [ ! -f /usr/include/eigen3/Eigen/Dense ]; then
+  echo "compile-load: needs g++ and Eigen (deploy/setup-deps.sh)"; exit 2
+fi
 dir="$(mktemp -d /tmp/hapnet-compile-load.XXXXXX)"
 cat >"$dir/gen.cpp" <<'CPP'
 #include <Eigen/Dense>
