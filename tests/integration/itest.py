@@ -110,6 +110,23 @@ def read_recording(path):
     return meta, header, [r for r in reader if r]
 
 
+def read_pair_recording(path, axes):
+    """Reads a live recording and checks it has t, phase and m/s_x1..N, m/s_f1..N.
+    Returns (metadata, column index by name, rows); no rows if it is unreadable or incomplete."""
+    try:
+        meta, header, rows = read_recording(path)
+    except (OSError, StopIteration) as e:
+        check(False, "recording readable: %s" % e)
+        meta, header, rows = {}, [], []
+    col = {c: i for i, c in enumerate(header)}
+    need = ["t", "phase"] + ["%s_%s%d" % (s, q, k) for s in "ms" for q in "xf"
+                             for k in range(1, axes + 1)]
+    missing = [c for c in need if c not in col]
+    check(not missing, "recording has columns t, phase, m/s_x1..%d, m/s_f1..%d (missing %s)"
+          % (axes, axes, missing))
+    return meta, col, rows if not missing else []
+
+
 def segments(phases, times, name):
     """Start time of the contiguous segment each row belongs to (None for other phases)."""
     starts, start, prev = [], None, None
@@ -326,8 +343,9 @@ def check_pair(stats, tag, duration_s, max_loss_pct):
                          "" if side == "master" or master_end is None or
                          e.get("monotonic_ns", 0) < master_end else
                          ": after the master stopped, not counted"))
-        check(st.get("ramp_ins", 0) >= 1, "%s (%s): coupled (%s ramp-ins)"
-              % (side, tag, st.get("ramp_ins")))
+        coupled = sum(1 for e in st.get("events", []) if e.get("kind") == "coupled")
+        check(coupled >= 1, "%s (%s): coupled (%d times, %s ramp-ins)"
+              % (side, tag, coupled, st.get("ramp_ins")))
         check(loss is not None and loss <= max_loss_pct, "%s (%s): loss %s%% <= %g%%"
               % (side, tag, "%.2f" % loss if loss is not None else "?", max_loss_pct))
         check(safe == 0, "%s (%s): no safe entry while the peer ran (%d)" % (side, tag, safe))

@@ -114,20 +114,11 @@ def main():
 
     # --- tracking, from the live recording --------------------------------------------------
     print("== tracking (recording %s)" % f("rec.csv"))
-    try:
-        meta, header, rows = itest.read_recording(f("rec.csv"))
-    except (OSError, StopIteration) as e:
-        check(False, "recording readable: %s" % e)
-        rows, header, meta = [], [], {}
-    col = {c: i for i, c in enumerate(header)}
-    need = ["t", "phase"] + ["%s_%s%d" % (s, q, k) for s in "ms" for q in "xf"
-                             for k in range(1, AXES + 1)]
-    missing = [c for c in need if c not in col]
-    check(not missing, "recording has columns t, phase, m/s_x1..5, m/s_f1..5 (missing %s)" % missing)
+    meta, col, rows = itest.read_pair_recording(f("rec.csv"), AXES)
     print("  metadata:", meta)
     print("  rows: %d (need >= %d)" % (len(rows), MIN_ROWS))
     check(len(rows) >= MIN_ROWS, "recording rows %d >= %d" % (len(rows), MIN_ROWS))
-    if rows and not missing:
+    if rows:
         num = lambda r, c: float(r[col[c]])
         times = [num(r, "t") for r in rows]
         phases = [r[col["phase"]] for r in rows]

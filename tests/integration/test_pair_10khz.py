@@ -86,19 +86,9 @@ def main():
               % (coupled[0], DURATION_S - coupled[0]))
 
     print("== steady-grasp tracking (recording %s)" % f("rec.csv"))
-    try:
-        meta, header, rows = itest.read_recording(f("rec.csv"))
-    except (OSError, StopIteration) as e:
-        check(False, "recording readable: %s" % e)
-        rows, header, meta = [], [], {}
-    col = {c: i for i, c in enumerate(header)}
-    need = ["t", "phase"] + ["%s_%s%d" % (s, q, k) for s in "ms" for q in "xf"
-                             for k in range(1, AXES + 1)]
-    missing = [c for c in need if c not in col]
-    check(not missing, "recording has columns t, phase, m/s_x1..5, m/s_f1..5 (missing %s)"
-          % missing)
+    meta, col, rows = itest.read_pair_recording(f("rec.csv"), AXES)
     print("  rows: %d, %s" % (len(rows), itest.tail(procs.log("analyzer"), 3).strip()))
-    if rows and not missing:
+    if rows:
         num = lambda r, c: float(r[col[c]])
         times = [num(r, "t") for r in rows]
         starts = itest.segments([r[col["phase"]] for r in rows], times, "grasp")
