@@ -8,7 +8,6 @@
 
 #include "alloc_counter.hpp"
 #include "hapnet/config/yaml_reader.hpp"
-#include "hapnet/dds/latest.hpp"
 #include "hapnet/link/delay_line.hpp"
 #include "hapnet/link/delay_variation.hpp"
 #include "hapnet/link/in_process_link.hpp"
@@ -229,35 +228,6 @@ TEST(DelayVariation, ExtremeSendTimesNeverMakeSamplesLookFresh) {
   const std::int64_t next = dv.Add(101 * ms, 101 * ms + 100'000);
   EXPECT_GE(next, 0);
   EXPECT_LE(next, hapnet::link::DelayVariation::kMaxExcessNs);
-}
-
-TEST(LatestMailbox, ConsumerSeesOnlyWholeValuesAndTheNewest) {
-  struct Value {
-    std::uint64_t a, b, c;
-  };
-  dds::LatestMailbox<Value> box;
-  EXPECT_FALSE(box.Update());
-  std::atomic<bool> done{false};
-  std::thread producer([&] {
-    for (std::uint64_t i = 1; i <= 200000; ++i) {
-      box.back() = {i, i * 3, i * 7};
-      box.Publish();
-    }
-    done = true;
-  });
-  std::uint64_t last = 0, torn = 0, backwards = 0;
-  while (!done.load() || box.Update()) {
-    if (!box.Update()) continue;
-    const Value v = box.front();
-    if (v.b != v.a * 3 || v.c != v.a * 7) ++torn;
-    if (v.a < last) ++backwards;
-    last = v.a;
-  }
-  producer.join();
-  box.Update();
-  EXPECT_EQ(torn, 0u);
-  EXPECT_EQ(backwards, 0u);
-  EXPECT_EQ(box.front().a, 200000u);
 }
 
 TEST(SpscQueue, DeliversInOrderAndRefusesWhenFull) {

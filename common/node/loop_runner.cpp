@@ -18,7 +18,6 @@ void LoopRunner::Start(double rate_hz, const RealtimeConfig& realtime, CycleFn c
     LoopTimer timer(static_cast<std::int64_t>(std::llround(1e9 / rate_hz)));
     timer.Start();
     const std::int64_t origin = timer.deadline_ns();
-    origin_ns_.store(origin, std::memory_order_release);
     started_.store(true, std::memory_order_release);
     while (!stop_.load(std::memory_order_relaxed)) {
       const std::int64_t latency = timer.WaitNext();

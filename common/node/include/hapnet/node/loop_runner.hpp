@@ -38,13 +38,10 @@ class LoopRunner {
   bool started() const noexcept { return started_.load(std::memory_order_acquire); }
   /// Warnings from applying the real-time settings; valid once started().
   std::vector<std::string> warnings() const;
-  /// CLOCK_MONOTONIC of node time 0. Unit: [ns]. Valid once started().
-  std::int64_t origin_ns() const noexcept { return origin_ns_.load(std::memory_order_acquire); }
 
  private:
   std::thread thread_;
   std::atomic<bool> stop_{false}, done_{false}, started_{false};
-  std::atomic<std::int64_t> origin_ns_{0};
   mutable std::mutex warnings_mutex_;  // setup and reporting only, never inside a cycle
   std::vector<std::string> warnings_;
 };
