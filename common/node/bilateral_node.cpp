@@ -44,7 +44,8 @@ control::CycleConfig CycleConfigOf(const NodeConfig& c) {
 class NodeDdsLink final : public link::PeerLink {
  public:
   explicit NodeDdsLink(const NodeConfig& c)
-      : participant_(c.dds), link_(participant_, c.side, c.axes(), c.payload_bytes, c.dds.publish_from_thread) {
+      : participant_(c.dds),
+        link_(participant_, c.side, c.axes(), c.payload_bytes, c.dds.publish_from_thread) {
     if (c.dds.security.enabled) {
       watch_ = std::make_unique<dds::PeerWatchThread>(
           participant_, std::vector<dds_entity_t>{link_.reader()},
