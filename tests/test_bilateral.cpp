@@ -113,6 +113,55 @@ TEST(BilateralLoop, StiffBallContactStaysTransparent) {
   EXPECT_LT(b.contact_max_f_sum_N, 0.1);
 }
 
+// paper.yaml integrates its plants once per 0.1 ms period (substeps: 1). That is converged for
+// this plant: against 8 substeps (12.5 us) the positions differ by a few micrometres at most,
+// and the steady grasp's mean force and its tracking are the same, for the rubber ball and for
+// the stiff one. (Sample by sample the force estimates differ by up to 50 mN, as they do between
+// 4 and 16 substeps: the encoder's quantisation noise through the observers, not the step.)
+TEST(BilateralLoop, OneSubstepPerPeriodIsConvergedAtTenKilohertz) {
+  for (const char* file : {"/paper.yaml", "/paper-stiff-ball.yaml"}) {
+    sim::Scenario coarse = sim::LoadScenario(std::string(HAPNET_SCENARIO_DIR) + file);
+    ASSERT_EQ(coarse.substeps, 1) << file;
+    ASSERT_EQ(coarse.rate_hz, 1e4) << file;
+    sim::Scenario fine = coarse;
+    fine.substeps = 8;
+    // Free motion, a grasp and the next free motion: 9 s.
+    sim::LockstepSimulation a(coarse), b(fine);
+    double max_dx_m = 0.0, max_track_a_m = 0.0, max_track_b_m = 0.0;
+    AxisVector sum_f_a = AxisVector::Zero(coarse.axes()), sum_f_b = sum_f_a;
+    int steady = 0;
+    for (int k = 0; k < 90000; ++k) {
+      a.Step();
+      b.Step();
+      max_dx_m =
+          std::max(max_dx_m,
+                   (a.slave_state().position_m - b.slave_state().position_m).cwiseAbs().maxCoeff());
+      const sim::Phase& p = coarse.phases[a.phase_index()];
+      if (p.label == "grasp" && a.sample_time_s() - p.start_s > p.transition_s + 1.0) {
+        sum_f_a += a.slave_state().force_N;
+        sum_f_b += b.slave_state().force_N;
+        ++steady;
+        max_track_a_m = std::max(
+            max_track_a_m,
+            (a.master_state().position_m - a.slave_state().position_m).cwiseAbs().maxCoeff());
+        max_track_b_m = std::max(
+            max_track_b_m,
+            (b.master_state().position_m - b.slave_state().position_m).cwiseAbs().maxCoeff());
+      }
+    }
+    ASSERT_GT(steady, 5000) << file;
+    const double mean_df_N = (sum_f_a - sum_f_b).cwiseAbs().maxCoeff() / steady;
+    const double mean_f_N = sum_f_b.cwiseAbs().maxCoeff() / steady;
+    std::printf(
+        "%s: 1 vs 8 substeps: max|dx_s| %.3f um, steady grasp mean f_s differs by %.3f mN "
+        "(of %.3f N), max|x_m-x_s| %.3f / %.3f um\n",
+        file, max_dx_m * 1e6, mean_df_N * 1e3, mean_f_N, max_track_a_m * 1e6, max_track_b_m * 1e6);
+    EXPECT_LT(max_dx_m, 8e-6) << file;
+    EXPECT_LT(mean_df_N, 1e-3 * mean_f_N) << file;
+    EXPECT_LT(max_track_a_m, 1.5 * max_track_b_m + 0.05e-6) << file;
+  }
+}
+
 // With 1 ms one-way delay each way the loop stays stable, bounded, and within the same tracking
 // bounds as without delay (the delay acts as a drag on the common mode, docs/control.md).
 TEST(BilateralLoop, StaysStableWithOneMillisecondOfDelay) {

@@ -1,6 +1,7 @@
 // Pseudo-differentiation, DOB and RFOB against the plant simulator: time constants and accuracy.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 
 #include "hapnet/control/observers.hpp"
@@ -115,6 +116,24 @@ TEST(ReactionForceObserver, RemovesTheIdentifiedFriction) {
   const double current = friction.Force(0.1) / p.nominal_force_constant_N_per_A;
   for (int k = 0; k < 2000; ++k) rfob.Update(current, 0.1);
   EXPECT_NEAR(rfob.estimate_N(), 0.0, 1e-9);
+}
+
+// The friction models' smooth sign is tanh by one exp: within 2e-16 of std::tanh everywhere,
+// odd, and exactly +-1 where std::tanh is.
+TEST(SmoothSign, IsTanhWithinTwoUlpsOfOne) {
+  double worst = 0.0;
+  for (double x = -25.0; x <= 25.0; x += 1e-4) {
+    worst = std::max(worst, std::fabs(SmoothSign(x) - std::tanh(x)));
+    EXPECT_EQ(SmoothSign(-x), -SmoothSign(x)) << x;
+  }
+  for (double x : {1e-300, 1e-12, 1e-6, 0.3, 19.0, 19.5, 20.0, 21.0, 1e300}) {
+    worst = std::max(worst, std::fabs(SmoothSign(x) - std::tanh(x)));
+    if (std::tanh(x) == 1.0) {
+      EXPECT_EQ(SmoothSign(x), 1.0) << x;
+    }
+  }
+  EXPECT_EQ(SmoothSign(0.0), 0.0);
+  EXPECT_LE(worst, 2.3e-16);
 }
 
 TEST(LimitCurrent, SaturatesAndZeroesNonFinite) {

@@ -148,7 +148,9 @@ const CycleResult& BilateralCycle::Step(double t_s, const AxisVector& position_m
   if (sup.state == CouplingState::kWaiting) hold_position_ = local.position_m;
 
   std::uint32_t status = 0;
-  SafeCurrent(safe_current_);
+  // Fully coupled, the safe command has weight 0 (and is finite), so it is not computed.
+  const bool blend_safe = !(sup.state == CouplingState::kCoupled && sup.bilateral_weight == 1.0);
+  if (blend_safe) SafeCurrent(safe_current_);
   AxisVector& current = r.current_A;
   switch (sup.state) {
     case CouplingState::kWaiting:
@@ -158,12 +160,15 @@ const CycleResult& BilateralCycle::Step(double t_s, const AxisVector& position_m
     case CouplingState::kCoupled: {
       const double w = sup.bilateral_weight;
       // The peer seen through the fading alignment offset: no jump at the start of coupling.
-      aligned_peer_.position_m = peer.state->position_m + (1.0 - w) * alignment_offset_;
-      aligned_peer_.velocity_m_per_s = peer.state->velocity_m_per_s;
-      aligned_peer_.force_N = peer.state->force_N;
-      aligned_peer_.current_A = peer.state->current_A;
-      aligned_peer_.energy_in_J = peer.state->energy_in_J;
-      const SideState& seen = aligned_peer_;
+      // Fully coupled, the offset has faded (weight 0), and the peer is seen as it is.
+      if (blend_safe) {
+        aligned_peer_.position_m = peer.state->position_m + (1.0 - w) * alignment_offset_;
+        aligned_peer_.velocity_m_per_s = peer.state->velocity_m_per_s;
+        aligned_peer_.force_N = peer.state->force_N;
+        aligned_peer_.current_A = peer.state->current_A;
+        aligned_peer_.energy_in_J = peer.state->energy_in_J;
+      }
+      const SideState& seen = blend_safe ? aligned_peer_ : *peer.state;
       status = controller_.Command(seen, w, bilateral_current_);
       if (compensation_ == DelayCompensation::kTdpa) {
         // The channel's force at this port: what the peer's data adds to the law. The local
@@ -181,7 +186,11 @@ const CycleResult& BilateralCycle::Step(double t_s, const AxisVector& position_m
             passivity_.Step(coupling_force_, local.velocity_m_per_s, peer.state->energy_in_J);
         bilateral_current_ += (limited - coupling_force_) / cc.nominal_force_constant_N_per_A;
       }
-      current = w * bilateral_current_ + (1.0 - w) * safe_current_;
+      if (blend_safe) {
+        current = w * bilateral_current_ + (1.0 - w) * safe_current_;
+      } else {
+        current = bilateral_current_;
+      }
       break;
     }
     case CouplingState::kSafe: {

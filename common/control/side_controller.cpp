@@ -44,22 +44,6 @@ void ValidateControlConfig(const ControlConfig& c) {
                   c.rfob_friction.stiction_velocity_m_per_s);
 }
 
-double LimitCurrent(double current_A, double limit_A, std::uint32_t& status) noexcept {
-  if (!std::isfinite(current_A)) {
-    status |= kNonFiniteCommand;
-    return 0.0;
-  }
-  if (current_A > limit_A) {
-    status |= kCurrentSaturated;
-    return limit_A;
-  }
-  if (current_A < -limit_A) {
-    status |= kCurrentSaturated;
-    return -limit_A;
-  }
-  return current_A;
-}
-
 SideController::SideController(Side side, int axes, const ControlConfig& config)
     : side_(side), axes_(axes), config_(config) {
   if (axes < 1 || axes > kMaxAxes) {

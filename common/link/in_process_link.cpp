@@ -23,7 +23,10 @@ class InProcessLink::Endpoint final : public PeerLink {
       ++out_.overflow;  // the receiver stopped reading: newest wins, as on a real socket
       return true;
     }
-    Arrival& a = out_.ring[(out_.head + out_.size) % out_.ring.size()];
+    // Wrapped by a subtraction, not %: a 64-bit division costs more than the rest of the call.
+    std::size_t i = out_.head + out_.size;
+    if (i >= out_.ring.size()) i -= out_.ring.size();
+    Arrival& a = out_.ring[i];
     a.sample = sample;
     a.rx_monotonic_ns = now_monotonic_ns;
     a.rx_realtime_ns = now_realtime_ns;
@@ -35,7 +38,7 @@ class InProcessLink::Endpoint final : public PeerLink {
     int k = 0;
     while (k < max && in_.size > 0) {
       out[k++] = in_.ring[in_.head];
-      in_.head = (in_.head + 1) % in_.ring.size();
+      if (++in_.head == in_.ring.size()) in_.head = 0;
       --in_.size;
     }
     return k;

@@ -1,5 +1,6 @@
 #include "hapnet/link/peer_inbox.hpp"
 
+#include <algorithm>
 #include <cmath>
 
 #include "hapnet/latency/record.hpp"
@@ -23,13 +24,17 @@ void ToSideState(const PeerSample& s, int axes, control::SideState& st) noexcept
 
 void FromSideState(const control::SideState& st, PeerSample& s) noexcept {
   const int n = static_cast<int>(st.position_m.size());
-  for (int i = 0; i < kMaxAxes; ++i) {
-    const bool used = i < n;
-    s.position_m[i] = used ? st.position_m(i) : 0.0;
-    s.velocity_m_per_s[i] = used ? st.velocity_m_per_s(i) : 0.0;
-    s.force_N[i] = used ? st.force_N(i) : 0.0;
-    s.current_A[i] = used ? st.current_A(i) : 0.0;
-    s.channel_energy_J[i] = used && i < st.energy_in_J.size() ? st.energy_in_J(i) : 0.0;
+  const int energies = std::min(n, static_cast<int>(st.energy_in_J.size()));
+  for (int i = 0; i < n; ++i) {
+    s.position_m[i] = st.position_m(i);
+    s.velocity_m_per_s[i] = st.velocity_m_per_s(i);
+    s.force_N[i] = st.force_N(i);
+    s.current_A[i] = st.current_A(i);
+    s.channel_energy_J[i] = i < energies ? st.energy_in_J(i) : 0.0;
+  }
+  for (int i = n; i < kMaxAxes; ++i) {
+    s.position_m[i] = s.velocity_m_per_s[i] = s.force_N[i] = s.current_A[i] = 0.0;
+    s.channel_energy_J[i] = 0.0;
   }
 }
 

@@ -92,9 +92,8 @@ const control::SideController& LockstepSimulation::slave_controller() const noex
 const link::PeerInbox& LockstepSimulation::master_inbox() const noexcept { return master_->inbox; }
 const link::PeerInbox& LockstepSimulation::slave_inbox() const noexcept { return slave_->inbox; }
 
-void LockstepSimulation::RunSide(SideRun& side, Plant& plant, double node_t_s,
+void LockstepSimulation::RunSide(SideRun& side, Plant& plant, double node_t_s, std::int64_t now_ns,
                                  double scenario_t_s) noexcept {
-  const auto now_ns = static_cast<std::int64_t>(std::llround(node_t_s * 1e9));
   plant.Measure(side.measured);
   const control::PeerView peer = side.inbox.View(now_ns, side.fresh);
   const control::CycleResult& r = side.cycle.Step(node_t_s, side.measured, false, peer);
@@ -123,8 +122,8 @@ std::uint32_t LockstepSimulation::Cycle(double node_t_s, double scenario_t_s) no
     for (int i = 0; i < k; ++i) side->inbox.Offer(side->arrivals[i]);
     side->fresh = side->inbox.Update(now_ns);
   }
-  RunSide(*master_, *master_plant_, node_t_s, scenario_t_s);
-  RunSide(*slave_, *slave_plant_, node_t_s, scenario_t_s);
+  RunSide(*master_, *master_plant_, node_t_s, now_ns, scenario_t_s);
+  RunSide(*slave_, *slave_plant_, node_t_s, now_ns, scenario_t_s);
   ++node_cycle_;
   const std::uint32_t m = master_->cycle.result().control_status;
   const std::uint32_t s = slave_->cycle.result().control_status;

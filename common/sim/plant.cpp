@@ -2,13 +2,16 @@
 
 #include <cmath>
 
+#include "hapnet/control/observers.hpp"
+
 namespace hapnet::sim {
 
 MotorArray::MotorArray(int axes, const MotorParameters& params, int substeps)
     : p_(params),
       substeps_(substeps < 1 ? 1 : substeps),
       inv_mass_(1.0 / params.mass_kg),
-      inv_stiction_velocity_(1.0 / params.stiction_velocity_m_per_s) {
+      inv_stiction_velocity_(1.0 / params.stiction_velocity_m_per_s),
+      counts_per_m_(params.encoder_resolution_m > 0.0 ? 1.0 / params.encoder_resolution_m : 0.0) {
   x_.setZero(axes);
   v_.setZero(axes);
 }
@@ -17,29 +20,16 @@ void MotorArray::Measure(AxisVector& position_m) const noexcept {
   position_m.resize(x_.size());
   const double q = p_.encoder_resolution_m;
   for (int i = 0; i < x_.size(); ++i) {
-    position_m(i) = q > 0.0 ? q * std::floor(x_(i) / q) : x_(i);
+    position_m(i) = q > 0.0 ? q * std::floor(x_(i) * counts_per_m_) : x_(i);
   }
 }
-
-namespace {
-
-// tanh(x), by one exp instead of glibc's expm1-based tanh (a quarter of the simulation's time):
-// within 1e-16 absolute of std::tanh, and exactly +-1 where std::tanh is (|x| > 19.1).
-double SmoothSign(double x) noexcept {
-  if (x > 20.0) return 1.0;
-  if (x < -20.0) return -1.0;
-  const double e = std::exp(-2.0 * std::fabs(x));
-  const double t = (1.0 - e) / (1.0 + e);
-  return x < 0.0 ? -t : t;
-}
-
-}  // namespace
 
 void MotorArray::Substep(const AxisVector& current_A, const AxisVector& f_ext_N,
                          double h_s) noexcept {
   for (int i = 0; i < x_.size(); ++i) {
-    const double friction = p_.coulomb_friction_N * SmoothSign(v_(i) * inv_stiction_velocity_) +
-                            p_.viscous_friction_N_s_per_m * v_(i);
+    const double friction =
+        p_.coulomb_friction_N * control::SmoothSign(v_(i) * inv_stiction_velocity_) +
+        p_.viscous_friction_N_s_per_m * v_(i);
     const double a = (p_.force_constant_N_per_A * current_A(i) - f_ext_N(i) - friction) * inv_mass_;
     v_(i) += h_s * a;
     x_(i) += h_s * v_(i);
@@ -65,7 +55,14 @@ HandPlant::HandPlant(int axes, const MotorParameters& motor, const HandParameter
 }
 
 void HandPlant::HandForce(double t_s) noexcept {
-  intent_->Evaluate(t_s, intent_x_, intent_v_);
+  // The intent is a function of time only, and a step ends where the next begins: it is
+  // evaluated once there, not twice. The two times are computed differently (t + dt against
+  // (k + 1) T) and may differ in the last bits; within a picosecond they are the same instant
+  // (the intent moves by less than 1e-12 m in it).
+  if (!(std::fabs(t_s - intent_t_s_) <= 1e-12)) {
+    intent_->Evaluate(t_s, intent_x_, intent_v_);
+    intent_t_s_ = t_s;
+  }
   const AxisVector& x = motors_.position_m();
   const AxisVector& v = motors_.velocity_m_per_s();
   for (int i = 0; i < x.size(); ++i) {
@@ -78,6 +75,7 @@ void HandPlant::HandForce(double t_s) noexcept {
 
 void HandPlant::ResetToIntent(double t_s) noexcept {
   intent_->Evaluate(t_s, intent_x_, intent_v_);
+  intent_t_s_ = t_s;
   motors_.position_m() = intent_x_;
   motors_.velocity_m_per_s() = intent_v_;
   HandForce(t_s);

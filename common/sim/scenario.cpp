@@ -217,37 +217,50 @@ void ScenarioIntent::Modal(double t_s, double out[3], double rate[3]) const noex
   const double tt = local / p->transition_s;
   const double w = 2.0 * std::numbers::pi * p->cycles;
   const double dg = p->grasp_to_m - p->grasp_from_m;
-  out[0] = p->grasp_from_m + dg * MinimumJerk(tt) +
-           p->grasp_amplitude_m * 0.5 * (1.0 - std::cos(w * tau));
-  rate[0] = dg * MinimumJerkRate(tt) / p->transition_s +
-            p->grasp_amplitude_m * 0.5 * w * std::sin(w * tau) / p->duration_s;
-  out[1] = p->horizontal_amplitude_m * std::sin(w * tau);
-  rate[1] = p->horizontal_amplitude_m * w * std::cos(w * tau) / p->duration_s;
-  out[2] = p->vertical_amplitude_m * std::sin(w * tau);
-  rate[2] = p->vertical_amplitude_m * w * std::cos(w * tau) / p->duration_s;
+  out[0] = p->grasp_from_m + dg * MinimumJerk(tt);
+  rate[0] = dg * MinimumJerkRate(tt) / p->transition_s;
+  out[1] = rate[1] = out[2] = rate[2] = 0.0;
+  if (p->grasp_amplitude_m == 0.0 && p->horizontal_amplitude_m == 0.0 &&
+      p->vertical_amplitude_m == 0.0) {
+    return;
+  }
+  const double sin_wt = std::sin(w * tau);
+  const double cos_wt = std::cos(w * tau);
+  const double w_per_s = w / p->duration_s;
+  out[0] += p->grasp_amplitude_m * 0.5 * (1.0 - cos_wt);
+  rate[0] += p->grasp_amplitude_m * 0.5 * w_per_s * sin_wt;
+  out[1] = p->horizontal_amplitude_m * sin_wt;
+  rate[1] = p->horizontal_amplitude_m * w_per_s * cos_wt;
+  out[2] = p->vertical_amplitude_m * sin_wt;
+  rate[2] = p->vertical_amplitude_m * w_per_s * cos_wt;
 }
 
 void ScenarioIntent::Finger(int k, const double g[3], const double r[3], double& x_m,
                             double& v_m_per_s) const noexcept {
   const bool beyond = g[0] > onset_m_;
-  // |d| and its rate; at d = 0 the rate of |d| is taken as 0 (a cusp of measure zero).
-  // sqrt, not hypot: millimetres cannot overflow, and hypot is five times slower.
-  const double d = grip_load_ != 0.0 ? std::sqrt(g[1] * g[1] + g[2] * g[2]) : 0.0;
-  const double d_rate = d > 0.0 ? (g[1] * r[1] + g[2] * r[2]) / d : 0.0;
   x_m = g[0] * scale_(k) + (beyond ? g[0] - onset_m_ : 0.0) * squeeze_(k) +
-        grip_load_ * grip_weight_(k) * d - g[1] * cos_(k) - g[2] * sin_(k);
+        grip_load_ * grip_weight_(k) * g[3] - g[1] * cos_(k) - g[2] * sin_(k);
   v_m_per_s = r[0] * scale_(k) + (beyond ? r[0] : 0.0) * squeeze_(k) +
-              grip_load_ * grip_weight_(k) * d_rate - r[1] * cos_(k) - r[2] * sin_(k);
+              grip_load_ * grip_weight_(k) * r[3] - r[1] * cos_(k) - r[2] * sin_(k);
+}
+
+void ScenarioIntent::ModalWithLoad(double t_s, double g[4], double r[4]) const noexcept {
+  Modal(t_s, g, r);
+  // |d| of the manipulation displacement d = (h, v), and its rate; at d = 0 the rate of |d| is
+  // taken as 0 (a cusp of measure zero). sqrt, not hypot: millimetres cannot overflow, and hypot
+  // is five times slower.
+  g[3] = grip_load_ != 0.0 ? std::sqrt(g[1] * g[1] + g[2] * g[2]) : 0.0;
+  r[3] = g[3] > 0.0 ? (g[1] * r[1] + g[2] * r[2]) / g[3] : 0.0;
 }
 
 void ScenarioIntent::Evaluate(double t_s, AxisVector& position_m,
                               AxisVector& velocity_m_per_s) const noexcept {
-  double g[3];
-  double r[3];
+  double g[4];
+  double r[4];
   const int n = static_cast<int>(scale_.size());
-  if (!lagged_) Modal(t_s, g, r);
+  if (!lagged_) ModalWithLoad(t_s, g, r);
   for (int k = 0; k < n; ++k) {
-    if (lagged_) Modal(t_s - lag_s_(k), g, r);
+    if (lagged_) ModalWithLoad(t_s - lag_s_(k), g, r);
     Finger(k, g, r, position_m(k), velocity_m_per_s(k));
   }
 }

@@ -8,7 +8,7 @@ description: >-
   Five-finger non-uniform hand grasping a rubber ball: free motion, grasp twice,
   horizontal manipulation twice, vertical manipulation, release.
 rate_hz: 10000          # control rate, Table 1 (0.1 ms)
-substeps: 4             # plant integration substeps per control period
+substeps: 1             # plant integration substeps per control period (1 at 10 kHz: docs/simulation.md)
 # Thumb below, four fingers above: a non-uniform layout (DFS needs no symmetry).
 angles_deg: [-100, 25, 70, 110, 150]
 initial_grasp_m: 0.004  # the hand starts slightly closed (fingertip travel from fully open)

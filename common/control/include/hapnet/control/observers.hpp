@@ -9,6 +9,8 @@
 /// backward differences. The current used by the observers at cycle k is the one applied during
 /// the previous period (after saturation), the velocity the one estimated at cycle k.
 
+#include <cmath>
+
 namespace hapnet::control {
 
 /// alpha = 1 - exp(-cutoff * period) of a matched-pole first-order lag.
@@ -46,7 +48,7 @@ class PseudoDifferentiator {
   PseudoDifferentiator() = default;
   /// @param cutoff_rad_s Unit: [rad/s]. @param period_s Unit: [s].
   PseudoDifferentiator(double cutoff_rad_s, double period_s)
-      : filter_(cutoff_rad_s, period_s), period_s_(period_s) {}
+      : filter_(cutoff_rad_s, period_s), per_period_(1.0 / period_s) {}
   /// Starts at rest at @p position_m. Unit: [m].
   void Reset(double position_m) noexcept {
     last_position_m_ = position_m;
@@ -54,7 +56,8 @@ class PseudoDifferentiator {
   }
   /// Takes the position at this cycle ([m]) and returns the velocity estimate ([m/s]).
   double Update(double position_m) noexcept {
-    const double difference = (position_m - last_position_m_) / period_s_;
+    // A multiplication by 1/T, not a division: the observers run for every axis every cycle.
+    const double difference = (position_m - last_position_m_) * per_period_;
     last_position_m_ = position_m;
     return filter_.Update(difference);
   }
@@ -63,7 +66,7 @@ class PseudoDifferentiator {
 
  private:
   FirstOrderLowPass filter_;
-  double period_s_ = 1.0;
+  double per_period_ = 1.0;  ///< 1/T. Unit: [1/s].
   double last_position_m_ = 0.0;
 };
 
@@ -82,7 +85,9 @@ class DisturbanceObserver {
   DisturbanceObserver() = default;
   /// An observer for the nominal plant and cut-off of @p p; estimate zero.
   explicit DisturbanceObserver(const ObserverParameters& p)
-      : p_(p), filter_(p.cutoff_rad_s, p.period_s) {}
+      : p_(p),
+        filter_(p.cutoff_rad_s, p.period_s),
+        mass_per_period_(p.nominal_mass_kg / p.period_s) {}
   /// Starts with zero estimate at velocity @p velocity_m_per_s.
   void Reset(double velocity_m_per_s) noexcept {
     last_velocity_ = velocity_m_per_s;
@@ -95,10 +100,11 @@ class DisturbanceObserver {
   /// @return the estimate. Unit: [N].
   double Update(double applied_current_A, double velocity_m_per_s,
                 double known_force_N = 0.0) noexcept {
-    const double acceleration = (velocity_m_per_s - last_velocity_) / p_.period_s;
+    // M_n x'' as M_n/T times the velocity's backward difference.
+    const double inertial_N = mass_per_period_ * (velocity_m_per_s - last_velocity_);
     last_velocity_ = velocity_m_per_s;
-    return filter_.Update(p_.nominal_force_constant_N_per_A * applied_current_A -
-                          p_.nominal_mass_kg * acceleration - known_force_N);
+    return filter_.Update(p_.nominal_force_constant_N_per_A * applied_current_A - inertial_N -
+                          known_force_N);
   }
   /// Last estimate. Unit: [N].
   double estimate_N() const noexcept { return filter_.value(); }
@@ -108,8 +114,21 @@ class DisturbanceObserver {
  private:
   ObserverParameters p_;
   FirstOrderLowPass filter_;
+  double mass_per_period_ = 5e3;  ///< M_n / T. Unit: [kg/s].
   double last_velocity_ = 0.0;
 };
+
+/// tanh(x), the smooth sign of the friction models (the RFOB's and the simulated motor's), by one
+/// exp instead of glibc's expm1-based tanh, which took a quarter of the simulation's time.
+/// Within 2e-16 absolute of std::tanh, odd, and exactly +-1 where std::tanh is (|x| > 19.1).
+/// @param x dimensionless (a velocity over the stiction velocity). @return in [-1, 1].
+inline double SmoothSign(double x) noexcept {
+  if (x > 20.0) return 1.0;
+  if (x < -20.0) return -1.0;
+  const double e = std::exp(-2.0 * std::fabs(x));
+  const double t = (1.0 - e) / (1.0 + e);
+  return x < 0.0 ? -t : t;
+}
 
 /// Friction model the RFOB removes from the disturbance: Coulomb plus viscous, as identified.
 struct FrictionModel {
@@ -117,7 +136,9 @@ struct FrictionModel {
   double viscous_N_s_per_m = 0.0;           ///< Unit: [N s/m].
   double stiction_velocity_m_per_s = 1e-3;  ///< Smoothing of sign(v). Unit: [m/s].
   /// Friction force at velocity @p v ([m/s]). Unit: [N].
-  double Force(double v) const noexcept;
+  double Force(double v) const noexcept {
+    return coulomb_N * SmoothSign(v / stiction_velocity_m_per_s) + viscous_N_s_per_m * v;
+  }
 };
 
 /// Reaction force observer: the disturbance observer with the identified friction removed, so

@@ -4,6 +4,7 @@
 /// axis, and the current reference I_ref = (M_n / Kt_n) x''_ref + f_dis_hat / Kt_n, checked for
 /// finiteness and saturated. No I/O, no allocation after construction.
 
+#include <cmath>
 #include <cstdint>
 #include <vector>
 
@@ -51,7 +52,21 @@ struct SideState {
 
 /// Checks @p current_A for finiteness (non-finite -> 0, flag kNonFiniteCommand) and clamps it to
 /// +-limit_A (flag kCurrentSaturated). @return the current to apply. Unit: [A].
-double LimitCurrent(double current_A, double limit_A, std::uint32_t& status) noexcept;
+inline double LimitCurrent(double current_A, double limit_A, std::uint32_t& status) noexcept {
+  if (!std::isfinite(current_A)) {
+    status |= kNonFiniteCommand;
+    return 0.0;
+  }
+  if (current_A > limit_A) {
+    status |= kCurrentSaturated;
+    return limit_A;
+  }
+  if (current_A < -limit_A) {
+    status |= kCurrentSaturated;
+    return -limit_A;
+  }
+  return current_A;
+}
 
 /// Controller of one side with N axes.
 class SideController {

@@ -22,27 +22,37 @@ class WindowedMinimum {
 
   /// Adds @p value seen at local time @p now_ns. @return the minimum over the window.
   std::int64_t Add(std::int64_t value, std::int64_t now_ns) noexcept {
+    bool changed = false;
     while (count_ > 0 &&
            now_ns - start_ns_[(head_ - count_ + 1 + kBuckets) % kBuckets] > kMaxAgeNs) {
       --count_;  // the oldest bucket has expired
+      changed = true;
     }
     if (count_ == 0 || now_ns - start_ns_[head_] >= kBucketNs) {
       head_ = (head_ + 1) % kBuckets;
       start_ns_[head_] = now_ns;
       min_[head_] = value;
       count_ = std::min(count_ + 1, kBuckets);
+      changed = true;
     } else {
       min_[head_] = std::min(min_[head_], value);
     }
-    std::int64_t m = min_[head_];
-    for (int i = 1; i < count_; ++i) m = std::min(m, min_[(head_ - i + kBuckets) % kBuckets]);
-    return m;
+    // The closed buckets change only when the window moves: their minimum is kept, not
+    // recomputed for every sample (this runs twice per received sample).
+    if (changed) {
+      older_min_ = std::numeric_limits<std::int64_t>::max();
+      for (int i = 1; i < count_; ++i) {
+        older_min_ = std::min(older_min_, min_[(head_ - i + kBuckets) % kBuckets]);
+      }
+    }
+    return std::min(min_[head_], older_min_);
   }
   /// Forgets every value.
   void Reset() noexcept { count_ = 0; }
 
  private:
   std::array<std::int64_t, kBuckets> min_{};
+  std::int64_t older_min_ = std::numeric_limits<std::int64_t>::max();  ///< Over all but head_.
   std::array<std::int64_t, kBuckets> start_ns_{};
   int head_ = 0;
   int count_ = 0;

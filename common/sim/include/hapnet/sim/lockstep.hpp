@@ -82,7 +82,8 @@ class LockstepSimulation {
  private:
   struct SideRun;
   std::uint32_t Cycle(double node_t_s, double scenario_t_s) noexcept;
-  void RunSide(SideRun& side, Plant& plant, double node_t_s, double scenario_t_s) noexcept;
+  void RunSide(SideRun& side, Plant& plant, double node_t_s, std::int64_t now_ns,
+               double scenario_t_s) noexcept;
 
   Scenario scenario_;
   double period_s_;

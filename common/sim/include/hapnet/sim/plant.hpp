@@ -9,6 +9,7 @@
 /// Motor: M x'' = Kt I - f_ext - friction(v), friction = Fc tanh(v / v_s) + B v.
 /// f_ext is the reaction force of the environment against positive (inward) motion.
 
+#include <limits>
 #include <memory>
 #include <vector>
 
@@ -92,7 +93,8 @@ class MotorArray {
  private:
   MotorParameters p_;
   int substeps_;
-  double inv_mass_, inv_stiction_velocity_;  // reciprocals: a substep runs 80 000 times per s
+  // Reciprocals: these run for every axis on every substep and every measurement.
+  double inv_mass_, inv_stiction_velocity_, counts_per_m_;
   AxisVector x_;
   AxisVector v_;
 };
@@ -139,6 +141,7 @@ class HandPlant final : public Plant {
   HandParameters hand_;
   std::shared_ptr<const IntentSource> intent_;
   AxisVector intent_x_, intent_v_, f_ext_;
+  double intent_t_s_ = std::numeric_limits<double>::quiet_NaN();  ///< Time of intent_x_, intent_v_.
 };
 
 /// Slave side: motors whose fingertips grasp a deformable ball that moves in the plane.

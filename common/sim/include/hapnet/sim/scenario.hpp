@@ -106,8 +106,11 @@ class ScenarioIntent final : public IntentSource {
   void Modal(double t_s, double out[3], double rate[3]) const noexcept;
 
  private:
-  /// Finger @p k's intent (all fingers alike but for the lag: k only selects the weights).
-  void Finger(int k, const double g[3], const double r[3], double& x_m,
+  /// Modal() and, as the 4th entry, the grip-load displacement |(h, v)| and its rate.
+  void ModalWithLoad(double t_s, double g[4], double r[4]) const noexcept;
+  /// Finger @p k's intent from ModalWithLoad()'s @p g and @p r (all fingers alike but for the
+  /// lag: k only selects the weights).
+  void Finger(int k, const double g[4], const double r[4], double& x_m,
               double& v_m_per_s) const noexcept;
   std::vector<Phase> phases_;
   AxisVector scale_, squeeze_, cos_, sin_, lag_s_, grip_weight_;
