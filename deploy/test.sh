@@ -8,9 +8,11 @@ cd build
 # Unit, physics and CLI tests run once: one failure is a failure.
 status=0
 ctest --output-on-failure --timeout 300 -LE integration "$@" || status=1
-# The multi-process tests (label integration) measure real timing, and this class of shared VM
-# sometimes stalls a vCPU for 10-100 ms: one that fails runs up to twice more before it counts
-# as failed (can_system, with two drive processes beside the nodes, is the most exposed). A real
-# regression fails every time; the first failure's output stays in the log.
-ctest --output-on-failure --timeout 300 -L integration --repeat until-pass:3 "$@" || status=1
+# The multi-process tests that measure no time (label integration, not timing) run once too.
+ctest --output-on-failure --timeout 300 -L integration -LE timing "$@" || status=1
+# Those that measure real time (label timing: detection and recovery times, 10 kHz loss and
+# overruns, delays): this class of shared VM sometimes stalls a vCPU for 10-100 ms, so one that
+# fails runs up to twice more before it counts as failed. A real regression fails every time;
+# the first failure's output stays in the log.
+ctest --output-on-failure --timeout 300 -L timing --repeat until-pass:3 "$@" || status=1
 exit "$status"

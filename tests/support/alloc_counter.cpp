@@ -41,6 +41,7 @@ void* Aligned(std::size_t size, std::align_val_t align) noexcept {
 
 namespace hapnet::test {
 std::uint64_t AllocationCount() noexcept { return t_allocations; }
+bool CountsMalloc() noexcept { return HAPNET_COUNT_MALLOC != 0; }
 }  // namespace hapnet::test
 
 // Every way C and C++ code allocates: plain, array, nothrow and aligned new, and malloc, calloc

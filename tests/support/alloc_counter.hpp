@@ -9,4 +9,7 @@ namespace hapnet::test {
 /// Number of allocations (any operator new, malloc, calloc, realloc) made by the calling thread
 /// since it started.
 std::uint64_t AllocationCount() noexcept;
+/// Whether malloc, calloc and realloc are counted: not under a sanitizer, whose runtime owns them
+/// (operator new is counted there too).
+bool CountsMalloc() noexcept;
 }  // namespace hapnet::test
