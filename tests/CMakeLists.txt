@@ -50,6 +50,8 @@ add_subdirectory(socketcan)
 # A participant that tries to publish at a secured slave (DDS Security tests).
 add_executable(hapnet-test-intruder tools/dds_intruder.cpp)
 target_link_libraries(hapnet-test-intruder PRIVATE hapnet::dds CLI11::CLI11 hapnet_warnings)
+add_executable(hapnet-test-modes-echo tools/modes_echo.cpp)
+target_link_libraries(hapnet-test-modes-echo PRIVATE hapnet::dds CLI11::CLI11 hapnet_warnings)
 hapnet_test(test_security DEPS hapnet::dds LABELS unit)
 target_compile_definitions(test_security PRIVATE
   HAPNET_MAKE_CREDENTIALS="${PROJECT_SOURCE_DIR}/deploy/security/make-credentials.sh")

@@ -5,8 +5,18 @@
 #include <gtest/gtest.h>
 #include <httplib.h>
 
+#include <arpa/inet.h>
+#include <netinet/in.h>
+#include <sys/ioctl.h>
+#include <sys/socket.h>
+#include <unistd.h>
+
+#include <atomic>
+#include <chrono>
+#include <cstdio>
 #include <nlohmann/json.hpp>
 #include <sstream>
+#include <thread>
 
 #include "hapnet/modal/dfs.hpp"
 #include "hapnet/modal/indices.hpp"
@@ -160,6 +170,104 @@ TEST_F(DashboardServer, FramesCarryTheNewestPairAndEventsAndTheCsvIsARecording) 
   EXPECT_NEAR(rows, 1001, 2);  // the last second
   EXPECT_EQ(last.rfind("9.999,", 0), 0u) << last;
   EXPECT_NE(last.find(",grasp,10000,10000,0"), std::string::npos) << last;
+}
+
+// A browser that stops reading (a stalled tab, a slow link) costs frames, never data: with an
+// /events stream that is never read and CSV downloads running all the while, feeding pairs goes
+// on at the speed it has without clients, and the history keeps every row.
+TEST_F(DashboardServer, AStalledBrowserCostsFramesNotData) {
+  const std::vector<double> angles{-100, 25, 70, 110, 150};
+  const auto dfs = hapnet::modal::DfsTransform::FromDegrees(angles);
+  hapnet::modal::ModalAnalyzer an(dfs);
+  hapnet::record::RecordingRow row;
+  hapnet::analysis::PairModes pm;
+  row.master_position_m = hapnet::AxisVector::Constant(kAxes, 0.01);
+  row.slave_position_m = row.master_position_m;
+  row.master_force_N = hapnet::AxisVector::LinSpaced(kAxes, 0.1, 0.5);
+  row.slave_force_N = -row.master_force_N;
+  an.Analyze(row.master_position_m, row.master_force_N, pm.master);
+  an.Analyze(row.slave_position_m, row.slave_force_N, pm.slave);
+  long k = 0;
+  // Feeds n pairs at 1 kHz sample time, in real time when paced; returns the time spent in
+  // FeedPair and its longest call [s].
+  auto feed = [&](int n, bool paced) {
+    double busy_s = 0.0, longest_s = 0.0;
+    const auto start = std::chrono::steady_clock::now();
+    for (int i = 0; i < n; ++i, ++k) {
+      if (paced) std::this_thread::sleep_until(start + std::chrono::milliseconds(i));
+      row.t_s = static_cast<double>(k) * 1e-3;
+      const double extras[3] = {static_cast<double>(k + 1), static_cast<double>(k + 1), 0.0};
+      const auto t0 = std::chrono::steady_clock::now();
+      dash_->FeedPair(row, "grasp", pm, extras);
+      const double call_s =
+          std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+      busy_s += call_s;
+      longest_s = std::max(longest_s, call_s);
+    }
+    return std::pair{busy_s, longest_s};
+  };
+  const auto [alone_s, alone_longest_s] = feed(3000, true);
+
+  // The stalled browser: a stream opened with a tiny receive buffer and never read.
+  const int fd = socket(AF_INET, SOCK_STREAM, 0);
+  ASSERT_GE(fd, 0);
+  int small = 1024;
+  setsockopt(fd, SOL_SOCKET, SO_RCVBUF, &small, sizeof small);
+  sockaddr_in addr{};
+  addr.sin_family = AF_INET;
+  addr.sin_port = htons(static_cast<std::uint16_t>(port_));
+  addr.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
+  ASSERT_EQ(connect(fd, reinterpret_cast<sockaddr*>(&addr), sizeof addr), 0);
+  const std::string get = "GET /events?token=tok HTTP/1.1\r\nHost: 127.0.0.1\r\n\r\n";
+  ASSERT_EQ(write(fd, get.data(), get.size()), static_cast<ssize_t>(get.size()));
+  std::atomic<bool> done{false};
+  std::atomic<int> downloads{0};
+  std::thread downloader([&] {
+    auto c = Client();
+    while (!done) {
+      if (auto r = c.Get("/history.csv?token=tok"); r && r->status == 200) ++downloads;
+    }
+  });
+  const std::uint64_t frames_before = dash_->frames();
+  const auto [stalled_s, stalled_longest_s] = feed(3000, true);
+  done = true;
+  downloader.join();
+  int queued = 0;
+  ioctl(fd, FIONREAD, &queued);
+  std::printf("3 s of pairs at 1 kHz: %.2f ms in FeedPair alone, %.2f ms with a stalled stream "
+              "(%d bytes unread at the browser) and %d downloads beside it; longest call %.2f / "
+              "%.2f ms; frames %llu\n",
+              alone_s * 1e3, stalled_s * 1e3, queued, downloads.load(),
+              alone_longest_s * 1e3, stalled_longest_s * 1e3,
+              static_cast<unsigned long long>(dash_->frames() - frames_before));
+  EXPECT_GT(downloads.load(), 0);
+  EXPECT_GT(dash_->frames(), frames_before) << "frames go on being built for other browsers";
+  EXPECT_GT(queued, 0) << "the stream did send to the stalled browser";
+  // No slower than 3 times alone (the downloads share the 2 cores), and no call waits for the
+  // stalled socket: a blocking write would stop the feed here for good.
+  EXPECT_LT(stalled_s, 3.0 * alone_s + 0.05);
+  EXPECT_LT(stalled_longest_s, 0.5);
+
+  // Every row of the last 2 s (history_s) is there, in order, none missing.
+  auto csv = Client().Get("/history.csv?token=tok");
+  ASSERT_EQ(csv->status, 200);
+  std::istringstream in(csv->body);
+  std::string line;
+  long rows = 0, last_seq = 0, gaps = 0;
+  while (std::getline(in, line)) {
+    if (line.empty() || line[0] == '#' || line[0] == 't') continue;
+    // m_seq is the column after the phase label.
+    const auto at = line.find(",grasp,");
+    ASSERT_NE(at, std::string::npos) << line;
+    const long seq = std::stol(line.substr(at + 7));
+    if (rows > 0 && seq != last_seq + 1) ++gaps;
+    last_seq = seq;
+    ++rows;
+  }
+  close(fd);
+  EXPECT_EQ(gaps, 0);
+  EXPECT_EQ(last_seq, k);
+  EXPECT_NEAR(static_cast<double>(rows), 2001.0, 2.0);  // history_s = 2 at 1 kHz
 }
 
 }  // namespace

@@ -380,8 +380,13 @@ struct Dashboard::Impl {
       frame = std::move(text);
       ++frame_seq;
       frames.fetch_add(1);
-      next_frame = now + std::chrono::duration_cast<Clock::duration>(
-                             std::chrono::duration<double>(1.0 / o.update_hz));
+      // From the deadline, not from now: the analysis thread calls in 1 ms steps, and counting
+      // from now lost up to a step per frame (35-45 frames a second at 50 Hz). A frame late by
+      // more than a period starts the schedule afresh rather than bursting to catch up.
+      const auto period = std::chrono::duration_cast<Clock::duration>(
+          std::chrono::duration<double>(1.0 / o.update_hz));
+      if (now >= next_frame) next_frame += period;  // an event's early frame keeps the schedule
+      if (next_frame <= now) next_frame = now + period;
       lock.unlock();
       frame_cv.notify_all();
     }

@@ -6,13 +6,14 @@ run the paper scenario at 1 kHz on loopback; the browser opens the printed URL. 
 - the page refuses a wrong or missing token (HTTP 401), and the analyzer refuses to bind other
   than loopback without a token (exit 2, naming the token);
 - the plots update: frames arrive (>= 10 a second), the charts' series grow, the time advances;
-- the slave's force THD shown equals the analyzer's own result for that very pair (the modes
-  CSV, written from the same values as the `modes` topic, row of the shown master sequence)
-  within the page's 5 significant digits (relative 1e-4);
+- the slave's force THD shown equals the analyzer's own result for that very pair on the
+  `modes` topic (hapnet-test-modes-echo subscribes to it beside the browser; the sample of the
+  shown master sequence) within the page's 5 significant digits (relative 1e-4), and the modes
+  CSV holds the same value;
 - Freeze stops the plots while frames still arrive, and Resume restarts them;
 - the CSV download holds the last seconds in the recording's format (same columns);
-- the slave killed (SIGKILL): the master's safe-state event (peer timeout) appears on the page
-  within 1 s.
+- the slave killed (SIGKILL) while the master still runs: the master's safe-state event (peer
+  timeout) appears on the page within 1 s.
 With --screenshot PATH the full scenario runs and the page is saved during the manipulation
 (the README's image). Skipped (exit status 77) where no browser can run.
 Run: /usr/bin/python3 -m pytest -s test_dashboard.py [--build BUILD] [--source SOURCE] [--keep]
@@ -72,7 +73,7 @@ def test_dashboard_browser(options, exe, work, processes, check):
     THD equals the analyzer's own (relative 1e-4), Freeze/Resume, the CSV download has the
     recording's columns, and the master's safe entry after a kill -9 of the slave is on the
     page within 1 s. Skipped without a browser."""
-    exe.require("master", "slave", "analyzer")
+    exe.require("master", "slave", "analyzer", "test-modes-echo")
     driver = browser()
     f = work
     print("domain", DOMAIN, "prefix", PREFIX)
@@ -81,8 +82,10 @@ def test_dashboard_browser(options, exe, work, processes, check):
     env = dict(os.environ)
     env.pop("CYCLONEDDS_URI", None)
     full = bool(options.screenshot)
-    duration_s = 24.0 if full else 14.0
+    # The master runs well past the kill (at 11 s, or after the screenshot at 19 s).
+    duration_s = 26.0 if full else 18.0
     procs = processes(env, deadline=time.monotonic() + 150)
+    echo_rc = None
     try:
         print("== binding other than loopback without a token is refused")
         r = subprocess.run([exe["analyzer"], "live", "-c", os.path.join(cfg, "analyzer.yaml"),
@@ -115,6 +118,11 @@ def test_dashboard_browser(options, exe, work, processes, check):
             code, _ = http_status(u)
             check(code == want, "%s: HTTP %d (want %d)" % (what, code, want))
 
+        # The modes topic itself, as another subscriber sees it.
+        procs.start("echo", [exe["test-modes-echo"], "--duration", str(duration_s + 5), "-o",
+                             f("modes_topic.csv"), "--dds-config",
+                             os.path.join(options.source, "deploy", "dds",
+                                          "cyclonedds-loopback.xml")] + common)
         for side in ("slave", "master"):
             with open(f(side + ".yaml"), "w") as out:
                 out.write("base: %s\nrate_hz: %d\n" % (os.path.join(cfg, side + ".yaml"), RATE_HZ))
@@ -185,6 +193,8 @@ def test_dashboard_browser(options, exe, work, processes, check):
             print("  screenshot:", options.screenshot)
         print("== the slave killed")
         time.sleep(max(0.0, 11.0 - (time.monotonic() - started)) if not full else 0.0)
+        check(master.poll() is None, "the master still runs when the slave is killed (at %.1f s "
+              "of its %.0f s)" % (time.monotonic() - started, duration_s))
         procs["slave"].send_signal(signal.SIGKILL)
         killed = time.monotonic()
         seen = itest.wait_for(lambda: js(
@@ -202,6 +212,7 @@ def test_dashboard_browser(options, exe, work, processes, check):
               % (EVENT_LIMIT_S, latency))
         master.wait(timeout=procs.remaining(duration_s + 20))
         procs.stop("analyzer")
+        echo_rc = procs.stop("echo")
     finally:
         driver.quit()
         procs.close()
@@ -211,18 +222,31 @@ def test_dashboard_browser(options, exe, work, processes, check):
     check(head_rec == head_dl, "the download has the recording's columns")
     _, rec_header, rec_rows = itest.read_recording(f("rec.csv"))
     _, modes_header, modes_rows = itest.read_recording(f("modes.csv"))
-    mseq = rec_header.index("m_seq")
-    idx = [i for i, r in enumerate(rec_rows) if r[mseq] and float(r[mseq]) == float(shown_seq)]
-    col = modes_header.index("s_thd_f") if "s_thd_f" in modes_header else None
-    check(idx and col is not None, "the shown pair is in the recording and the modes CSV has "
-          "s_thd_f (%s, columns %s)" % (idx[:1], modes_header[:6]))
-    if idx and col is not None:
-        ref = float(modes_rows[idx[0]][col])
+    topic = {}
+    with open(f("modes_topic.csv")) as src:
+        head = src.readline().strip().split(",")
+        for line in src:
+            row = dict(zip(head, line.strip().split(",")))
+            topic[int(row["master_sequence"])] = float(row["slave_thd_f"])
+    print("  modes topic: %d samples received by hapnet-test-modes-echo (exit %s)"
+          % (len(topic), echo_rc))
+    check(len(topic) > 1000, "the modes topic was received beside the browser (%d samples)"
+          % len(topic))
+    seq = int(float(shown_seq))
+    check(seq in topic, "the shown master sequence %d is on the modes topic" % seq)
+    if seq in topic:
+        ref = topic[seq]
         shown = float(shown_thd)
-        print("  analyzer: slave force THD %.8g for master sequence %s" % (ref, shown_seq))
+        print("  modes topic: slave force THD %.17g for master sequence %d" % (ref, seq))
         check(abs(shown - ref) <= 1e-4 * abs(ref) + 1e-9,
-              "the page's THD %s equals the analyzer's %.8g within 1e-4 relative"
+              "the page's THD %s equals the modes topic's %.8g within 1e-4 relative"
               % (shown_thd, ref))
+        mseq = rec_header.index("m_seq")
+        idx = [i for i, r in enumerate(rec_rows) if r[mseq] and float(r[mseq]) == seq]
+        col = modes_header.index("s_thd_f") if "s_thd_f" in modes_header else None
+        check(idx and col is not None and
+              abs(float(modes_rows[idx[0]][col]) - ref) <= 1e-9 * abs(ref) + 1e-12,
+              "the modes CSV holds the same THD for that pair")
 
 
 if __name__ == "__main__":
