@@ -135,6 +135,9 @@ set(CPACK_HAPNET_CONFIGURED_PREFIX "${CMAKE_INSTALL_PREFIX}")
 set(CPACK_PROJECT_CONFIG_FILE ${PROJECT_SOURCE_DIR}/cmake/HapnetCPackOptions.cmake)
 set(CPACK_DEBIAN_PACKAGE_SHLIBDEPS ON)
 set(CPACK_DEBIAN_PACKAGE_DEPENDS "python3-matplotlib, python3-numpy")
+# What find_package(hapnet) needs from an outside project (cmake/hapnetConfig.cmake.in): the
+# headers of Eigen and yaml-cpp. Recommended, not required: the tools run without them.
+set(CPACK_DEBIAN_PACKAGE_RECOMMENDS "libeigen3-dev, libyaml-cpp-dev, cmake")
 set(CPACK_DEBIAN_PACKAGE_CONTROL_EXTRA ${HAPNET_DEB_CONFFILES})
 set(CPACK_DEBIAN_PACKAGE_CONTROL_STRICT_PERMISSION ON)
 set(CPACK_DEBIAN_FILE_NAME DEB-DEFAULT)

@@ -87,8 +87,12 @@ install(DIRECTORY dashboard/web/ DESTINATION ${CMAKE_INSTALL_DATADIR}/hapnet/das
 # The CMake package (find_package(hapnet)): the libraries that make sense outside hapnet's own
 # programs, with their public headers. See cmake/hapnetConfig.cmake.in.
 set(HAPNET_EXPORTED config modal control record analysis latency)
+# The headers of hapnet's own programs that sit beside them are left out: analysis/live.hpp
+# (the live analyzer, with DDS and the dashboard) and control/control_yaml.hpp (the YAML readers,
+# library control_yaml): neither library is exported, so their headers could not be used.
 foreach(lib IN LISTS HAPNET_EXPORTED)
-  install(DIRECTORY ${lib}/include/ DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
+  install(DIRECTORY ${lib}/include/ DESTINATION ${CMAKE_INSTALL_INCLUDEDIR}
+          PATTERN "live.hpp" EXCLUDE PATTERN "control_yaml.hpp" EXCLUDE)
   list(APPEND HAPNET_EXPORTED_TARGETS hapnet_${lib})
 endforeach()
 install(TARGETS ${HAPNET_EXPORTED_TARGETS} EXPORT hapnetTargets

@@ -5,9 +5,12 @@
 # parser alone, and the node's acceptance of arbitrary StateSamples. Seed corpora come from the
 # shipped files. Prints one line per harness (runs, time, crashes) and writes OUT/fuzz.md.
 # Exit code 1 if any harness found a crash, a leak or a hang (> 1 s per input).
-# Usage: deploy/fuzz.sh [--runs N] [--max-time S] [--out DIR]
+# Usage: deploy/fuzz.sh [--runs N] [--max-time S] [--out DIR] [--only HARNESS]
 #   default 1000000 runs of each harness, each stopped after S seconds if it is not done by then
-#   (default: no limit), results in out/fuzz
+#   (default: no limit), results in out/fuzz; --only runs one harness (e.g. fuzz_yaml_configs)
+# AddressSanitizer keeps no allocation stacks (malloc_context_size=0): that makes the YAML
+# harness, which allocates in yaml-cpp all the time, 1.5 times faster. Leaks and errors are still
+# found; run an artifact again (build-fuzz/bin/HARNESS ARTIFACT) for the full report.
 # Environment: BUILD_FUZZ (default build-fuzz).
 set -euo pipefail
 root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
@@ -15,11 +18,13 @@ cd "$root"
 runs=1000000
 max_time=0
 out=out/fuzz
+only=""
 while [ $# -gt 0 ]; do
   case "$1" in
     --runs) runs="$2"; shift 2 ;;
     --max-time) max_time="$2"; shift 2 ;;
     --out) out="$2"; shift 2 ;;
+    --only) only="$2"; shift 2 ;;
     *) echo "fuzz.sh: unknown option $1"; exit 2 ;;
   esac
 done
@@ -31,6 +36,12 @@ if [ ! -f "$build/build.ninja" ]; then
     -DHAPNET_FUZZ=ON -DHAPNET_BUILD_TESTS=OFF -DHAPNET_BUILD_BENCHMARKS=OFF \
     -DHAPNET_PYTHON=OFF \
     -DCMAKE_BUILD_TYPE=RelWithDebInfo >/dev/null
+fi
+if [ -n "$only" ]; then
+  case " ${harnesses[*]} " in
+    *" $only "*) harnesses=("$only") ;;
+    *) echo "fuzz.sh: no harness $only (one of: ${harnesses[*]})"; exit 2 ;;
+  esac
 fi
 cmake --build "$build" --target "${harnesses[@]}" >/dev/null
 
@@ -104,7 +115,7 @@ for h in "${harnesses[@]}"; do
   mkdir -p "$corpus" "$out/artifacts/$h"
   log="$out/$h.log"
   set +e
-  ASAN_OPTIONS=detect_leaks=1 UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1 \
+  ASAN_OPTIONS=detect_leaks=1:malloc_context_size=0 UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1 \
     "$build/bin/$h" -runs="$runs" -max_total_time="$max_time" -timeout=1 -rss_limit_mb=2048 \
     -max_len=8192 \
     -print_final_stats=1 -artifact_prefix="$out/artifacts/$h/" "$corpus" \

@@ -155,3 +155,28 @@ def test_the_summary_is_the_analyzers(run):
     grasp = [p for p in s["by_label"] if p["label"] == "grasp"][0]
     free = [p for p in s["by_label"] if p["label"] == "free"][0]
     assert grasp["slave"]["mean_thd_x"] > 2 * free["slave"]["mean_thd_x"]  # Section 5.2
+
+
+@pytest.mark.parametrize("angles", [[10.0, 370.0, 100.0, 1.0, 2.0],
+                                    [0.0, 0.0001, 120.0, 240.0, 60.0]],
+                         ids=["same-angle", "ill-conditioned"])
+def test_bad_layouts_are_refused_with_the_cpp_analyzers_message(run, angles):
+    """The bindings refuse a layout with the very text the C++ analyzer prints for it."""
+    with pytest.raises(ValueError) as py:
+        hapnet.DfsTransform(angles)
+    cli = subprocess.run([os.path.join(BUILD, "bin", "hapnet-analyzer"), "offline", "-i",
+                          run["rec"], "-o", os.devnull, "--angles-deg",
+                          ",".join("%g" % a for a in angles)],
+                         stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    assert cli.returncode != 0
+    assert str(py.value) in cli.stdout, (str(py.value), cli.stdout)
+
+
+def test_the_fig7_example_in_docs_draws_fig7(run, tmp_path):
+    """docs/fig7_example.py, the ten-line example of docs/library.md, on the paper recording."""
+    png = tmp_path / "fig7.png"
+    subprocess.run(["/usr/bin/python3", os.path.join(SOURCE, "docs", "fig7_example.py"), run["rec"],
+                    str(png)], check=True, env=dict(os.environ, MPLBACKEND="Agg"))
+    with open(png, "rb") as f:
+        assert f.read(8) == b"\x89PNG\r\n\x1a\n"
+    assert png.stat().st_size > 20000

@@ -4,5 +4,6 @@ cmake_minimum_required(VERSION 3.22)
 project(hapnet_consumer LANGUAGES CXX)
 find_package(hapnet 0.1 REQUIRED)
 add_executable(consumer main.cpp)
-target_link_libraries(consumer PRIVATE hapnet::modal hapnet::record)
+target_link_libraries(consumer PRIVATE hapnet::modal hapnet::control hapnet::analysis
+                                       hapnet::latency)
 target_compile_features(consumer PRIVATE cxx_std_20)
