@@ -2,7 +2,8 @@
 /// @file
 /// Waste force at the direction changes of a manipulation (Section 5.2, Fig. 7(b): "much waste
 /// force is generated when the operator changes the direction of the manipulation"): the
-/// slave's force THD (eq. (17)) near the direction changes against mid-stroke.
+/// slave's force THD (eq. (17)) near the direction changes against mid-stroke. No equation of
+/// Shimono, Hatta and Motoi (2013) beyond eq. (17): the windows and means are hapnet's.
 
 #include <string>
 #include <vector>
@@ -31,25 +32,29 @@ struct DirectionChangeOptions {
 struct DirectionChangeStats {
   std::string label;  ///< Phase label.
   std::string mode;   ///< The position mode whose velocity defines the windows ("a1", "b1").
-  double near_thd_f = modal::kUndefined;  ///< Mean slave force THD near direction changes.
-  double mid_thd_f = modal::kUndefined;   ///< Mean slave force THD mid-stroke.
+  double near_thd_f = modal::kUndefined;  ///< Mean slave force THD (eq. (17)) near changes.
+  double mid_thd_f = modal::kUndefined;   ///< Mean slave force THD (eq. (17)) mid-stroke.
   long near_rows = 0;                     ///< Samples near direction changes (THD defined).
   long mid_rows = 0;                      ///< Samples mid-stroke (THD defined).
-  /// near_thd_f / mid_thd_f (NaN if either is undefined).
+  /// near_thd_f / mid_thd_f, dimensionless (NaN if either is undefined or mid_thd_f <= 0).
   double ratio() const noexcept;
 };
 
 /// Collects the manipulation phases of an analysed run ("horizontal" and "vertical") and
-/// compares the slave's force THD near direction changes with mid-stroke.
+/// compares the slave's force THD near direction changes with mid-stroke. No equation of the
+/// paper: means of eq. (17) (Section 5.2, Fig. 7(b)).
 class DirectionChangeSummary {
  public:
-  /// @param mode_names the modes in DFS order (a0, a1, b1, ...); needs a1 and b1 (N >= 3).
+  /// @param mode_names the modes in DFS order (a0, a1, b1, ...); needs a1 and b1 (N >= 3),
+  ///   else the manipulation phases are ignored (never an error).
   /// @param options where a sample counts as near a direction change or mid-stroke.
   explicit DirectionChangeSummary(std::vector<std::string> mode_names,
                                   DirectionChangeOptions options = {});
   /// Adds one analysed sample at @p t_s ([s]) in phase @p label; other labels are ignored.
+  /// No equation of the paper. Throws nothing of its own (only std::bad_alloc).
   void Add(double t_s, const std::string& label, const PairModes& modes);
-  /// One entry per manipulation label seen, in order of first appearance.
+  /// One entry per manipulation label seen, in order of first appearance. No equation of the
+  /// paper: means of eq. (17).
   std::vector<DirectionChangeStats> Results() const;
   /// The results as a markdown table ("" when the run has no manipulation phase).
   std::string Markdown() const;

@@ -2,7 +2,8 @@
 /// @file
 /// Modal analysis of recordings: per-sample modes, THD and content rates of both sides, the
 /// modes CSV, and the offline run used by `hapnet-analyzer offline`. The per-sample code is the
-/// same for live analysis.
+/// same for live analysis. The per-sample code implements eq. (9)-(10), (17) and (18)-(20) of
+/// Shimono, Hatta and Motoi (2013); the files and the run around it implement no equation.
 
 #include <optional>
 #include <string>
@@ -16,7 +17,8 @@
 
 namespace hapnet::analysis {
 
-/// Modal information of both sides at one instant.
+/// Modal information of both sides at one instant (eq. (9)-(10), (17), (18)-(20); units as in
+/// modal::SideModes).
 struct PairModes {
   modal::SideModes master;  ///< Modes and indices of the master side.
   modal::SideModes slave;   ///< Modes and indices of the slave side.
@@ -28,8 +30,9 @@ class PairAnalyzer {
   /// An analyzer for both sides with one actuator arrangement @p transform and @p floors.
   PairAnalyzer(modal::DfsTransform transform, modal::IndexFloors floors)
       : analyzer_(std::move(transform), floors) {}
-  /// Modes (eq. (9)-(10)), THD (eq. (17)) and content rates (eq. (18)-(20), on magnitudes) of
-  /// the master and slave positions ([m]) and forces ([N]) of @p row, each of size N, into @p out.
+  /// Modes, THD and content rates (on magnitudes) of the master and slave positions ([m]) and
+  /// forces ([N]) of @p row, each of size N, into @p out. Implements eq. (9)-(10), (17) and
+  /// (18)-(20) of Shimono, Hatta and Motoi (2013). Never throws.
   void Analyze(const record::RecordingRow& row, PairModes& out) const noexcept {
     analyzer_.Analyze(row.master_position_m, row.master_force_N, out.master);
     analyzer_.Analyze(row.slave_position_m, row.slave_force_N, out.slave);
@@ -41,20 +44,21 @@ class PairAnalyzer {
   modal::ModalAnalyzer analyzer_;
 };
 
-/// Column names of the modes CSV for @p mode_names, in order.
+/// Column names of the modes CSV for @p mode_names, in order. No equation of the paper.
 std::vector<std::string> ModesCsvColumns(const std::vector<std::string>& mode_names,
                                          bool with_phase);
 
 /// Writes the modes CSV: t, phase (optional), then per side m, s: {side}_X_{mode},
 /// {side}_F_{mode}, {side}_thd_x, {side}_thd_f, {side}_cr_x_{mode}, {side}_cr_f_{mode}.
-/// Undefined indices are written as `nan`.
+/// Undefined indices are written as `nan`. Modes in [m] (X) and [N] (F), THD and content rates
+/// dimensionless. No equation of the paper: it writes the results of eq. (9)-(10), (17)-(20).
 class ModesCsvWriter {
  public:
   /// @throws record::RecordingError if @p path cannot be created.
   ModesCsvWriter(const std::string& path, const std::vector<std::string>& mode_names,
                  bool with_phase);
   /// Appends the row of time @p t_s ([s]), label @p phase (ignored without a phase column) and
-  /// @p modes. Buffered; a write error is reported by Close().
+  /// @p modes. Buffered; a write error is reported by Close(), not here.
   void Write(double t_s, std::string_view phase, const PairModes& modes);
   /// Formats that row into @p out instead (thread-safe: no state is touched).
   void AppendRow(std::string& out, double t_s, std::string_view phase,
@@ -91,7 +95,8 @@ struct OfflineResult {
   double seconds = 0.0;                 ///< Wall time of read + compute + write. Unit: [s].
 };
 
-/// Reads @p options.input, writes @p options.output, and summarises per phase.
+/// Reads @p options.input, writes @p options.output, and summarises per phase. Implements
+/// eq. (9)-(10), (17) and (18)-(20) of Shimono, Hatta and Motoi (2013) on every row (PairAnalyzer).
 /// @throws record::RecordingError (file, line, column) if the recording is unreadable, malformed
 ///   or has no data rows, or the modes CSV cannot be written.
 /// @throws std::invalid_argument naming the file if the angles are missing, malformed, not one
@@ -101,7 +106,7 @@ OfflineResult RunOffline(const OfflineOptions& options);
 /// Runs the plotting script (analyzer/plot_modes.py) with Debian's python3 on a recording and
 /// its modes CSV, writing PNGs into @p out_dir. The script is found through $HAPNET_PLOT_SCRIPT,
 /// else config::DataPath() ($HAPNET_DATA_DIR, `<exe>/../share/hapnet` of an installed tree, the
-/// source tree); the interpreter is $HAPNET_PYTHON or /usr/bin/python3.
+/// source tree); the interpreter is $HAPNET_PYTHON or /usr/bin/python3. No equation of the paper.
 /// @throws std::runtime_error if the script is not found, the interpreter cannot be started or
 ///   the script fails; std::filesystem::filesystem_error if @p out_dir cannot be created.
 void RunPlotScript(const std::string& recording, const std::string& modes,

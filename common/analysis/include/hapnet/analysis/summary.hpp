@@ -1,7 +1,8 @@
 #pragma once
 /// @file
 /// Per-phase summary of an analysed run: mean THD, the leading content rates and the
-/// transparency errors, for each contiguous phase segment.
+/// transparency errors, for each contiguous phase segment. No equation of Shimono, Hatta and
+/// Motoi (2013) of its own: means of eq. (17)-(20), and the errors of the goals eq. (1)-(2).
 
 #include <array>
 #include <string>
@@ -17,11 +18,11 @@ struct PairModes;
 
 /// Means of one side over a segment. NaN samples are left out of the means.
 struct SideStats {
-  double mean_thd_x = modal::kUndefined;  ///< Mean position THD.
-  double mean_thd_f = modal::kUndefined;  ///< Mean force THD.
+  double mean_thd_x = modal::kUndefined;  ///< Mean position THD, eq. (17) (dimensionless).
+  double mean_thd_f = modal::kUndefined;  ///< Mean force THD, eq. (17) (dimensionless).
   double defined_thd_f = 0.0;             ///< Fraction of samples whose force THD is defined.
-  std::vector<double> mean_cr_x;          ///< Mean position content rate per mode.
-  std::vector<double> mean_cr_f;          ///< Mean force content rate per mode.
+  std::vector<double> mean_cr_x;          ///< Mean position content rate per mode, eq. (18)-(20).
+  std::vector<double> mean_cr_f;          ///< Mean force content rate per mode, eq. (18)-(20).
   /// The two position modes with the highest mean content rate, as indices (-1 if undefined).
   std::array<int, 2> top_x{-1, -1};
   /// The two force modes with the highest mean content rate, as indices (-1 if undefined).
@@ -37,18 +38,20 @@ struct PhaseStats {
   long rows = 0;                    ///< Rows in the segment.
   SideStats master;                 ///< Means of the master side.
   SideStats slave;                  ///< Means of the slave side.
-  double rms_position_error_m = 0;  ///< RMS of x_m - x_s over rows and axes. Unit: [m].
-  double rms_force_sum_N = 0;       ///< RMS of f_m + f_s over rows and axes. Unit: [N].
-  double max_position_error_m = 0;  ///< Max |x_m - x_s|. Unit: [m].
+  double rms_position_error_m = 0;  ///< RMS of x_m - x_s (eq. (1)), rows and axes. Unit: [m].
+  double rms_force_sum_N = 0;       ///< RMS of f_m + f_s (eq. (2)), rows and axes. Unit: [N].
+  double max_position_error_m = 0;  ///< Max |x_m - x_s| (eq. (1)). Unit: [m].
 };
 
-/// Accumulates rows into phase segments.
+/// Accumulates rows into phase segments. No equation of the paper (see the file comment).
 class PhaseSummary {
  public:
   PhaseSummary() = default;
   /// A summary for modes named @p mode_names in DFS order (a0, a1, b1, ...).
   explicit PhaseSummary(std::vector<std::string> mode_names);
-  /// Adds one analysed sample in phase @p label.
+  /// Adds one analysed sample in phase @p label (positions [m], forces [N] in @p row). No
+  /// equation of the paper: sums for the means of eq. (17)-(20) and the errors of eq. (1)-(2).
+  /// Throws nothing of its own (only std::bad_alloc when a segment starts).
   void Add(const record::RecordingRow& row, const std::string& label, const PairModes& modes);
   /// The segments in time order.
   std::vector<PhaseStats> Segments() const;

@@ -9,6 +9,8 @@
 /// ramp-in, coupled, safe); the alignment offset taken at the start of coupling, fading with the
 /// ramp; the blend of the bilateral and the safe command; the safe-state hold law; the travel
 /// and velocity limits; the current limit. No I/O, no allocation, no exceptions after construction.
+/// The bilateral command is eq. (3)-(6) of Shimono, Hatta and Motoi (2013) (SideController);
+/// the supervision, ramps, safe state and limits are no equation of the paper.
 
 #include <cstdint>
 
@@ -55,7 +57,8 @@ struct CycleConfig {
   AxisLimits limits;             ///< Travel and velocity limits (off by default).
 };
 
-/// The SafeReason carried in a sample's status bits (kStatusReasonMask).
+/// The SafeReason carried in a sample's status bits (kStatusReasonMask). No equation of the
+/// paper. Never throws.
 inline SafeReason StatusReason(std::uint32_t status) noexcept {
   return static_cast<SafeReason>((status & kStatusReasonMask) >> kStatusReasonShift);
 }
@@ -90,14 +93,17 @@ struct CycleResult {
 /// The cycle of one side.
 class BilateralCycle {
  public:
-  /// @throws std::invalid_argument on an out-of-range parameter.
+  /// @throws std::invalid_argument on an out-of-range parameter: of the controller (as
+  ///   SideController), a negative hold gain or watchdog time, ramp_in_s not > 0, or limits not
+  ///   one per axis (travel min < max, velocity > 0).
   explicit BilateralCycle(const CycleConfig& config);
 
   /// Starts at rest at @p position_m ([m]): observers reset, waiting for the peer.
   void Reset(const AxisVector& position_m) noexcept;
 
   /// One control period at node time @p t_s ([s]) with this period's positions @p position_m
-  /// ([m]), whether the drives reported a fault, and the peer as seen now.
+  /// ([m]), whether the drives reported a fault, and the peer as seen now. The bilateral part
+  /// implements eq. (3)-(6) of Shimono, Hatta and Motoi (2013); currents in [A]. Never throws.
   const CycleResult& Step(double t_s, const AxisVector& position_m, bool drive_fault,
                           const PeerView& peer) noexcept;
 

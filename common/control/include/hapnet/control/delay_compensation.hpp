@@ -6,7 +6,8 @@
 /// leaves the channel at its port, sends its cumulative input energy with its state, and
 /// dissipates (a variable damper on its coupling force) whatever it would release beyond the
 /// energy the peer has put in. Passive, hence stable, at any delay, jitter or loss. Pure and
-/// allocation-free, stepped once per control period.
+/// allocation-free, stepped once per control period. No equation of Shimono, Hatta and Motoi
+/// (2013), which assumes no delay; kNone runs its eq. (3)-(6) unchanged.
 
 #include <cstdint>
 
@@ -21,10 +22,10 @@ enum class DelayCompensation : std::uint8_t {
   kTdpa = 1,  ///< Time-domain passivity (observer and controller, TDPN).
 };
 
-/// "none", "tdpa".
+/// "none", "tdpa"; "?" for an unknown value. No equation of the paper.
 const char* DelayCompensationName(DelayCompensation m) noexcept;
 
-/// The passivity observer and controller of one side's channel port.
+/// The passivity observer and controller of one side's channel port. No equation of the paper.
 class PassivityController {
  public:
   /// A controller for @p axes axes stepped every @p period_s ([s]); all energies zero.
@@ -35,10 +36,12 @@ class PassivityController {
   /// One period: the coupling force @p force_N the law asks for at this port (per axis, [N],
   /// positive along the axis), the local velocity @p velocity_m_per_s and the peer's cumulative
   /// input energy as received @p peer_energy_in_J ([J]). Limits the output so that this port
-  /// never releases more energy than the peer put in. @return the force to apply ([N]).
+  /// never releases more energy than the peer put in. No equation of the paper: the TDPN of
+  /// docs/control.md. Never throws. @return the force to apply ([N]).
   const AxisVector& Step(const AxisVector& force_N, const AxisVector& velocity_m_per_s,
                          const AxisVector& peer_energy_in_J) noexcept;
   /// Cumulative energy this port has taken into the channel (what the peer may release).
+  /// Unit: [J].
   const AxisVector& energy_in_J() const noexcept { return in_; }
   /// Cumulative energy this port has released from the channel. Unit: [J].
   const AxisVector& energy_out_J() const noexcept { return out_; }

@@ -8,16 +8,21 @@
 /// exact for inputs held constant over a period and stable for any g T. Derivatives are
 /// backward differences. The current used by the observers at cycle k is the one applied during
 /// the previous period (after saturation), the velocity the one estimated at cycle k.
+///
+/// The paper gives no numbered equation for these: the DOB (its ref. [22]) and the RFOB (its
+/// ref. [23]) are blocks of its Fig. 1. The RFOB supplies the forces f_m, f_s of eq. (2)-(5).
 
 #include <cmath>
 
 namespace hapnet::control {
 
-/// alpha = 1 - exp(-cutoff * period) of a matched-pole first-order lag.
+/// alpha = 1 - exp(-cutoff * period) of a matched-pole first-order lag. No equation of the
+/// paper: the discretisation of docs/control.md. Never throws.
 /// @param cutoff_rad_s cut-off frequency. Unit: [rad/s]. @param period_s Unit: [s].
+/// @return alpha, dimensionless, in (0, 1] for positive arguments.
 double LowPassAlpha(double cutoff_rad_s, double period_s) noexcept;
 
-/// First-order low-pass g/(s+g), matched-pole discretisation.
+/// First-order low-pass g/(s+g), matched-pole discretisation. No equation of the paper.
 class FirstOrderLowPass {
  public:
   FirstOrderLowPass() = default;
@@ -26,7 +31,7 @@ class FirstOrderLowPass {
       : alpha_(LowPassAlpha(cutoff_rad_s, period_s)) {}
   /// Sets the output to @p value.
   void Reset(double value) noexcept { y_ = value; }
-  /// Advances one period with input @p u and returns the output.
+  /// Advances one period with input @p u and returns the output (in the unit of @p u).
   double Update(double u) noexcept {
     y_ += alpha_ * (u - y_);
     return y_;
@@ -42,7 +47,8 @@ class FirstOrderLowPass {
 };
 
 /// Velocity by pseudo-differentiation, v = g s / (s + g) x: the backward difference of the
-/// position, low-pass filtered.
+/// position, low-pass filtered. No equation of the paper: the velocity x' of eq. (4), as in
+/// docs/control.md.
 class PseudoDifferentiator {
  public:
   PseudoDifferentiator() = default;
@@ -80,6 +86,7 @@ struct ObserverParameters {
 
 /// Disturbance observer: f_dis_hat = g/(s+g) (Kt_n I - M_n s v), the low-passed force balance
 /// of the nominal plant M_n x'' = Kt_n I - f_dis. Sign: f_dis opposes positive motion.
+/// No equation of the paper: the DOB block of its Fig. 1 (ref. [22]), as in docs/control.md.
 class DisturbanceObserver {
  public:
   DisturbanceObserver() = default;
@@ -93,6 +100,7 @@ class DisturbanceObserver {
     last_velocity_ = velocity_m_per_s;
     filter_.Reset(0.0);
   }
+  /// One period of the DOB (Fig. 1; no equation of the paper). Never throws.
   /// @param applied_current_A current applied during the last period. Unit: [A].
   /// @param velocity_m_per_s velocity at this cycle. Unit: [m/s].
   /// @param known_force_N force already modelled, subtracted from the estimate (the RFOB's
@@ -121,6 +129,7 @@ class DisturbanceObserver {
 /// tanh(x), the smooth sign of the friction models (the RFOB's and the simulated motor's), by one
 /// exp instead of glibc's expm1-based tanh, which took a quarter of the simulation's time.
 /// Within 2e-16 absolute of std::tanh, odd, and exactly +-1 where std::tanh is (|x| > 19.1).
+/// No equation of the paper.
 /// @param x dimensionless (a velocity over the stiction velocity). @return in [-1, 1].
 inline double SmoothSign(double x) noexcept {
   if (x > 20.0) return 1.0;
@@ -131,6 +140,7 @@ inline double SmoothSign(double x) noexcept {
 }
 
 /// Friction model the RFOB removes from the disturbance: Coulomb plus viscous, as identified.
+/// No equation of the paper.
 struct FrictionModel {
   double coulomb_N = 0.0;                   ///< Unit: [N].
   double viscous_N_s_per_m = 0.0;           ///< Unit: [N s/m].
@@ -143,6 +153,8 @@ struct FrictionModel {
 
 /// Reaction force observer: the disturbance observer with the identified friction removed, so
 /// that its estimate is the external (reaction) force f_ext of M x'' = Kt I - f_ext - friction.
+/// No equation of the paper: the RFOB block of its Fig. 1 (ref. [23]); its estimate is the f_m
+/// or f_s of eq. (2)-(5).
 class ReactionForceObserver {
  public:
   ReactionForceObserver() = default;
@@ -151,7 +163,8 @@ class ReactionForceObserver {
       : dob_(p), friction_(friction) {}
   /// Starts with zero estimate at velocity @p velocity_m_per_s ([m/s]).
   void Reset(double velocity_m_per_s) noexcept { dob_.Reset(velocity_m_per_s); }
-  /// See DisturbanceObserver::Update. @return f_ext estimate. Unit: [N].
+  /// See DisturbanceObserver::Update (units [A], [m/s]). Never throws.
+  /// @return f_ext estimate. Unit: [N].
   double Update(double applied_current_A, double velocity_m_per_s) noexcept {
     return dob_.Update(applied_current_A, velocity_m_per_s, friction_.Force(velocity_m_per_s));
   }

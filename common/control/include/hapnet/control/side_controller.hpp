@@ -2,7 +2,8 @@
 /// @file
 /// One side's controller for N axes: pseudo-differentiation, DOB, RFOB, the bilateral law per
 /// axis, and the current reference I_ref = (M_n / Kt_n) x''_ref + f_dis_hat / Kt_n, checked for
-/// finiteness and saturated. No I/O, no allocation after construction.
+/// finiteness and saturated. No I/O, no allocation after construction. The law is eq. (3)-(6)
+/// of Shimono, Hatta and Motoi (2013); the current reference has no equation in the paper.
 
 #include <cmath>
 #include <cstdint>
@@ -51,7 +52,8 @@ struct SideState {
 };
 
 /// Checks @p current_A for finiteness (non-finite -> 0, flag kNonFiniteCommand) and clamps it to
-/// +-limit_A (flag kCurrentSaturated). @return the current to apply. Unit: [A].
+/// +-limit_A (flag kCurrentSaturated). No equation of the paper. Units: [A]. Never throws.
+/// @return the current to apply. Unit: [A].
 inline double LimitCurrent(double current_A, double limit_A, std::uint32_t& status) noexcept {
   if (!std::isfinite(current_A)) {
     status |= kNonFiniteCommand;
@@ -68,26 +70,32 @@ inline double LimitCurrent(double current_A, double limit_A, std::uint32_t& stat
   return current_A;
 }
 
-/// Controller of one side with N axes.
+/// Controller of one side with N axes: eq. (3)-(6) of Shimono, Hatta and Motoi (2013) per axis.
 class SideController {
  public:
-  /// @throws std::invalid_argument on an out-of-range parameter.
+  /// @throws std::invalid_argument if @p axes is outside 1..kMaxAxes or a parameter of
+  ///   @p config is out of range (ValidateControlConfig).
   SideController(Side side, int axes, const ControlConfig& config);
 
-  /// Starts at rest at @p position_m: velocity, estimates and current zero.
+  /// Starts at rest at @p position_m ([m]): velocity, estimates and current zero.
   void Reset(const AxisVector& position_m) noexcept;
 
   /// Updates velocity, DOB and RFOB from this cycle's positions ([m]) and returns the local state
-  /// to publish. Uses the current applied during the previous period.
+  /// to publish ([m], [m/s], [N]). Uses the current applied during the previous period.
+  /// No equation of the paper: pseudo-differentiation, and the DOB and RFOB of Fig. 1.
+  /// Never throws.
   const SideState& Observe(const AxisVector& position_m) noexcept;
 
   /// Computes the current reference of every axis from the local state of the last Observe()
-  /// and the peer's latest state. @p coupling in [0, 1] (1: full bilateral coupling).
+  /// and the peer's latest state. Implements eq. (3)-(6) of Shimono, Hatta and Motoi (2013) per
+  /// axis, then I_ref = (M_n / Kt_n) x''_ref + f_dis_hat / Kt_n into @p current_A ([A]).
+  /// @p coupling dimensionless, in [0, 1] (1: full bilateral coupling). Never throws.
   /// @return ControlStatus bits.
   std::uint32_t Command(const SideState& peer, double coupling, AxisVector& current_A) noexcept;
 
   /// The law's acceleration reference ([m/s^2]) for each axis against @p peer, from the local
   /// state of the last Observe(), without changing anything (the passivity controller uses it).
+  /// Implements eq. (3)-(6) of Shimono, Hatta and Motoi (2013). @p coupling dimensionless.
   void LawAcceleration(const SideState& peer, double coupling,
                        AxisVector& acceleration_m_per_s2) const noexcept;
 
@@ -125,7 +133,8 @@ class SideController {
   AxisVector acceleration_ref_;
 };
 
-/// Validates @p config. @throws std::invalid_argument naming the parameter and value.
+/// Validates @p config. No equation of the paper.
+/// @throws std::invalid_argument naming the parameter and value.
 void ValidateControlConfig(const ControlConfig& config);
 
 }  // namespace hapnet::control

@@ -2,6 +2,7 @@
 /// @file
 /// The coupling supervisor of a node: when to couple with the peer, how softly, and when to go
 /// to the safe state. A pure state machine (inputs in, decision out), stepped once per cycle.
+/// No equation of Shimono, Hatta and Motoi (2013): the paper assumes an ideal link.
 ///
 ///   kWaiting --first fresh peer sample--> kRampingIn --ramp_in_s--> kCoupled
 ///   kRampingIn/kCoupled --peer older than peer_timeout_s--> kSafe (reason kPeerTimeout)
@@ -37,9 +38,11 @@ enum class SafeAction : std::uint8_t {
   kDisable,  ///< Ramp the current to zero, then disable the drives.
 };
 
-/// "waiting", "ramping-in", "coupled" or "safe"; "?" for an unknown value.
+/// "waiting", "ramping-in", "coupled" or "safe"; "?" for an unknown value. No equation of the
+/// paper.
 const char* CouplingStateName(CouplingState s) noexcept;
-/// Readable name of @p r, e.g. "peer timeout"; "?" for an unknown value.
+/// Readable name of @p r, e.g. "peer timeout"; "?" for an unknown value. No equation of the
+/// paper.
 const char* SafeReasonName(SafeReason r) noexcept;
 
 /// Watchdog and coupling parameters.
@@ -82,7 +85,8 @@ class CouplingSupervisor {
  public:
   /// A supervisor with the timeouts and ramps of @p config; the values are not checked here.
   explicit CouplingSupervisor(const WatchdogConfig& config) : config_(config) {}
-  /// One cycle: applies the transitions for @p in and returns the state, reason and weights.
+  /// One cycle: applies the transitions for @p in and returns the state, reason and weights
+  /// (dimensionless, in [0, 1]). No equation of the paper. Never throws.
   SupervisorOutput Step(const SupervisorInput& in) noexcept;
   /// The current coupling state.
   CouplingState state() const noexcept { return state_; }
@@ -98,7 +102,7 @@ class CouplingSupervisor {
   bool latched_ = false;
 };
 
-/// Smoothstep 3 u^2 - 2 u^3 of u clamped to [0, 1].
+/// Smoothstep 3 u^2 - 2 u^3 of u clamped to [0, 1] (dimensionless). No equation of the paper.
 double Smoothstep(double u) noexcept;
 
 }  // namespace hapnet::control

@@ -1,7 +1,8 @@
 #pragma once
 /// @file
 /// Durations in fixed 1 us bins, and the one percentile definition of hapnet (nearest rank),
-/// shared by the loop histograms, the node statistics and the latency reports.
+/// shared by the loop histograms, the node statistics and the latency reports. Nothing here
+/// implements an equation of Shimono, Hatta and Motoi (2013), which assumes an ideal link.
 
 #include <cstddef>
 #include <cstdint>
@@ -10,11 +11,12 @@
 namespace hapnet::latency {
 
 /// 0-based index of the @p p-th percentile (0..100) of @p count sorted values by the nearest-rank
-/// method: the smallest value with at least p % of the values at or below it.
+/// method: the smallest value with at least p % of the values at or below it. @p p in [%].
+/// No equation of the paper. Never throws; 0 when @p count is 0.
 std::size_t NearestRankIndex(double p, std::size_t count) noexcept;
 
 /// Histogram of durations in 1 us bins up to 20 ms, plus an overflow bin. No allocation after
-/// construction; Add() is wait-free.
+/// construction; Add() is wait-free. No equation of the paper.
 class LatencyHistogram {
  public:
   /// Number of 1 us bins (20 ms); bins() has one more, the overflow bin.

@@ -3,7 +3,8 @@
 /// Latency arithmetic for measurement runs, as pure functions over timestamp streams:
 /// round trip and clock offset by the NTP four-timestamp method, one-way delays when clocks are
 /// synchronised, loss / duplicate / reordering counts, RFC 3550 inter-arrival jitter, and
-/// percentile summaries.
+/// percentile summaries. Nothing here implements an equation of Shimono, Hatta and Motoi
+/// (2013), which assumes an ideal link.
 
 #include <cstdint>
 #include <string>
@@ -35,13 +36,15 @@ struct EchoResult {
 };
 
 /// Round trip, clock offset and one-way delays of one echo by the NTP four-timestamp method.
+/// No equation of the paper. Units: [ns]. Never throws.
 EchoResult ComputeEcho(const EchoTimestamps& t) noexcept;
 
 /// Counts of a received sequence-number stream and its RFC 3550 jitter.
 class StreamStats {
  public:
   /// A sample with sequence @p seq sent at @p send_ns (sender clock) arrived at @p receive_ns
-  /// (receiver clock).
+  /// (receiver clock); times in [ns]. No equation of the paper (RFC 3550, 6.4.1, for the
+  /// jitter). Throws only std::bad_alloc (the sequence bitmap grows with the range seen).
   void Add(std::uint64_t seq, std::int64_t send_ns, std::int64_t receive_ns);
   /// Samples added, duplicates included.
   std::uint64_t received() const noexcept { return received_; }
@@ -53,7 +56,7 @@ class StreamStats {
   std::uint64_t reordered() const noexcept { return reordered_; }
   /// Sequence numbers in [first, last] never received.
   std::uint64_t lost() const noexcept;
-  /// Loss as a fraction of the expected samples.
+  /// Loss as a fraction of the expected samples (dimensionless, 0 when none received).
   double loss_fraction() const noexcept;
   /// RFC 3550 interarrival jitter J. Unit: [ns].
   double jitter_ns() const noexcept { return jitter_ns_; }
@@ -88,14 +91,16 @@ struct Summary {
   double mean = 0, p50 = 0, p90 = 0, p99 = 0, p999 = 0, min = 0, max = 0;
 };
 
-/// Summarises @p values (sorted in place). Percentiles use the nearest rank.
+/// Summarises @p values ([ns], sorted in place). Percentiles use the nearest rank. No equation
+/// of the paper. @return all fields 0 when @p values is empty.
 Summary Summarize(std::vector<std::int64_t>& values);
 
 /// A histogram of @p values with @p bins equal bins from min to max, as CSV lines
-/// "bin_start_us,bin_end_us,count".
+/// "bin_start_us,bin_end_us,count". @p sorted_values in [ns], bin edges in [us]; only the
+/// header line when @p sorted_values is empty or @p bins < 1. No equation of the paper.
 std::string HistogramCsv(const std::vector<std::int64_t>& sorted_values, int bins);
 
-/// Summary as a JSON object with values in microseconds.
+/// Summary as a JSON object with values in microseconds [us]. No equation of the paper.
 std::string SummaryJson(const Summary& s);
 
 }  // namespace hapnet::latency

@@ -6,6 +6,8 @@
 ///
 ///   # side: master            (also host, rate_hz, mode, sample_bytes)
 ///   peer_seq,echo_seq,t1_ns,t2_ns,t3_ns,t4_ns,rtt_ns
+///
+/// Nothing here implements an equation of Shimono, Hatta and Motoi (2013).
 
 #include <cstdint>
 #include <string>
@@ -44,7 +46,7 @@ class LatencyRecord {
  public:
   /// Room for @p capacity rows, allocated now.
   explicit LatencyRecord(std::size_t capacity) : rows_(capacity) {}
-  /// Stores @p row, or counts it as dropped when the record is full.
+  /// Stores @p row, or counts it as dropped when the record is full. Never throws.
   void Add(const RecordRow& row) noexcept {
     if (count_ < rows_.size()) {
       rows_[count_++] = row;
@@ -58,7 +60,8 @@ class LatencyRecord {
   std::uint64_t dropped() const noexcept { return dropped_; }
   /// Row @p i, 0 <= i < size() (unchecked).
   const RecordRow& operator[](std::size_t i) const noexcept { return rows_[i]; }
-  /// Writes the recording. @throws std::runtime_error naming the file on a write error.
+  /// Writes the recording (times in [ns]). No equation of the paper.
+  /// @throws std::runtime_error naming the file on a write error.
   void Write(const std::string& path, const RecordHeader& header) const;
 
  private:
@@ -73,13 +76,16 @@ struct RecordFile {
   std::vector<RecordRow> rows;  ///< The data rows in file order.
 };
 
-/// Reads a recording. @throws std::runtime_error naming file, line and column of what is wrong.
+/// Reads a recording (times in [ns]). No equation of the paper.
+/// @throws std::runtime_error naming file, line and column of what is wrong (unreadable or
+///   empty file, a bad cell, a row without 7 cells).
 RecordFile ReadLatencyRecord(const std::string& path);
 
-/// "<dir>/<stem>-loop<ext>" for a recording path.
+/// "<dir>/<stem>-loop<ext>" for a recording path. No equation of the paper.
 std::string LoopHistogramPath(const std::string& record_path);
 
-/// Writes the loop-timing histograms (rows with any count): bin_start_us and the three counts.
+/// Writes the loop-timing histograms (rows with any count): bin_start_us ([us]) and the three
+/// counts; @p rate_hz in [Hz]. No equation of the paper.
 /// @throws std::runtime_error naming the file on a write error.
 void WriteLoopHistograms(const std::string& path, const std::string& side, double rate_hz,
                          const LatencyHistogram& wakeup, const LatencyHistogram& compute,

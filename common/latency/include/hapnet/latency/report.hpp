@@ -3,6 +3,7 @@
 /// `hapnet-analyzer latency`: the report of a latency recording written by a node
 /// (`--latency-record`), or of both nodes' recordings: round trip, clock offset, one-way delays
 /// when the clocks are synchronised, loss, duplicates, reordering, jitter, and the loop timing.
+/// Nothing here implements an equation of Shimono, Hatta and Motoi (2013).
 
 #include <string>
 #include <vector>
@@ -21,9 +22,11 @@ struct ReportOptions {
 };
 
 /// Reads the recordings, writes latency.json, latency-percentiles.csv,
-/// `rtt-histogram-<side>.csv` and latency.txt into the output folder. @return the text summary.
+/// `rtt-histogram-<side>.csv` and latency.txt into the output folder. No equation of the paper.
+/// @return the text summary (times in [us]).
 /// @throws std::runtime_error if @p options has not one or two inputs, or naming the file and line
 ///   of bad input.
+/// @throws std::filesystem::filesystem_error if the output folder cannot be created.
 std::string WriteReport(const ReportOptions& options);
 
 }  // namespace hapnet::latency

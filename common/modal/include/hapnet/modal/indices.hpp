@@ -23,12 +23,17 @@ namespace hapnet::modal {
 /// Quiet NaN, the value of an undefined index.
 inline constexpr double kUndefined = std::numeric_limits<double>::quiet_NaN();
 
-/// THD of eq. (17) for modes in DFS order. NaN if the fundamental norm is below @p floor or
-/// any mode is not finite. 0 for N <= 3 (no higher harmonics).
+/// THD of modes in DFS order. Implements eq. (17) of Shimono, Hatta and Motoi (2013).
+/// @param modes R in [m] or [N]. @param floor in the unit of @p modes.
+/// @return dimensionless; NaN if the fundamental norm is below @p floor or any mode is not
+///   finite; 0 for N <= 3 (no higher harmonics). Never throws.
 double TotalHarmonicDistortion(const AxisVector& modes, double floor) noexcept;
 
-/// Content rates on magnitudes into @p rates (resized to modes.size(), no allocation). All NaN
-/// if sum |R| is below @p floor or any mode is not finite.
+/// Content rates on magnitudes into @p rates (resized to modes.size(), no allocation).
+/// Implements eq. (18)-(20) of Shimono, Hatta and Motoi (2013), read on |R| (see above).
+/// @param modes R in [m] or [N]. @param floor in the unit of @p modes.
+/// @param rates dimensionless fractions; all NaN if sum |R| is below @p floor or any mode is
+///   not finite. Never throws.
 void ContentRates(const AxisVector& modes, double floor, AxisVector& rates) noexcept;
 
 /// Floors below which the indices are undefined.
@@ -42,15 +47,16 @@ struct IndexFloors {
 
 /// All modal information of one side at one instant.
 struct SideModes {
-  AxisVector position_modes_m;       ///< X = T_N x. Unit: [m].
-  AxisVector force_modes_N;          ///< F = T_N f. Unit: [N].
-  double thd_position = kUndefined;  ///< THD of X (dimensionless).
-  double thd_force = kUndefined;     ///< THD of F (dimensionless).
-  AxisVector content_position;       ///< Content rates of X (fractions).
-  AxisVector content_force;          ///< Content rates of F (fractions).
+  AxisVector position_modes_m;       ///< X = T_N x, eq. (9). Unit: [m].
+  AxisVector force_modes_N;          ///< F = T_N f, eq. (10). Unit: [N].
+  double thd_position = kUndefined;  ///< THD of X, eq. (17) (dimensionless).
+  double thd_force = kUndefined;     ///< THD of F, eq. (17) (dimensionless).
+  AxisVector content_position;       ///< Content rates of X, eq. (18)-(20) (fractions).
+  AxisVector content_force;          ///< Content rates of F, eq. (18)-(20) (fractions).
 };
 
-/// Modes, THD and content rates of one side, per sample, without allocation.
+/// Modes, THD and content rates of one side, per sample, without allocation: eq. (9)-(10),
+/// (17) and (18)-(20) of Shimono, Hatta and Motoi (2013).
 class ModalAnalyzer {
  public:
   /// @param transform the actuator arrangement. @param floors see IndexFloors.
@@ -58,6 +64,8 @@ class ModalAnalyzer {
       : transform_(std::move(transform)), floors_(floors) {}
 
   /// Computes everything for positions @p x_m ([m]) and forces @p f_N ([N]), each of size N.
+  /// Implements eq. (9)-(10), (17) and (18)-(20) of Shimono, Hatta and Motoi (2013); units of
+  /// @p out as in SideModes. Never throws.
   void Analyze(const AxisVector& x_m, const AxisVector& f_N, SideModes& out) const noexcept;
 
   /// The DFS transform of eq. (9)-(16) for this side's actuator arrangement.

@@ -6,6 +6,9 @@
 /// `# rate_hz: 10000`, ...), a header row, then one row per sample. Columns: `t` [s]; for every
 /// axis n = 1..N, `m_x{n}`, `s_x{n}` [m] and `m_f{n}`, `s_f{n}` [N, RFOB estimate]; an optional
 /// `phase` label; any further columns, which readers ignore. Column order is free.
+///
+/// Nothing here implements an equation of Shimono, Hatta and Motoi (2013): it stores the x and
+/// f of eq. (7)-(8) for both sides.
 
 #include <chrono>
 #include <cstdint>
@@ -62,7 +65,8 @@ class RecordingReader {
   /// Line number of the last row read (1-based, counting metadata and header).
   long line() const noexcept { return line_number_; }
 
-  /// Reads the next row into @p row. @return false at the end of the file.
+  /// Reads the next row into @p row (units as in RecordingRow). No equation of the paper.
+  /// @return false at the end of the file.
   /// @throws RecordingError on a short row, a non-numeric or non-finite cell, or time going back.
   bool Next(RecordingRow& row);
 
@@ -94,7 +98,8 @@ class RecordingWriter {
   /// @throws RecordingError if @p path cannot be created.
   RecordingWriter(const std::string& path, const Metadata& metadata, int axes, bool with_phase,
                   const std::vector<std::string>& extra_columns = {});
-  /// Writes one row; @p extras must have one value per extra column.
+  /// Writes one row; @p extras must have one value per extra column. No equation of the paper.
+  /// @throws RecordingError on a write error (when it flushes, see Flush()).
   void Write(const RecordingRow& row, std::string_view phase, const double* extras = nullptr);
   /// Hands every complete row so far to the kernel (one write ending at a row boundary), so that
   /// a killed process leaves a file of whole rows. Write() does this itself at least every
@@ -117,12 +122,14 @@ class RecordingWriter {
 };
 
 /// The head of a recording: `# key: value` lines, then the column names (t, m_x1..N, s_x1..N,
-/// m_f1..N, s_f1..N, phase if @p with_phase, the extra columns), ending in a newline.
+/// m_f1..N, s_f1..N, phase if @p with_phase, the extra columns), ending in a newline. No
+/// equation of the paper.
 std::string RecordingHeader(const Metadata& metadata, int axes, bool with_phase,
                             const std::vector<std::string>& extra_columns = {});
 
 /// Appends one row in the recording's format to @p out: the first @p axes entries of each
-/// vector, the phase label where @p phase is given, and @p extra_count extra values.
+/// vector, the phase label where @p phase is given, and @p extra_count extra values. No
+/// equation of the paper; units as in RecordingRow.
 void AppendRow(std::string& out, const RecordingRow& row, int axes, const std::string_view* phase,
                const double* extras, std::size_t extra_count);
 
@@ -130,16 +137,19 @@ void AppendRow(std::string& out, const RecordingRow& row, int axes, const std::s
 /// same characters as std::to_chars(general, 10), into @p out (at least 32 bytes).
 /// @return one past the last character. Values outside 1e-13 <= |x| < 1e15, zero, non-finite
 /// values and those too close to a rounding tie to decide in double arithmetic are left to
-/// std::to_chars; the rest take a path about twice as fast (on a recording's values).
+/// std::to_chars; the rest take a path about twice as fast (on a recording's values). No
+/// equation of the paper. Never throws.
 char* FormatG10(char* out, double value) noexcept;
 
-/// Appends @p value to @p out with 10 significant digits (%g style); NaN as `nan`.
+/// Appends @p value to @p out with 10 significant digits (%g style); NaN as `nan`. No equation
+/// of the paper.
 void AppendNumber(std::string& out, double value);
 
-/// "a,b,c" from numbers, as in the `# angles_deg:` metadata.
+/// "a,b,c" from numbers, as in the `# angles_deg:` metadata. No equation of the paper.
 std::string JoinNumbers(const std::vector<double>& values);
 
 /// Splits @p line at commas into @p cells (views into @p line), without allocation once warm.
+/// No equation of the paper.
 void SplitCsv(std::string_view line, std::vector<std::string_view>& cells);
 
 }  // namespace hapnet::record
