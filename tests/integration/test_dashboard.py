@@ -150,6 +150,10 @@ def test_dashboard_browser(options, exe, work, processes, check):
               % (n0, n1, t0, t1))
         npos = js("window.hapnet.charts.positions.data.datasets[0].data.length")
         check(npos > 50, "the position chart holds a series (%d points)" % npos)
+        ncx = js("window.hapnet.charts.contentX.data.datasets[0].data.length")
+        ncf = js("window.hapnet.charts.content.data.datasets[0].data.length")
+        check(ncx > 50 and ncf > 50, "Fig. 7 (c) and (d), the position and force content rates, "
+              "hold series (%d, %d points)" % (ncx, ncf))
         modes_text = driver.find_element("id", "modes-list").text
         check("N = 5" in modes_text and "a0, a1, b1, a2, b2" in modes_text,
               "the page says which modes exist (%s)" % modes_text)

@@ -87,6 +87,8 @@
                                          series("THD f slave", "#d62728", false),
                                          series("THD x master", "#1f77b4", true),
                                          series("THD f master", "#d62728", true)], "THD");
+    state.charts.contentX = lineChart("content-x", modes.map((m, k) =>
+      series(m, AXIS_COLOURS[k], false)), "content rate", { min: 0, max: 1 });
     state.charts.content = lineChart("content", modes.map((m, k) =>
       series(m, AXIS_COLOURS[k], false)), "content rate", { min: 0, max: 1 });
     $("download").href = q("history.csv?seconds=" + layout.history_s);
@@ -119,6 +121,7 @@
       push(c.positionModes.data.datasets[n + k], t, f.master.x[k] * 1e3);
       push(c.forceModes.data.datasets[k], t, f.slave.f[k]);
       push(c.forceModes.data.datasets[n + k], t, f.master.f[k]);
+      push(c.contentX.data.datasets[k], t, f.slave.content_x[k]);
       push(c.content.data.datasets[k], t, f.slave.content_f[k]);
     }
     push(c.thd.data.datasets[0], t, f.slave.thd_x);
