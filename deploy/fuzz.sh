@@ -5,9 +5,10 @@
 # parser alone, and the node's acceptance of arbitrary StateSamples. Seed corpora come from the
 # shipped files. Prints one line per harness (runs, time, crashes) and writes OUT/fuzz.md.
 # Exit code 1 if any harness found a crash, a leak or a hang (> 1 s per input).
-# Usage: deploy/fuzz.sh [--runs N] [--max-time S] [--out DIR] [--only HARNESS]
+# Usage: deploy/fuzz.sh [--runs N] [--max-time S] [--out DIR] [--only HARNESS] [--jobs J]
 #   default 1000000 runs of each harness, each stopped after S seconds if it is not done by then
-#   (default: no limit), results in out/fuzz; --only runs one harness (e.g. fuzz_yaml_configs)
+#   (default: no limit), results in out/fuzz; --only runs one harness (e.g. fuzz_yaml_configs);
+#   --jobs runs J processes per harness on one corpus, N/J inputs each (default 1)
 # AddressSanitizer keeps no allocation stacks (malloc_context_size=0): that makes the YAML
 # harness, which allocates in yaml-cpp all the time, 1.5 times faster. Leaks and errors are still
 # found; run an artifact again (build-fuzz/bin/HARNESS ARTIFACT) for the full report.
@@ -19,12 +20,14 @@ runs=1000000
 max_time=0
 out=out/fuzz
 only=""
+jobs=1
 while [ $# -gt 0 ]; do
   case "$1" in
     --runs) runs="$2"; shift 2 ;;
     --max-time) max_time="$2"; shift 2 ;;
     --out) out="$2"; shift 2 ;;
     --only) only="$2"; shift 2 ;;
+    --jobs) jobs="$2"; shift 2 ;;
     *) echo "fuzz.sh: unknown option $1"; exit 2 ;;
   esac
 done
@@ -113,27 +116,45 @@ status=0
 for h in "${harnesses[@]}"; do
   corpus="$out/corpus/$h"
   mkdir -p "$corpus" "$out/artifacts/$h"
-  log="$out/$h.log"
-  set +e
-  ASAN_OPTIONS=detect_leaks=1:malloc_context_size=0 UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1 \
-    "$build/bin/$h" -runs="$runs" -max_total_time="$max_time" -timeout=1 -rss_limit_mb=2048 \
-    -max_len=8192 \
-    -print_final_stats=1 -artifact_prefix="$out/artifacts/$h/" "$corpus" \
-    "$seeds/$(seed_of "$h")" >"$log" 2>&1
-  rc=$?
-  set -e
-  done_line=$(grep -E "^Done [0-9]+ runs in [0-9]+ second" "$log" | tail -1 || true)
-  done_runs=$(echo "$done_line" | awk '{print $2}')
-  secs=$(echo "$done_line" | awk '{print $5}')
+  # --jobs N: N processes share the corpus folder (libFuzzer reloads it every second), each
+  # running its share of the inputs; the figures are their sums.
+  rm -f "$out/$h".log "$out/$h".*.log
+  per_job=$(( (runs + jobs - 1) / jobs ))
+  pids=()
+  for j in $(seq 1 "$jobs"); do
+    log="$out/$h.log"
+    [ "$jobs" -gt 1 ] && log="$out/$h.$j.log"
+    ASAN_OPTIONS=detect_leaks=1:malloc_context_size=0 \
+    UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1 \
+      "$build/bin/$h" -runs="$per_job" -max_total_time="$max_time" -timeout=1 \
+      -rss_limit_mb=2048 -max_len=8192 -print_final_stats=1 \
+      -artifact_prefix="$out/artifacts/$h/" "$corpus" "$seeds/$(seed_of "$h")" >"$log" 2>&1 &
+    pids+=($!)
+  done
+  rc=0
+  for pid in "${pids[@]}"; do
+    wait "$pid" || rc=$?
+  done
+  done_runs=0
+  secs=0
+  complete=1
+  for log in "$out/$h".log "$out/$h".*.log; do
+    [ -f "$log" ] || continue
+    done_line=$(grep -E "^Done [0-9]+ runs in [0-9]+ second" "$log" | tail -1 || true)
+    if [ -z "$done_line" ]; then complete=0; continue; fi
+    done_runs=$((done_runs + $(echo "$done_line" | awk '{print $2}')))
+    s=$(echo "$done_line" | awk '{print $5}')
+    [ "$s" -gt "$secs" ] && secs=$s
+  done
   units=$(find "$corpus" -type f | wc -l)
   result="ok: 0 crashes, 0 leaks, 0 hangs"
-  if [ "$rc" -ne 0 ] || [ -z "$done_line" ]; then
-    result="FAIL (exit $rc; see $log and $out/artifacts/$h/)"
+  if [ "$rc" -ne 0 ] || [ "$complete" -eq 0 ] || [ "$done_runs" -eq 0 ]; then
+    result="FAIL (exit $rc; see $out/$h*.log and $out/artifacts/$h/)"
     status=1
   fi
   eps="-"
-  if [ -n "$secs" ] && [ "${secs:-0}" -gt 0 ]; then eps=$((done_runs / secs)); fi
-  line="| $h | ${done_runs:-0} | ${secs:-?} | $eps | $units files | $result |"
+  if [ "$secs" -gt 0 ]; then eps=$((done_runs / secs)); fi
+  line="| $h | $done_runs | $secs | $eps | $units files | $result |"
   echo "$line" >>"$out/fuzz.md"
   echo "$line"
 done

@@ -3,8 +3,9 @@
 python3-selenium). Master, slave and `hapnet-analyzer live --http 127.0.0.1:0 --http-token T`
 run the paper scenario at 1 kHz on loopback; the browser opens the printed URL. Checks:
 
-- the page refuses a wrong or missing token (HTTP 401), and the analyzer refuses to bind other
-  than loopback without a token (exit 2, naming the token);
+- the data routes refuse a wrong or missing token (HTTP 401), the page opened in the browser
+  with a wrong token shows the refusal and gets no frame, and the analyzer refuses to bind
+  other than loopback without a token (exit 2, naming the token);
 - the plots update: frames arrive (>= 10 a second), the charts' series grow, the time advances;
 - the slave's force THD shown equals the analyzer's own result for that very pair on the
   `modes` topic (hapnet-test-modes-echo subscribes to it beside the browser; the sample of the
@@ -214,6 +215,14 @@ def test_dashboard_browser(options, exe, work, processes, check):
         check(seen and latency <= EVENT_LIMIT_S and "peer timeout" in (text or ""),
               "the master's safe entry (peer timeout) is on the page within %.1f s (%.3f s)"
               % (EVENT_LIMIT_S, latency))
+        print("== the page with a wrong token")
+        driver.get(base + "?token=wrong-" + TOKEN)
+        refused = itest.wait_for(lambda: "401" in (js("document.getElementById('status')"
+                                                     ".textContent") or ""), 10)
+        status_text = js("document.getElementById('status').textContent")
+        check(refused and js("window.hapnet.frames") == 0,
+              "the browser with a wrong token gets no data: status '%s', %s frames"
+              % (status_text, js("window.hapnet.frames")))
         master.wait(timeout=procs.remaining(duration_s + 20))
         procs.stop("analyzer")
         echo_rc = procs.stop("echo")
