@@ -121,6 +121,33 @@ TEST(Scenario, RefusesBrokenYamlAndMissingFiles) {
   ExpectRefused("base: nothere.yaml\n", {"key 'base'", "does not exist"});
 }
 
+// Found by fuzz_yaml_configs: a complex key ("? {k: v}: ..." or "[1, 2]: ...") escaped the
+// readers as yaml-cpp's conversion error and ended the program. And aliases that expand a small
+// file into millions of nodes are refused, not walked.
+TEST(Scenario, RefusesComplexKeysAndExpandingAliases) {
+  ExpectRefused(kMinimal + "?  write_max_torque: true\n",
+                {":4:4", "a key must be a plain name", "got a mapping"});
+  ExpectRefused(kMinimal + "motor:\n  [1, 2]: 3\n", {":5:3", "got a list"});
+  std::string laughs = "a0: &a0 [x, x, x, x, x, x, x, x, x, x]\n";
+  for (int k = 1; k < 8; ++k) {
+    laughs += "a" + std::to_string(k) + ": &a" + std::to_string(k) + " [";
+    for (int j = 0; j < 10; ++j)
+      laughs += std::string(j ? ", " : "") + "*a" + std::to_string(k - 1);
+    laughs += "]\n";
+  }
+  ExpectRefused(kMinimal + laughs, {"more than 100000 YAML nodes"});
+  // A derived file with a complex key is refused naming that file, not its base.
+  hapnet::test::TempDir dir;
+  dir.Write("base.yaml", kMinimal);
+  const std::string derived = dir.Write("derived.yaml", "base: base.yaml\n? {x: 1}\n: 2\n");
+  try {
+    hapnet::sim::LoadScenario(derived);
+    FAIL();
+  } catch (const ConfigError& e) {
+    EXPECT_NE(std::string(e.what()).find(derived + ":2:"), std::string::npos) << e.what();
+  }
+}
+
 TEST(Scenario, AnErrorInABaseNamesTheBaseFile) {
   hapnet::test::TempDir dir;
   const std::string base = dir.Write("base.yaml", kMinimal + "rate_hz: -5\n");

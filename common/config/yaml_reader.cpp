@@ -5,6 +5,7 @@
 #include <filesystem>
 #include <fstream>
 #include <sstream>
+#include <vector>
 
 namespace hapnet::config {
 namespace {
@@ -28,6 +29,37 @@ std::string DescribeRange(Range r) {
   return s.str();
 }
 
+// Every key of every mapping must be a plain scalar: the readers look keys up by name, and a
+// complex key ("? {a: 1}: v" or "[1, 2]: v") would otherwise escape them as a yaml-cpp
+// conversion error. Iterative and bounded: aliases can make a small file a huge (or, with an
+// anchor inside its own node, cyclic) graph.
+void CheckKeys(const YAML::Node& root, const std::string& name) {
+  constexpr std::size_t kMaxNodes = 100000;
+  std::vector<YAML::Node> todo{root};
+  std::size_t seen = 0;
+  while (!todo.empty()) {
+    const YAML::Node n = todo.back();
+    todo.pop_back();
+    if (++seen > kMaxNodes) {
+      throw ConfigError(name + ": more than " + std::to_string(kMaxNodes) +
+                        " YAML nodes (aliases that expand without end?): not a config file");
+    }
+    if (n.IsMap()) {
+      for (const auto& kv : n) {
+        if (!kv.first.IsScalar()) {
+          const YAML::Mark m = kv.first.Mark();
+          throw ConfigError(name + ":" + std::to_string(m.line + 1) + ":" +
+                            std::to_string(m.column + 1) + ": a key must be a plain name, got " +
+                            Scalar(kv.first));
+        }
+        todo.push_back(kv.second);
+      }
+    } else if (n.IsSequence()) {
+      for (const auto& item : n) todo.push_back(item);
+    }
+  }
+}
+
 }  // namespace
 
 MapReader::MapReader(YAML::Node node, std::shared_ptr<const std::string> file, std::string path)
@@ -41,6 +73,7 @@ MapReader MapReader::LoadString(const std::string& text, const std::string& name
     throw ConfigError(name + ":" + std::to_string(e.mark.line + 1) + ":" +
                       std::to_string(e.mark.column + 1) + ": not valid YAML: " + e.msg);
   }
+  CheckKeys(root, name);
   return FromNode(root, name);
 }
 
