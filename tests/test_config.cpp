@@ -35,6 +35,16 @@ void ExpectRefused(const std::string& text, std::initializer_list<std::string> p
   }
 }
 
+// Loading the scenario @p file must fail with an error that names @p where (file:line:column).
+void ExpectRefusedAt(const std::string& file, const std::string& where) {
+  try {
+    hapnet::sim::LoadScenario(file);
+    ADD_FAILURE() << "accepted: " << file;
+  } catch (const ConfigError& e) {
+    EXPECT_NE(std::string(e.what()).find(where), std::string::npos) << e.what();
+  }
+}
+
 const std::string kMinimal =
     "angles_deg: [0, 120, 240]\n"
     "phases:\n"
@@ -140,24 +150,14 @@ TEST(Scenario, RefusesComplexKeysAndExpandingAliases) {
   hapnet::test::TempDir dir;
   dir.Write("base.yaml", kMinimal);
   const std::string derived = dir.Write("derived.yaml", "base: base.yaml\n? {x: 1}\n: 2\n");
-  try {
-    hapnet::sim::LoadScenario(derived);
-    FAIL();
-  } catch (const ConfigError& e) {
-    EXPECT_NE(std::string(e.what()).find(derived + ":2:"), std::string::npos) << e.what();
-  }
+  ExpectRefusedAt(derived, derived + ":2:");
 }
 
 TEST(Scenario, AnErrorInABaseNamesTheBaseFile) {
   hapnet::test::TempDir dir;
   const std::string base = dir.Write("base.yaml", kMinimal + "rate_hz: -5\n");
   const std::string derived = dir.Write("derived.yaml", "base: base.yaml\nname: d\n");
-  try {
-    hapnet::sim::LoadScenario(derived);
-    FAIL();
-  } catch (const ConfigError& e) {
-    EXPECT_NE(std::string(e.what()).find(base + ":4:10"), std::string::npos) << e.what();
-  }
+  ExpectRefusedAt(derived, base + ":4:10");
 }
 
 TEST(MapReader, IntegersAndBooleans) {

@@ -92,7 +92,14 @@ class DashboardServer : public ::testing::Test {
     port_ = std::stoi(url.substr(url.rfind(':') + 1));
   }
   httplib::Client Client() const { return httplib::Client("127.0.0.1", port_); }
+  /// Analyses @p row's both sides into @p pm with the fixture's layout.
+  void Analyze(const hapnet::record::RecordingRow& row, hapnet::analysis::PairModes& pm) {
+    analyzer_.Analyze(row.master_position_m, row.master_force_N, pm.master);
+    analyzer_.Analyze(row.slave_position_m, row.slave_force_N, pm.slave);
+  }
 
+  hapnet::modal::ModalAnalyzer analyzer_{
+      hapnet::modal::DfsTransform::FromDegrees(std::vector<double>{-100, 25, 70, 110, 150})};
   std::unique_ptr<Dashboard> dash_;
   int port_ = 0;
 };
@@ -114,9 +121,6 @@ TEST_F(DashboardServer, DataNeedsTheTokenThePageDoesNot) {
 }
 
 TEST_F(DashboardServer, FramesCarryTheNewestPairAndEventsAndTheCsvIsARecording) {
-  const std::vector<double> angles{-100, 25, 70, 110, 150};
-  const auto dfs = hapnet::modal::DfsTransform::FromDegrees(angles);
-  hapnet::modal::ModalAnalyzer an(dfs);
   hapnet::record::RecordingRow row;
   hapnet::analysis::PairModes pm;
   hapnet::dashboard::NodeView master;
@@ -128,8 +132,7 @@ TEST_F(DashboardServer, FramesCarryTheNewestPairAndEventsAndTheCsvIsARecording) 
     row.slave_position_m = row.master_position_m;
     row.master_force_N = hapnet::AxisVector::LinSpaced(kAxes, 0.1, 0.5);
     row.slave_force_N = -row.master_force_N;
-    an.Analyze(row.master_position_m, row.master_force_N, pm.master);
-    an.Analyze(row.slave_position_m, row.slave_force_N, pm.slave);
+    Analyze(row, pm);
     const double extras[3] = {static_cast<double>(k + 1), static_cast<double>(k + 1), 0.0};
     dash_->FeedPair(row, k < 8500 ? "free" : "grasp", pm, extras);
   }
@@ -176,17 +179,13 @@ TEST_F(DashboardServer, FramesCarryTheNewestPairAndEventsAndTheCsvIsARecording) 
 // /events stream that is never read and CSV downloads running all the while, feeding pairs goes
 // on at the speed it has without clients, and the history keeps every row.
 TEST_F(DashboardServer, AStalledBrowserCostsFramesNotData) {
-  const std::vector<double> angles{-100, 25, 70, 110, 150};
-  const auto dfs = hapnet::modal::DfsTransform::FromDegrees(angles);
-  hapnet::modal::ModalAnalyzer an(dfs);
   hapnet::record::RecordingRow row;
   hapnet::analysis::PairModes pm;
   row.master_position_m = hapnet::AxisVector::Constant(kAxes, 0.01);
   row.slave_position_m = row.master_position_m;
   row.master_force_N = hapnet::AxisVector::LinSpaced(kAxes, 0.1, 0.5);
   row.slave_force_N = -row.master_force_N;
-  an.Analyze(row.master_position_m, row.master_force_N, pm.master);
-  an.Analyze(row.slave_position_m, row.slave_force_N, pm.slave);
+  Analyze(row, pm);
   long k = 0;
   // Feeds n pairs at 1 kHz sample time, in real time when paced; returns the time spent in
   // FeedPair and its longest call [s].
@@ -234,12 +233,12 @@ TEST_F(DashboardServer, AStalledBrowserCostsFramesNotData) {
   downloader.join();
   int queued = 0;
   ioctl(fd, FIONREAD, &queued);
-  std::printf("3 s of pairs at 1 kHz: %.2f ms in FeedPair alone, %.2f ms with a stalled stream "
-              "(%d bytes unread at the browser) and %d downloads beside it; longest call %.2f / "
-              "%.2f ms; frames %llu\n",
-              alone_s * 1e3, stalled_s * 1e3, queued, downloads.load(),
-              alone_longest_s * 1e3, stalled_longest_s * 1e3,
-              static_cast<unsigned long long>(dash_->frames() - frames_before));
+  std::printf(
+      "3 s of pairs at 1 kHz: %.2f ms in FeedPair alone, %.2f ms with a stalled stream "
+      "(%d bytes unread at the browser) and %d downloads beside it; longest call %.2f / "
+      "%.2f ms; frames %llu\n",
+      alone_s * 1e3, stalled_s * 1e3, queued, downloads.load(), alone_longest_s * 1e3,
+      stalled_longest_s * 1e3, static_cast<unsigned long long>(dash_->frames() - frames_before));
   EXPECT_GT(downloads.load(), 0);
   EXPECT_GT(dash_->frames(), frames_before) << "frames go on being built for other browsers";
   EXPECT_GT(queued, 0) << "the stream did send to the stalled browser";
