@@ -235,7 +235,7 @@ void ScenarioIntent::Modal(double t_s, double out[3], double rate[3]) const noex
   rate[2] = p->vertical_amplitude_m * w_per_s * cos_wt;
 }
 
-void ScenarioIntent::Finger(int k, const double g[3], const double r[3], double& x_m,
+void ScenarioIntent::Finger(int k, const double g[4], const double r[4], double& x_m,
                             double& v_m_per_s) const noexcept {
   const bool beyond = g[0] > onset_m_;
   x_m = g[0] * scale_(k) + (beyond ? g[0] - onset_m_ : 0.0) * squeeze_(k) +
