@@ -14,8 +14,12 @@ Cases:
   veth       a cable pulled and plugged back in between two network namespaces: runs
              tests/integration/test_two_host.py (root only) and quotes its outage figures
 
+Tracking in steady grasp sits at the 10 nm encoder count, where one run differs from the next
+by 2-3 times: --repeat N runs each loopback case N times in turn (baseline, xmit10, ...,
+baseline, xmit10, ...) and the table gives the median RMS, the range, and the ratio of medians.
+
 Usage: deploy/faults.py [--build build] [--out out/faults] [--rate 1000] [--duration 7.5]
-                        [--cases baseline,xmit10,xmit30,rcvbuf,veth]
+                        [--cases baseline,xmit10,xmit30,rcvbuf,veth] [--repeat 1]
 Writes <out>/faults.md (the table) and <out>/faults.json. Needs /usr/bin/python3 only.
 """
 import argparse
@@ -47,12 +51,13 @@ def reasons(st, end_ns):
     return ", ".join("%s x%d" % kv for kv in sorted(seen.items())) or "-"
 
 
-def run_loopback(args, name, n):
+def run_loopback(args, name, n, rep=0):
     label, internal = CASES[name]
-    work = os.path.join(args.out, name)
+    work = os.path.join(args.out, name if rep == 0 else "%s-%d" % (name, rep))
     os.makedirs(work, exist_ok=True)
-    r = itest.run_fault_case(args.exe, ROOT, work, name, 170 + n, "faults_%s_%d_" % (name, os.getpid()),
-                             args.rate, args.duration, internal)
+    r = itest.run_fault_case(args.exe, ROOT, work, name, 170 + n,
+                             "faults_%s_%d_%d_" % (name, rep, os.getpid()), args.rate,
+                             args.duration, internal)
     row = {"case": name, "fault": label, "rcvbuf_errors": r["rcvbuf_errors"],
            "tracking": r["tracking"], "exit_codes": r["rc"]}
     end = itest.loop_end_ns(r["stats"]["master"], args.duration) if r["stats"]["master"] else None
@@ -87,6 +92,37 @@ def run_veth(args):
             "exit_code": r.returncode, "skipped": r.returncode == 77, "quoted": lines}
 
 
+def median(values):
+    v = sorted(x for x in values if isinstance(x, (int, float)) and x == x)
+    if not v:
+        return float("nan")
+    return v[len(v) // 2] if len(v) % 2 else 0.5 * (v[len(v) // 2 - 1] + v[len(v) // 2])
+
+
+def summarise(case_runs):
+    """One table row from the runs of a case: the median and range of the steady-grasp RMS,
+    loss and invalid counts summed over the runs' percentages (mean), safe entries summed."""
+    first = case_runs[0]
+    row = {"case": first["case"], "fault": first["fault"], "runs": case_runs}
+    rms = [r["tracking"]["rms_dx_m"] if r["tracking"]["rows"] else float("nan")
+           for r in case_runs]
+    row["rms_dx_median_m"] = median(rms)
+    row["rms_dx_min_m"] = min((x for x in rms if x == x), default=float("nan"))
+    row["rms_dx_max_m"] = max((x for x in rms if x == x), default=float("nan"))
+    row["rms_fsum_median_N"] = median([r["tracking"]["rms_fsum_N"] for r in case_runs])
+    drops = [r["rcvbuf_errors"] for r in case_runs if r["rcvbuf_errors"] is not None]
+    row["rcvbuf_errors"] = sum(drops) if drops else None
+    for side in ("master", "slave"):
+        sides = [r[side] for r in case_runs]
+        losses = [s["loss_pct"] for s in sides if s["loss_pct"] is not None]
+        entries = [s["safe_entries"] for s in sides if s["safe_entries"] is not None]
+        row[side] = {"loss_pct": sum(losses) / len(losses) if losses else None,
+                     "invalid": sum(s["invalid"] or 0 for s in sides),
+                     "safe_entries": sum(entries) if entries else None,
+                     "safe_reasons": "; ".join(sorted({s["safe_reasons"] for s in sides}))}
+    return row
+
+
 def fmt(v, spec):
     return spec % v if isinstance(v, (int, float)) and v == v else "-"
 
@@ -98,6 +134,8 @@ def main():
     ap.add_argument("--rate", type=float, default=1000.0)
     ap.add_argument("--duration", type=float, default=7.5)
     ap.add_argument("--cases", default="baseline,xmit10,xmit30,rcvbuf,veth")
+    ap.add_argument("--repeat", type=int, default=1,
+                    help="runs of each loopback case (the table gives medians)")
     args = ap.parse_args()
     args.build = os.path.abspath(args.build)
     args.out = os.path.abspath(args.out)
@@ -110,27 +148,43 @@ def main():
     if unknown:
         print("faults.py: unknown case(s) %s" % unknown)
         return 2
+    if args.repeat < 1:
+        print("faults.py: --repeat needs 1 or more")
+        return 2
+    runs = {name: [] for name in names if name != "veth"}
     rows = []
-    for n, name in enumerate(names):
-        print("== %s" % name, flush=True)
-        rows.append(run_veth(args) if name == "veth" else run_loopback(args, name, n))
-        print(json.dumps(rows[-1], indent=1, default=str))
+    for rep in range(args.repeat):
+        for n, name in enumerate(names):
+            if name == "veth":
+                continue
+            print("== %s (run %d of %d)" % (name, rep + 1, args.repeat), flush=True)
+            runs[name].append(run_loopback(args, name, n, rep))
+            print(json.dumps(runs[name][-1], indent=1, default=str))
+    for name in names:
+        if name == "veth":
+            print("== veth", flush=True)
+            rows.append(run_veth(args))
+            print(json.dumps(rows[-1], indent=1, default=str))
+        else:
+            rows.append(summarise(runs[name]))
     base = next((r for r in rows if r["case"] == "baseline"), None)
-    md = ["| fault | master loss % | slave loss % | invalid | safe entries (reasons) | kernel "
-          "drops | steady grasp RMS x_m-x_s [um] | vs no fault | RMS f_m+f_s [N] |",
-          "|---|---|---|---|---|---|---|---|---|"]
+    md = ["| fault | runs | master loss % | slave loss % | invalid | safe entries (reasons) | "
+          "kernel drops | steady grasp RMS x_m-x_s [nm], median (range) | vs no fault (medians) "
+          "| RMS f_m+f_s [mN] |",
+          "|---|---|---|---|---|---|---|---|---|---|"]
     for r in rows:
         if r["case"] == "veth":
             continue
-        tr = r["tracking"]
-        ratio = (tr["rms_dx_m"] / base["tracking"]["rms_dx_m"]
-                 if base and base["tracking"]["rows"] and tr["rows"] else float("nan"))
+        ratio = (r["rms_dx_median_m"] / base["rms_dx_median_m"]
+                 if base and base["rms_dx_median_m"] and r["rms_dx_median_m"] else float("nan"))
         safe = "%s / %s (%s; %s)" % (r["master"]["safe_entries"], r["slave"]["safe_entries"],
                                      r["master"]["safe_reasons"], r["slave"]["safe_reasons"])
-        md.append("| %s | %s | %s | %s / %s | %s | %s | %s | %s | %s |" % (
-            r["fault"], fmt(r["master"]["loss_pct"], "%.1f"), fmt(r["slave"]["loss_pct"], "%.1f"),
-            r["master"]["invalid"], r["slave"]["invalid"], safe, r["rcvbuf_errors"],
-            fmt(tr["rms_dx_m"] * 1e6, "%.3f"), fmt(ratio, "%.2fx"), fmt(tr["rms_fsum_N"], "%.4f")))
+        md.append("| %s | %d | %s | %s | %s / %s | %s | %s | %s (%s-%s) | %s | %s |" % (
+            r["fault"], len(r["runs"]), fmt(r["master"]["loss_pct"], "%.1f"),
+            fmt(r["slave"]["loss_pct"], "%.1f"), r["master"]["invalid"], r["slave"]["invalid"],
+            safe, r["rcvbuf_errors"], fmt(r["rms_dx_median_m"] * 1e9, "%.2f"),
+            fmt(r["rms_dx_min_m"] * 1e9, "%.2f"), fmt(r["rms_dx_max_m"] * 1e9, "%.2f"),
+            fmt(ratio, "%.2fx"), fmt(r["rms_fsum_median_N"] * 1e3, "%.2f")))
     for r in rows:
         if r["case"] == "veth":
             md.append("")

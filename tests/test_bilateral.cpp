@@ -187,6 +187,48 @@ TEST(BilateralLoop, StaysStableWithJitterAndLoss) {
   EXPECT_LT(b.contact_max_f_sum_N, 0.1);
 }
 
+// RMS of x_m - x_s over all axes in steady grasp: more than 2 s into each "grasp" phase.
+double SteadyGraspRms(const sim::Scenario& scenario, const sim::LinkParameters& link) {
+  sim::LockstepSimulation s(scenario, link);
+  const auto cycles = static_cast<std::uint64_t>(scenario.duration_s() * scenario.rate_hz);
+  double sum = 0.0;
+  std::uint64_t n = 0;
+  for (std::uint64_t k = 0; k < cycles; ++k) {
+    s.Step();
+    const sim::Phase& p = scenario.phases[s.phase_index()];
+    if (p.label != "grasp" || s.sample_time_s() - p.start_s <= 2.0) continue;
+    sum += (s.master_state().position_m - s.slave_state().position_m).squaredNorm();
+    n += static_cast<std::uint64_t>(scenario.axes());
+  }
+  return n ? std::sqrt(sum / static_cast<double>(n)) : std::nan("");
+}
+
+// Issue 13's goal, in the lockstep simulation: 10% loss each way leaves steady-grasp tracking
+// as it is. The integral peer signals (docs/control.md, "Lost samples") add at most 1 nm RMS
+// (a tenth of an encoder count) at 1 kHz and at 10 kHz; taken as received, the held samples'
+// lost force and velocity changes add more than 5 nm.
+TEST(BilateralLoop, TenPercentLossLeavesSteadyGraspTrackingAsItIs) {
+  const std::string dir = std::string(HAPNET_SCENARIO_DIR) + "/../../tests/integration/config/";
+  for (const char* file : {"grasp-short-1khz.yaml", "grasp-short.yaml"}) {
+    for (PeerSignals signals : {PeerSignals::kIntegral, PeerSignals::kReceived}) {
+      sim::Scenario scenario = sim::LoadScenario(dir + file);
+      scenario.control.peer_signals = signals;
+      sim::LinkParameters link = scenario.link;
+      const double clean = SteadyGraspRms(scenario, link);
+      link.loss_rate = 0.1;
+      const double lossy = SteadyGraspRms(scenario, link);
+      std::printf("measured: %s, %s: steady-grasp RMS x_m-x_s %.3f nm, %.3f nm at 10%% loss\n",
+                  file, PeerSignalsName(signals), clean * 1e9, lossy * 1e9);
+      EXPECT_LT(clean, 2e-9) << file;
+      if (signals == PeerSignals::kIntegral) {
+        EXPECT_LT(lossy, clean + 1e-9) << file;
+      } else {
+        EXPECT_GT(lossy, clean + 5e-9) << file << ": the test tells the two apart";
+      }
+    }
+  }
+}
+
 TEST(BilateralLoop, AControlCycleDoesNotAllocate) {
   sim::LinkParameters link;
   link.delay_s = 2e-3;

@@ -38,6 +38,45 @@ SideState Peer(double position_m) {
   return s;
 }
 
+// A peer as its own cycle would publish it: positions through its pseudo-differentiator, a
+// varying force, and the force's impulse (SideController's rectangle rule).
+class SyntheticPeer {
+ public:
+  SyntheticPeer() : differentiator_(ControlConfig{}.velocity_cutoff_rad_s, kPeriod) {
+    state_ = Peer(0.0);
+    state_.force_impulse_N_s = AxisVector::Zero(kAxes);
+    differentiator_.Reset(0.0);
+  }
+  // Advances one sender cycle; sample j (1, 2, ...) has a slow sinusoidal motion and force.
+  const SideState& Next() {
+    ++sequence_;
+    const double t = static_cast<double>(sequence_) * kPeriod;
+    const double x = 1e-3 * std::sin(2.0 * t) + 2e-4 * std::sin(37.0 * t);
+    const double v = differentiator_.Update(x);
+    const double f = 1.5 + 0.4 * std::sin(23.0 * t) + 0.05 * std::sin(311.0 * t);
+    for (int i = 0; i < kAxes; ++i) {
+      state_.position_m(i) = x;
+      state_.velocity_m_per_s(i) = v;
+      state_.force_N(i) = f;
+      state_.force_impulse_N_s(i) += kPeriod * f;
+    }
+    return state_;
+  }
+  const SideState& state() const { return state_; }
+  std::uint64_t sequence() const { return sequence_; }
+
+ private:
+  PseudoDifferentiator differentiator_;
+  SideState state_;
+  std::uint64_t sequence_ = 0;
+};
+
+CycleConfig IntegralConfig(PeerSignals signals) {
+  CycleConfig c = Config();
+  c.control.peer_signals = signals;
+  return c;
+}
+
 }  // namespace
 
 TEST(BilateralCycle, WaitsHoldingItsPositionUntilThePeerAppears) {
@@ -260,4 +299,134 @@ TEST(PassivityController, APeerThatRestartedCountsFromZero) {
   pc.Step(f, v, AxisVector::Constant(1, 1e-3));
   EXPECT_NEAR(pc.energy_out_J()(0), 2e-4, 1e-12);
   EXPECT_NEAR(pc.margin_J()(0), 1e-3 - 2e-4, 1e-12);
+}
+
+// PeerSignals (docs/control.md, "Lost samples"): with one new sample per cycle the integral
+// signals are the received ones, so the command is the same.
+TEST(PeerSignals, WithOneSamplePerCycleTheIntegralSignalsAreTheReceivedOnes) {
+  BilateralCycle integral(IntegralConfig(PeerSignals::kIntegral));
+  BilateralCycle received(IntegralConfig(PeerSignals::kReceived));
+  const AxisVector here = AxisVector::Constant(kAxes, 1e-4);
+  integral.Reset(here);
+  received.Reset(here);
+  SyntheticPeer peer;
+  double max_velocity_diff = 0.0, max_force_diff = 0.0, max_current_diff = 0.0;
+  for (int k = 0; k < 600; ++k) {
+    const SideState& p = peer.Next();
+    const PeerView view{&p, 0.001, true, 0, peer.sequence()};
+    const AxisVector a = integral.Step(k * kPeriod, here, false, view).current_A;
+    const AxisVector& b = received.Step(k * kPeriod, here, false, view).current_A;
+    max_current_diff = std::max(max_current_diff, (a - b).cwiseAbs().maxCoeff());
+    max_velocity_diff =
+        std::max(max_velocity_diff,
+                 (integral.peer_velocity_used() - p.velocity_m_per_s).cwiseAbs().maxCoeff());
+    max_force_diff =
+        std::max(max_force_diff, (integral.peer_force_used() - p.force_N).cwiseAbs().maxCoeff());
+  }
+  EXPECT_EQ(integral.state(), CouplingState::kCoupled);
+  EXPECT_EQ(max_velocity_diff, 0.0) << "the same differentiator on the same positions";
+  EXPECT_LT(max_force_diff, 1e-9) << "the impulse's difference, to rounding";
+  EXPECT_LT(max_current_diff, 1e-10);
+}
+
+// A lost sample is held for a cycle; the next brings back the force impulse and the position
+// change the held cycle missed. Over the run, the force impulse and the velocity integral the
+// law used match the peer's to rounding; taken as received, each loss costs its force change.
+TEST(PeerSignals, LostSamplesKeepTheForceImpulseAndThePositionChange) {
+  BilateralCycle integral(IntegralConfig(PeerSignals::kIntegral));
+  BilateralCycle received(IntegralConfig(PeerSignals::kReceived));
+  const AxisVector here = AxisVector::Zero(kAxes);
+  integral.Reset(here);
+  received.Reset(here);
+  SyntheticPeer peer;
+  SideState seen;
+  double impulse_integral = 0.0, impulse_received = 0.0, displacement = 0.0;
+  double start_impulse = 0.0, start_position = 0.0, max_force_N = 0.0;
+  int lost = 0;
+  const int start = 300, cycles = 1300;  // coupled from cycle 200 (ramp_in_s 0.2 s)
+  for (int k = 0; k < cycles; ++k) {
+    const SideState& p = peer.Next();
+    // Samples 7, 17, 27, ... are lost, and 50, 51 (two in a row).
+    const bool lose = k > start && (k % 10 == 7 || k % 100 == 50 || k % 100 == 51);
+    if (!lose) seen = p;
+    const PeerView view{&seen, 0.001, !lose, 0, lose ? 0 : peer.sequence()};
+    integral.Step(k * kPeriod, here, false, view);
+    received.Step(k * kPeriod, here, false, view);
+    if (k == start) {
+      start_impulse = p.force_impulse_N_s(0);
+      start_position = p.position_m(0);
+    }
+    if (k > start) {
+      lost += lose;
+      impulse_integral += kPeriod * integral.peer_force_used()(0);
+      impulse_received += kPeriod * seen.force_N(0);
+      displacement += kPeriod * integral.peer_velocity_used()(0);
+      max_force_N = std::max(max_force_N, std::abs(integral.peer_force_used()(0)));
+    }
+  }
+  ASSERT_EQ(integral.state(), CouplingState::kCoupled);
+  ASSERT_EQ(lost, 120);
+  // The last sample arrived (k = 1299): both integrals are complete.
+  const double peer_impulse = peer.state().force_impulse_N_s(0) - start_impulse;
+  EXPECT_NEAR(impulse_integral, peer_impulse, 1e-12);
+  EXPECT_GT(std::abs(impulse_received - peer_impulse), 1e-5) << "the held forces' error";
+  // The differentiator's output integrates to the position change, less its lag (a few cut-off
+  // periods of the last velocity): within 1 nm.
+  EXPECT_NEAR(displacement, peer.state().position_m(0) - start_position, 1e-9);
+  EXPECT_LT(max_force_N, 2.0 + 0.1) << "no pulse: the force stays near the peer's 1.1-1.95 N";
+}
+
+// Two samples in one cycle and none in the next: the delivery's timing shifted, nothing was
+// lost. The newer sample is taken as it is (no doubled force), and so is a late one.
+TEST(PeerSignals, ATimingShiftIsNotALoss) {
+  BilateralCycle c(IntegralConfig(PeerSignals::kIntegral));
+  const AxisVector here = AxisVector::Zero(kAxes);
+  c.Reset(here);
+  SyntheticPeer peer;
+  SideState seen;
+  int k = 0;
+  for (; k < 300; ++k) {
+    seen = peer.Next();
+    c.Step(k * kPeriod, here, false, PeerView{&seen, 0.001, true, 0, peer.sequence()});
+  }
+  peer.Next();
+  seen = peer.Next();  // two at once: sequence + 2 with no cycle held
+  c.Step(k++ * kPeriod, here, false, PeerView{&seen, 0.001, true, 0, peer.sequence()});
+  EXPECT_EQ(c.peer_force_used()(0), seen.force_N(0));
+  EXPECT_EQ(c.peer_velocity_used()(0), seen.velocity_m_per_s(0));
+  c.Step(k++ * kPeriod, here, false, PeerView{&seen, 0.001, false, 0, peer.sequence()});
+  seen = peer.Next();  // late: sequence + 1 after a held cycle
+  c.Step(k++ * kPeriod, here, false, PeerView{&seen, 0.001, true, 0, peer.sequence()});
+  EXPECT_EQ(c.peer_force_used()(0), seen.force_N(0));
+  EXPECT_EQ(c.peer_velocity_used()(0), seen.velocity_m_per_s(0));
+}
+
+// A gap longer than kMaxIntegralGapCycles, a peer that sends no impulse (zeros), and one whose
+// impulse jumps: each new sample is taken as it is.
+TEST(PeerSignals, ALongGapOrAnImpulseThatDoesNotMatchIsTakenAsReceived) {
+  for (const char* kind : {"long gap", "no impulse", "impulse jump"}) {
+    SCOPED_TRACE(kind);
+    BilateralCycle c(IntegralConfig(PeerSignals::kIntegral));
+    const AxisVector here = AxisVector::Zero(kAxes);
+    c.Reset(here);
+    SyntheticPeer peer;
+    SideState seen;
+    const std::string what = kind;
+    int k = 0;
+    for (; k < 400; ++k) {
+      const SideState& p = peer.Next();
+      const bool held = what == "long gap" && k >= 300 && k < 301 + kMaxIntegralGapCycles;
+      if (!held) seen = p;
+      if (what == "no impulse") seen.force_impulse_N_s.setZero();
+      if (what == "impulse jump" && k == 350) seen.force_impulse_N_s(0) += 1.0;  // 1000 N for 1 ms
+      c.Step(k * kPeriod, here, false, PeerView{&seen, 0.001, !held, 0, peer.sequence()});
+      const bool check = what == "long gap"       ? k == 301 + kMaxIntegralGapCycles
+                         : what == "impulse jump" ? k == 350 || k == 351
+                                                  : k > 210;
+      if (check) {
+        ASSERT_EQ(c.peer_force_used()(0), seen.force_N(0)) << "cycle " << k;
+        ASSERT_EQ(c.peer_velocity_used()(0), seen.velocity_m_per_s(0)) << "cycle " << k;
+      }
+    }
+  }
 }

@@ -43,6 +43,18 @@ TEST(PseudoDifferentiator, ConvergesToTheSlopeOfARamp) {
   EXPECT_NEAR(v, 0.05, 1e-9);
 }
 
+TEST(PseudoDifferentiator, ContinuesAnotherFromItsLastPositionAndVelocity) {
+  PseudoDifferentiator original(20000.0, 1e-4), copy(20000.0, 1e-4);
+  original.Reset(0.0);
+  double x = 0.0;
+  for (int k = 1; k <= 50; ++k) original.Update(x = 1e-3 * std::sin(0.01 * k));
+  copy.Reset(x, original.velocity_m_per_s());
+  for (int k = 51; k <= 200; ++k) {
+    x = 1e-3 * std::sin(0.01 * k);
+    EXPECT_EQ(copy.Update(x), original.Update(x)) << "cycle " << k;
+  }
+}
+
 // A motor under pure acceleration control (reference 0) takes a step disturbance. The DOB
 // estimate must follow the step as a first-order lag of time constant 1/g_dis, so the
 // acceleration error decays with that time constant.

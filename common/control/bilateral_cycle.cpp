@@ -44,6 +44,9 @@ BilateralCycle::BilateralCycle(const CycleConfig& config)
     throw std::invalid_argument("limits: velocity_max_m_per_s needs a value > 0 for each of the " +
                                 std::to_string(config.axes) + " axes");
   }
+  peer_differentiator_.assign(
+      config.axes,
+      PseudoDifferentiator(config.control.velocity_cutoff_rad_s, config.control.period_s));
   Reset(AxisVector::Zero(config.axes));
 }
 
@@ -56,6 +59,13 @@ void BilateralCycle::Reset(const AxisVector& position_m) noexcept {
     v->setZero(n);
   }
   aligned_peer_ = controller_.state();
+  peer_velocity_.setZero(n);
+  peer_force_.setZero(n);
+  peer_impulse_used_.setZero(n);
+  peer_last_force_.setZero(n);
+  peer_primed_ = false;
+  peer_held_cycles_ = 0;
+  peer_sequence_ = 0;
   hold_position_ = position_m;
   start_position_ = position_m;
   result_ = CycleResult{};
@@ -80,6 +90,64 @@ void BilateralCycle::SafeCurrent(AxisVector& current) noexcept {
     current(i) = LimitCurrent(
         mass_over_kt * a + controller_.disturbance_N()(i) / c.nominal_force_constant_N_per_A,
         c.current_limit_A, status);
+  }
+}
+
+void BilateralCycle::IntegratePeer(const PeerView& peer, bool restart) noexcept {
+  const SideState& p = *peer.state;
+  // After a longer gap the missed change would come as one large pulse: start again from what
+  // the peer sent.
+  const int gap = peer_held_cycles_;
+  if (!peer.new_sample) {
+    ++peer_held_cycles_;
+  } else {
+    // Only a gap the held cycles stood in for (as many samples as cycles) has something to
+    // bring; a shift in the delivery's timing has not.
+    const bool in_step =
+        peer.sequence != 0 && peer_sequence_ != 0 &&
+        peer.sequence - peer_sequence_ == static_cast<std::uint64_t>(peer_held_cycles_) + 1;
+    restart = restart || !in_step || peer_held_cycles_ > kMaxIntegralGapCycles;
+    peer_held_cycles_ = 0;
+    peer_sequence_ = peer.sequence;
+  }
+  const double t = config_.control.period_s;
+  const double per_period = 1.0 / t;
+  if (peer.new_sample && !restart && peer_primed_) {
+    // What the peer's impulse grew by since the last sample, less what the held cycles used,
+    // is the force of this cycle. The forces it brings back lay near the last and the new one;
+    // a correction far beyond is no force the peer had (an impulse that does not match its
+    // forces, or a peer that sends none): the sample is then taken as it is.
+    for (int i = 0; i < config_.axes; ++i) {
+      const double f = p.force_N(i);
+      const double bound = (gap + 1) * (std::abs(f - peer_last_force_(i)) + kIntegralForceSlack_N);
+      const double correction = (p.force_impulse_N_s(i) - peer_impulse_used_(i)) * per_period - f;
+      if (!(std::abs(correction) <= bound)) restart = true;
+    }
+  }
+  if (restart || !peer_primed_) {
+    for (int i = 0; i < config_.axes; ++i) {
+      peer_differentiator_[i].Reset(p.position_m(i), p.velocity_m_per_s(i));
+    }
+    peer_velocity_ = p.velocity_m_per_s;
+    peer_force_ = p.force_N;
+    peer_impulse_used_ = p.force_impulse_N_s;
+    peer_last_force_ = p.force_N;
+    peer_primed_ = true;
+    return;
+  }
+  for (int i = 0; i < config_.axes; ++i) {
+    // A held cycle feeds the differentiator the position the peer's velocity predicts: after the
+    // gap only the prediction's error comes as a pulse.
+    peer_velocity_(i) = peer_differentiator_[i].Update(p.position_m(i) + peer_held_cycles_ * t *
+                                                                             p.velocity_m_per_s(i));
+    if (peer.new_sample) {
+      peer_force_(i) = (p.force_impulse_N_s(i) - peer_impulse_used_(i)) * per_period;
+      peer_impulse_used_(i) = p.force_impulse_N_s(i);
+      peer_last_force_(i) = p.force_N(i);
+    } else {
+      peer_force_(i) = p.force_N(i);
+      peer_impulse_used_(i) += t * p.force_N(i);
+    }
   }
 }
 
@@ -130,6 +198,8 @@ const CycleResult& BilateralCycle::Step(double t_s, const AxisVector& position_m
   in.limit = limit;
   const SupervisorOutput sup = supervisor_.Step(in);
   r.supervisor = sup;
+  const bool integral = config_.control.peer_signals == PeerSignals::kIntegral;
+  if (integral && in.have_peer) IntegratePeer(peer, in.peer_session_changed || sup.started_ramp_in);
 
   if (sup.started_ramp_in) {
     // The position error at the moment of coupling is taken out and fades with the ramp.
@@ -163,12 +233,14 @@ const CycleResult& BilateralCycle::Step(double t_s, const AxisVector& position_m
       // Fully coupled, the offset has faded (weight 0), and the peer is seen as it is.
       if (blend_safe) {
         aligned_peer_.position_m = peer.state->position_m + (1.0 - w) * alignment_offset_;
-        aligned_peer_.velocity_m_per_s = peer.state->velocity_m_per_s;
-        aligned_peer_.force_N = peer.state->force_N;
-        aligned_peer_.current_A = peer.state->current_A;
-        aligned_peer_.energy_in_J = peer.state->energy_in_J;
+      } else if (integral) {
+        aligned_peer_.position_m = peer.state->position_m;
       }
-      const SideState& seen = blend_safe ? aligned_peer_ : *peer.state;
+      if (blend_safe || integral) {
+        aligned_peer_.velocity_m_per_s = integral ? peer_velocity_ : peer.state->velocity_m_per_s;
+        aligned_peer_.force_N = integral ? peer_force_ : peer.state->force_N;
+      }
+      const SideState& seen = (blend_safe || integral) ? aligned_peer_ : *peer.state;
       status = controller_.Command(seen, w, bilateral_current_);
       if (compensation_ == DelayCompensation::kTdpa) {
         // The channel's force at this port: what the peer's data adds to the law. The local

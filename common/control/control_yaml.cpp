@@ -29,6 +29,10 @@ void ReadControlConfig(MapReader m, ControlConfig& c) {
                {"none", "tdpa"});
   c.delay_compensation = static_cast<std::uint8_t>(method == "tdpa" ? DelayCompensation::kTdpa
                                                                     : DelayCompensation::kNone);
+  c.peer_signals = m.String("peer_signals", PeerSignalsName(c.peer_signals),
+                            {"integral", "received"}) == "received"
+                       ? PeerSignals::kReceived
+                       : PeerSignals::kIntegral;
   MapReader f = m.Map("rfob_friction");
   c.rfob_friction.coulomb_N = f.Number("coulomb_N", c.rfob_friction.coulomb_N, kNonNegative);
   c.rfob_friction.viscous_N_s_per_m =

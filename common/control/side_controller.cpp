@@ -23,6 +23,10 @@ void RequireNonNegative(const char* name, double value) {
 
 }  // namespace
 
+const char* PeerSignalsName(PeerSignals v) noexcept {
+  return v == PeerSignals::kReceived ? "received" : "integral";
+}
+
 void ValidateControlConfig(const ControlConfig& c) {
   RequirePositive("period_s", c.period_s);
   RequirePositive("nominal_mass_kg", c.nominal_mass_kg);
@@ -37,6 +41,10 @@ void ValidateControlConfig(const ControlConfig& c) {
   if (c.delay_compensation > 1) {
     throw std::invalid_argument("delay_compensation must be 0 (none) or 1 (tdpa), got " +
                                 std::to_string(c.delay_compensation));
+  }
+  if (c.peer_signals != PeerSignals::kIntegral && c.peer_signals != PeerSignals::kReceived) {
+    throw std::invalid_argument("peer_signals must be 0 (integral) or 1 (received), got " +
+                                std::to_string(static_cast<int>(c.peer_signals)));
   }
   RequireNonNegative("rfob_friction.coulomb_N", c.rfob_friction.coulomb_N);
   RequireNonNegative("rfob_friction.viscous_N_s_per_m", c.rfob_friction.viscous_N_s_per_m);
@@ -70,6 +78,7 @@ void SideController::Reset(const AxisVector& position_m) noexcept {
   state_.force_N.setZero(axes_);
   state_.current_A.setZero(axes_);
   state_.energy_in_J.setZero(axes_);
+  state_.force_impulse_N_s.setZero(axes_);
   disturbance_.setZero(axes_);
   acceleration_ref_.setZero(axes_);
   for (int i = 0; i < axes_; ++i) {
@@ -86,6 +95,7 @@ const SideState& SideController::Observe(const AxisVector& position_m) noexcept 
     state_.velocity_m_per_s(i) = v;
     disturbance_(i) = dob_[i].Update(state_.current_A(i), v);
     state_.force_N(i) = rfob_[i].Update(state_.current_A(i), v);
+    state_.force_impulse_N_s(i) += config_.period_s * state_.force_N(i);
   }
   return state_;
 }

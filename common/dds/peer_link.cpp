@@ -34,6 +34,7 @@ void ToWire(const link::PeerSample& s, hapnet_msg_StateSample& m) noexcept {
   m.echo_hold_ns = s.echo_hold_ns;
   m.last_round_trip_ns = s.last_round_trip_ns;
   std::memcpy(m.channel_energy_J, s.channel_energy_J, sizeof m.channel_energy_J);
+  std::memcpy(m.force_impulse_N_s, s.force_impulse_N_s, sizeof m.force_impulse_N_s);
 }
 
 void FromWire(const hapnet_msg_StateSample& m, link::PeerSample& s) noexcept {
@@ -55,6 +56,7 @@ void FromWire(const hapnet_msg_StateSample& m, link::PeerSample& s) noexcept {
   s.echo_hold_ns = m.echo_hold_ns;
   s.last_round_trip_ns = m.last_round_trip_ns;
   std::memcpy(s.channel_energy_J, m.channel_energy_J, sizeof s.channel_energy_J);
+  std::memcpy(s.force_impulse_N_s, m.force_impulse_N_s, sizeof s.force_impulse_N_s);
 }
 
 }  // namespace

@@ -13,28 +13,32 @@ void ToSideState(const PeerSample& s, int axes, control::SideState& st) noexcept
   st.force_N.resize(axes);
   st.current_A.resize(axes);
   st.energy_in_J.resize(axes);
+  st.force_impulse_N_s.resize(axes);
   for (int i = 0; i < axes; ++i) {
     st.position_m(i) = s.position_m[i];
     st.velocity_m_per_s(i) = s.velocity_m_per_s[i];
     st.force_N(i) = s.force_N[i];
     st.current_A(i) = s.current_A[i];
     st.energy_in_J(i) = s.channel_energy_J[i];
+    st.force_impulse_N_s(i) = s.force_impulse_N_s[i];
   }
 }
 
 void FromSideState(const control::SideState& st, PeerSample& s) noexcept {
   const int n = static_cast<int>(st.position_m.size());
   const int energies = std::min(n, static_cast<int>(st.energy_in_J.size()));
+  const int impulses = std::min(n, static_cast<int>(st.force_impulse_N_s.size()));
   for (int i = 0; i < n; ++i) {
     s.position_m[i] = st.position_m(i);
     s.velocity_m_per_s[i] = st.velocity_m_per_s(i);
     s.force_N[i] = st.force_N(i);
     s.current_A[i] = st.current_A(i);
     s.channel_energy_J[i] = i < energies ? st.energy_in_J(i) : 0.0;
+    s.force_impulse_N_s[i] = i < impulses ? st.force_impulse_N_s(i) : 0.0;
   }
   for (int i = n; i < kMaxAxes; ++i) {
     s.position_m[i] = s.velocity_m_per_s[i] = s.force_N[i] = s.current_A[i] = 0.0;
-    s.channel_energy_J[i] = 0.0;
+    s.channel_energy_J[i] = s.force_impulse_N_s[i] = 0.0;
   }
 }
 
@@ -58,7 +62,8 @@ PeerInbox::Rejection PeerInbox::Check(const PeerSample& s) const noexcept {
   if (s.side != peer_side_ || s.axes != axes_ || s.sequence == 0) return Rejection::kHeader;
   for (int i = 0; i < axes_; ++i) {
     if (!std::isfinite(s.position_m[i]) || !std::isfinite(s.velocity_m_per_s[i]) ||
-        !std::isfinite(s.force_N[i]) || !std::isfinite(s.channel_energy_J[i])) {
+        !std::isfinite(s.force_N[i]) || !std::isfinite(s.channel_energy_J[i]) ||
+        !std::isfinite(s.force_impulse_N_s[i])) {
       return Rejection::kNonFinite;
     }
   }
@@ -176,6 +181,7 @@ control::PeerView PeerInbox::View(std::int64_t now_ns, bool new_sample) const no
   v.age_s = AgeS(now_ns);
   v.new_sample = new_sample;
   v.stream_epoch = have_peer_ ? newest_.stream_epoch : 0;
+  v.sequence = have_peer_ ? newest_.sample.sequence : 0;
   return v;
 }
 

@@ -7,9 +7,11 @@ packets, discovery included; deploy/faults.py has the other cases).
 Checks, with the lossy run: both nodes report the loss (7-13% of the peer's samples), no sample
 invalid, no safe entry while the peer ran (10% independent loss never leaves a 50 ms gap), the
 steady-grasp bounds of the loopback tests (itest.GRASP_BOUNDS at 1 kHz) hold, and the RMS of
-x_m - x_s in steady grasp is at most 1.2 times the run without loss, or 20 nm, whichever is
-larger: the simulated encoder resolves 10 nm, and below two counts the comparison measures
-quantization (the fault-free run itself gave 1 to 5 nm in repeated runs).
+x_m - x_s in steady grasp is at most 1.2 times the run without loss, or 10 nm, whichever is
+larger: the simulated encoder resolves 10 nm, and below one count a single run measures
+quantization (the fault-free run itself gave 1 to 3 nm in repeated runs, the lossy one 1 to
+6 nm; deploy/faults.py --repeat gives medians). With control.peer_signals: received (the held
+samples' velocity and force changes lost) the lossy run gave 14 to 16 nm: this check fails.
 
 Run: /usr/bin/python3 -m pytest -s test_faults.py [--build BUILD] [--source SOURCE] [--keep]"""
 import os
@@ -21,14 +23,14 @@ DOMAIN = 164
 PREFIX = "itest_faults_%d_" % os.getpid()
 RATE_HZ, DURATION_S = 1000, 7.5
 LOSS_PER_MILLE = 100
-RATIO, FLOOR_M = 1.2, 20e-9
+RATIO, FLOOR_M = 1.2, 10e-9
 
 
 def test_faults_below_hapnet(options, exe, work, check):
     """The short grasp scenario at 1 kHz, clean and with Cyclone's XmitLossiness 10%: exit codes
     and the pair's checks (itest.check_pair) of both runs, the 1 kHz steady-grasp bounds; at 10%
     loss both nodes report 7-13% loss and no invalid sample, and the steady-grasp RMS of
-    x_m - x_s is within max(1.2x the clean run, 20 nm)."""
+    x_m - x_s is within max(1.2x the clean run, 10 nm)."""
     print("domain", DOMAIN, "prefix", PREFIX)
     runs = {}
     for tag, internal in (("clean", ""), ("xmit10", "<Test><XmitLossiness>%d</XmitLossiness>"
@@ -61,7 +63,7 @@ def test_faults_below_hapnet(options, exe, work, check):
     print("  steady-grasp RMS x_m-x_s: %.2f nm at 10%% loss against %.2f nm without (%.2fx); "
           "budget %.1f nm" % (bad * 1e9, clean * 1e9, bad / clean if clean else float("inf"),
                               budget * 1e9))
-    check(bad <= budget, "at 10%% loss the tracking is within max(1.2x, 20 nm) of the clean run "
+    check(bad <= budget, "at 10%% loss the tracking is within max(1.2x, 10 nm) of the clean run "
           "(%.2f nm <= %.2f nm)" % (bad * 1e9, budget * 1e9))
     if not check.failed:
         return

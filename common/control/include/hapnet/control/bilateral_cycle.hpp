@@ -13,6 +13,7 @@
 /// the supervision, ramps, safe state and limits are no equation of the paper.
 
 #include <cstdint>
+#include <vector>
 
 #include "hapnet/control/delay_compensation.hpp"
 #include "hapnet/control/side_controller.hpp"
@@ -45,6 +46,15 @@ struct AxisLimits {
   bool has_velocity() const noexcept { return velocity_max_m_per_s.size() > 0; }
 };
 
+/// PeerSignals::kIntegral: a peer sample that ends a gap of more than this many cycles without
+/// a new one is taken as it is (velocity and force), and the integrals start again from it.
+/// So is one whose sequence did not advance by the number of cycles since the last new one:
+/// the delivery's timing shifted (two samples in one cycle, or one late), and nothing was lost.
+inline constexpr int kMaxIntegralGapCycles = 8;
+/// PeerSignals::kIntegral: a sample whose impulse brings back more force than (cycles held + 1)
+/// times (the change of force since the last sample + this) is taken as it is. Unit: [N].
+inline constexpr double kIntegralForceSlack_N = 0.1;
+
 /// Parameters of a cycle.
 struct CycleConfig {
   Side side = Side::kMaster;     ///< Which side this cycle runs.
@@ -72,6 +82,9 @@ struct PeerView {
   /// coupled (a peer restart, another publisher in its role, a re-anchored sequence) decouples
   /// softly. 0: not known (no check).
   std::uint32_t stream_epoch = 0;
+  /// The peer's sequence number of that state. 0: not known (PeerSignals::kIntegral then takes
+  /// every new sample as it is).
+  std::uint64_t sequence = 0;
 };
 
 /// What one cycle decided: the current to apply, and what to publish.
@@ -121,12 +134,17 @@ class BilateralCycle {
   DelayCompensation delay_compensation() const noexcept { return compensation_; }
   /// The time-domain passivity observer and controller of this side's port.
   const PassivityController& passivity() const noexcept { return passivity_; }
+  /// PeerSignals::kIntegral: the peer velocity the last Step() used in eq. (4). Unit: [m/s].
+  const AxisVector& peer_velocity_used() const noexcept { return peer_velocity_; }
+  /// PeerSignals::kIntegral: the peer force the last Step() used in eq. (5). Unit: [N].
+  const AxisVector& peer_force_used() const noexcept { return peer_force_; }
   /// The parameters given at construction.
   const CycleConfig& config() const noexcept { return config_; }
 
  private:
   void SafeCurrent(AxisVector& current) noexcept;
   SafeReason CheckLimits(const SideState& local) noexcept;
+  void IntegratePeer(const PeerView& peer, bool restart) noexcept;
 
   CycleConfig config_;
   SideController controller_;
@@ -139,8 +157,16 @@ class BilateralCycle {
   AxisVector bilateral_current_, safe_current_, entry_current_, last_current_;
   AxisVector hold_position_, alignment_offset_, start_position_;
   SideState aligned_peer_;
+  std::vector<PseudoDifferentiator> peer_differentiator_;  ///< One per axis (kIntegral).
+  AxisVector peer_velocity_;                               ///< Their output. Unit: [m/s].
+  AxisVector peer_force_;                                  ///< The force used. Unit: [N].
+  AxisVector peer_impulse_used_;                           ///< Its integral. Unit: [N s].
+  AxisVector peer_last_force_;  ///< The force of the last new peer sample. Unit: [N].
   std::uint32_t peer_epoch_ = 0;
   bool started_ = false;
+  int peer_held_cycles_ = 0;         ///< Cycles since the last new peer sample.
+  std::uint64_t peer_sequence_ = 0;  ///< The sequence of that sample.
+  bool peer_primed_ = false;
 };
 
 }  // namespace hapnet::control

@@ -60,6 +60,13 @@ class PseudoDifferentiator {
     last_position_m_ = position_m;
     filter_.Reset(0.0);
   }
+  /// Continues another differentiator of the same cut-off and period that last saw
+  /// @p position_m ([m]) and returned @p velocity_m_per_s ([m/s]): fed the same positions from
+  /// then on, both return the same velocities.
+  void Reset(double position_m, double velocity_m_per_s) noexcept {
+    last_position_m_ = position_m;
+    filter_.Reset(velocity_m_per_s);
+  }
   /// Takes the position at this cycle ([m]) and returns the velocity estimate ([m/s]).
   double Update(double position_m) noexcept {
     // A multiplication by 1/T, not a division: the observers run for every axis every cycle.

@@ -15,6 +15,23 @@
 
 namespace hapnet::control {
 
+/// How the peer's velocity (eq. (4)) and force (eq. (5)) are taken from its samples. No
+/// equation of the paper.
+enum class PeerSignals : std::uint8_t {
+  /// Integral-preserving (docs/control.md, "Lost samples"). The velocity is the receiver's own
+  /// pseudo-differentiator (velocity_cutoff_rad_s) on the peer positions as seen each cycle, and
+  /// the force comes from the peer's force impulse (SideState::force_impulse_N_s): a lost or
+  /// late sample is held for a cycle, and the next one brings what the held cycle missed. With
+  /// one new sample per cycle both equal what the peer sent (the velocity exactly, with the
+  /// same cut-off and period; the force to rounding).
+  kIntegral = 0,
+  /// The velocity and force fields of the peer's sample: a lost sample's are never seen.
+  kReceived = 1,
+};
+
+/// "integral" or "received". No equation of the paper. Never throws.
+const char* PeerSignalsName(PeerSignals v) noexcept;
+
 /// Parameters of a side controller. Defaults are Table 1 of the paper.
 struct ControlConfig {
   double period_s = 1e-4;                        ///< Sampling period st. Unit: [s].
@@ -31,6 +48,8 @@ struct ControlConfig {
   /// Time-delay compensation: 0 none, 1 time-domain passivity (DelayCompensation in
   /// hapnet/control/delay_compensation.hpp).
   std::uint8_t delay_compensation = 0;
+  /// How the peer's velocity and force enter eq. (4)-(5) (PeerSignals).
+  PeerSignals peer_signals = PeerSignals::kIntegral;
 };
 
 /// Status bits of one control step.
@@ -49,6 +68,10 @@ struct SideState {
   /// Energy this side's port has put into the channel, cumulative (time-domain passivity; zero
   /// with other methods). Unit: [J].
   AxisVector energy_in_J;
+  /// Integral of force_N over this side's cycles since its Reset (the rectangle rule, one
+  /// period per cycle): what lets a receiver keep the force impulse of samples it missed
+  /// (PeerSignals::kIntegral). Unit: [N s].
+  AxisVector force_impulse_N_s;
 };
 
 /// Checks @p current_A for finiteness (non-finite -> 0, flag kNonFiniteCommand) and clamps it to

@@ -34,6 +34,8 @@ struct PeerSample {
   std::int64_t echo_hold_ns = 0;        ///< From receiving echo_sequence to sending this. [ns]
   std::int64_t last_round_trip_ns = 0;  ///< The sender's latest round trip, 0: none. Unit: [ns].
   double channel_energy_J[kMaxAxes]{};  ///< Cumulative channel input energy (TDPA). Unit: [J].
+  /// Integral of force_N over the sender's cycles since it started. Unit: [N s].
+  double force_impulse_N_s[kMaxAxes]{};
 };
 
 /// A peer sample as it arrived at this side.
