@@ -197,6 +197,12 @@ def main():
     with open(os.path.join(args.out, "faults.json"), "w") as f:
         json.dump(rows, f, indent=1, default=str)
     print(text)
+    # A run whose nodes failed (a refused config, a crash) has no figures: say so by the status.
+    failed = [(name, rep) for name, case_runs in runs.items() for rep, r in enumerate(case_runs)
+              if any(code != 0 for code in r["exit_codes"].values()) or not r["tracking"]["rows"]]
+    if failed:
+        print("faults.py: %d run(s) without figures (case, run): %s" % (len(failed), failed))
+        return 1
     return 0
 
 

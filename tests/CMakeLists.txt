@@ -8,14 +8,15 @@ target_include_directories(hapnet_alloc_counter PUBLIC support)
 target_link_libraries(hapnet_alloc_counter PRIVATE hapnet_warnings)
 
 function(hapnet_test name)
-  cmake_parse_arguments(ARG "" "" "DEPS;LABELS" ${ARGN})
+  cmake_parse_arguments(ARG "" "" "DEPS;LABELS;PROPERTIES" ${ARGN})
   add_executable(${name} ${name}.cpp)
   target_link_libraries(${name} PRIVATE ${ARG_DEPS} GTest::gtest GTest::gtest_main hapnet_warnings)
   target_include_directories(${name} PRIVATE support)
   target_compile_definitions(${name} PRIVATE
     HAPNET_SCENARIO_DIR="${PROJECT_SOURCE_DIR}/deploy/scenarios"
     HAPNET_TEST_DATA_DIR="${CMAKE_CURRENT_SOURCE_DIR}/data")
-  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 30 PROPERTIES LABELS "${ARG_LABELS}")
+  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 30 PROPERTIES LABELS "${ARG_LABELS}"
+                       ${ARG_PROPERTIES})
 endfunction()
 
 hapnet_test(test_dfs DEPS hapnet::modal LABELS unit)
@@ -52,9 +53,18 @@ add_executable(hapnet-test-intruder tools/dds_intruder.cpp)
 target_link_libraries(hapnet-test-intruder PRIVATE hapnet::dds CLI11::CLI11 hapnet_warnings)
 add_executable(hapnet-test-modes-echo tools/modes_echo.cpp)
 target_link_libraries(hapnet-test-modes-echo PRIVATE hapnet::dds CLI11::CLI11 hapnet_warnings)
-hapnet_test(test_security DEPS hapnet::dds LABELS unit)
+# The suite's two credential sets are made once per ctest run (4 s), not once per test process.
+set(HAPNET_TEST_CREDENTIALS ${CMAKE_CURRENT_BINARY_DIR}/test-credentials)
+add_test(NAME security_test_credentials
+  COMMAND bash -c "rm -rf \"$1\" && for s in a b; do bash \"$0\" --out \"$1/$s\" --prefix t_ --domains 7 >/dev/null || exit 1; done"
+          ${PROJECT_SOURCE_DIR}/deploy/security/make-credentials.sh ${HAPNET_TEST_CREDENTIALS})
+set_tests_properties(security_test_credentials PROPERTIES
+  FIXTURES_SETUP security_test_credentials LABELS unit)
+hapnet_test(test_security DEPS hapnet::dds LABELS unit
+            PROPERTIES FIXTURES_REQUIRED security_test_credentials)
 target_compile_definitions(test_security PRIVATE
-  HAPNET_MAKE_CREDENTIALS="${PROJECT_SOURCE_DIR}/deploy/security/make-credentials.sh")
+  HAPNET_MAKE_CREDENTIALS="${PROJECT_SOURCE_DIR}/deploy/security/make-credentials.sh"
+  HAPNET_TEST_CREDENTIALS="${HAPNET_TEST_CREDENTIALS}")
 hapnet_test(test_dds DEPS hapnet::dds LABELS unit)
 target_compile_definitions(test_dds PRIVATE
   HAPNET_LOOPBACK_XML="${PROJECT_SOURCE_DIR}/deploy/dds/cyclonedds-loopback.xml")

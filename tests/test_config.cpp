@@ -89,6 +89,17 @@ TEST(Scenario, RefusesAnUnknownKey) {
   ExpectRefused(kMinimal + "control:\n  kp: 1\n", {":5:3", "unknown key 'control.kp'"});
 }
 
+TEST(Scenario, ReadsThePeerSignalsAndRefusesAnUnknownOne) {
+  hapnet::test::TempDir dir;
+  EXPECT_EQ(hapnet::sim::LoadScenario(dir.Write("min.yaml", kMinimal)).control.peer_signals,
+            hapnet::control::PeerSignals::kIntegral);
+  const auto s = hapnet::sim::LoadScenario(
+      dir.Write("received.yaml", kMinimal + "control:\n  peer_signals: received\n"));
+  EXPECT_EQ(s.control.peer_signals, hapnet::control::PeerSignals::kReceived);
+  ExpectRefused(kMinimal + "control:\n  peer_signals: sample\n",
+                {":5:17", "key 'control.peer_signals'", "sample", "integral", "received"});
+}
+
 TEST(Scenario, RefusesAWrongType) {
   ExpectRefused(kMinimal + "rate_hz: fast\n",
                 {":4:10", "key 'rate_hz'", "expected a number, got 'fast'"});

@@ -16,11 +16,17 @@ namespace {
 using hapnet::dds::SecuritySettings;
 using hapnet::dds::VerifyCredentials;
 
-/// Two independent credential sets (two CAs), made once for the suite.
+/// Two independent credential sets (two CAs): those ctest made for the run (the fixture
+/// security_test_credentials), or made here once for the suite when run alone.
 class Credentials : public ::testing::Test {
  protected:
   static void SetUpTestSuite() {
+    if (std::filesystem::exists(std::string(HAPNET_TEST_CREDENTIALS) + "/b/governance.p7s")) {
+      root_ = HAPNET_TEST_CREDENTIALS;
+      return;
+    }
     dir_ = new hapnet::test::TempDir();
+    root_ = dir_->Path("");
     for (const char* set : {"a", "b"}) {
       const std::string cmd = std::string("bash ") + HAPNET_MAKE_CREDENTIALS + " --out " +
                               dir_->Path(set) + " --prefix t_ --domains 7 >/dev/null 2>&1";
@@ -31,8 +37,9 @@ class Credentials : public ::testing::Test {
     delete dir_;
     dir_ = nullptr;
   }
+  static std::string Path(const std::string& set) { return root_ + "/" + set; }
   static SecuritySettings Set(const char* set, const char* identity) {
-    return SecuritySettings::FromDirectory(dir_->Path(set), identity);
+    return SecuritySettings::FromDirectory(Path(set), identity);
   }
   /// A copy of @p path with the first occurrence of @p from replaced by @p to.
   static std::string Tampered(const std::string& path, const std::string& from,
@@ -56,8 +63,10 @@ class Credentials : public ::testing::Test {
     return "";
   }
   static hapnet::test::TempDir* dir_;
+  static std::string root_;
 };
 hapnet::test::TempDir* Credentials::dir_ = nullptr;
+std::string Credentials::root_;
 
 TEST_F(Credentials, EveryIdentityOfOneSetPasses) {
   for (const char* id : {"master", "slave", "analyzer"}) {
@@ -108,11 +117,12 @@ TEST_F(Credentials, KeyOfAnotherIdentityIsRefused) {
 
 TEST_F(Credentials, MissingAndGarbageFilesAreRefused) {
   SecuritySettings s = Set("a", "master");
-  s.permissions_ca = dir_->Path("nope.pem");
+  s.permissions_ca = Path("nope.pem");
   EXPECT_NE(Refusal(s).find("permissions CA " + s.permissions_ca + ": no such file"),
             std::string::npos);
   s = Set("a", "master");
-  s.identity_ca = dir_->Write("garbage.pem", "not a certificate\n");
+  hapnet::test::TempDir scratch;
+  s.identity_ca = scratch.Write("garbage.pem", "not a certificate\n");
   EXPECT_NE(Refusal(s).find("is not a PEM certificate"), std::string::npos);
 }
 

@@ -11,7 +11,7 @@ drive:
   backend: sim                # the in-process plant (CiA 402: *-can.yaml, hardware-*.yaml)
   scenario: ../scenarios/paper.yaml   # plant, hand and intent; also gives angles and gains
 
-control: {}                   # overrides of the scenario's gains; delay_compensation: none | tdpa
+control: {}                   # overrides of the scenario's gains; delay_compensation: none | tdpa; peer_signals: integral | received
 
 watchdog:
   peer_timeout_s: 0.05        # newest slave sample older than this: safe state

@@ -362,6 +362,10 @@ def cyclone_xml_with(source, out_path, internal, spdp_interval="1s"):
         xml = xml.replace("</Peers>", "</Peers>\n      <SPDPInterval>%s</SPDPInterval>"
                           % spdp_interval, 1)
     if internal:
+        # An element of the shipped <Internal> that @p internal sets again is replaced (Cyclone
+        # refuses a second instance).
+        for tag in set(re.findall(r"<(\w+)", internal)):
+            xml = re.sub(r"\s*<%s\b[^>]*/>" % tag, "", xml)
         xml = xml.replace("  </Domain>", "    <Internal>%s</Internal>\n  </Domain>" % internal, 1)
     with open(out_path, "w") as f:
         f.write(xml)
