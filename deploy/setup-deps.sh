@@ -15,8 +15,9 @@ packages=(
   clang libclang-rt-14-dev
   # DDS Security: credential checks (libcrypto) and make-credentials.sh (openssl)
   libssl-dev openssl
-  # two-host test in network namespaces (ip netns, bridge)
-  iproute2
+  # two-host test in network namespaces (ip netns, bridge); a kernel-made network delay
+  # there (NFQUEUE: iptables and libnetfilter-queue, tests/tools/netdelay.cpp)
+  iproute2 iptables libnetfilter-queue-dev
   # tests and measurements: SocketCAN under qemu, cyclictest
   qemu-system-x86 busybox-static cpio can-utils rt-tests
   # the analyzer's live dashboard (HTTP server, plots) and its test in a real browser

@@ -35,14 +35,17 @@ SideState Peer(double position_m) {
   s.velocity_m_per_s = AxisVector::Zero(kAxes);
   s.force_N = AxisVector::Zero(kAxes);
   s.current_A = AxisVector::Zero(kAxes);
+  s.force_impulse_N_s = AxisVector::Zero(kAxes);
   return s;
 }
 
 // A peer as its own cycle would publish it: positions through its pseudo-differentiator, a
-// varying force, and the force's impulse (SideController's rectangle rule).
+// varying force (1.1-1.95 N times @p force_scale), and the force's impulse (SideController's
+// rectangle rule).
 class SyntheticPeer {
  public:
-  SyntheticPeer() : differentiator_(ControlConfig{}.velocity_cutoff_rad_s, kPeriod) {
+  explicit SyntheticPeer(double force_scale = 1.0)
+      : differentiator_(ControlConfig{}.velocity_cutoff_rad_s, kPeriod), scale_(force_scale) {
     state_ = Peer(0.0);
     state_.force_impulse_N_s = AxisVector::Zero(kAxes);
     differentiator_.Reset(0.0);
@@ -53,7 +56,7 @@ class SyntheticPeer {
     const double t = static_cast<double>(sequence_) * kPeriod;
     const double x = 1e-3 * std::sin(2.0 * t) + 2e-4 * std::sin(37.0 * t);
     const double v = differentiator_.Update(x);
-    const double f = 1.5 + 0.4 * std::sin(23.0 * t) + 0.05 * std::sin(311.0 * t);
+    const double f = scale_ * (1.5 + 0.4 * std::sin(23.0 * t) + 0.05 * std::sin(311.0 * t));
     for (int i = 0; i < kAxes; ++i) {
       state_.position_m(i) = x;
       state_.velocity_m_per_s(i) = v;
@@ -67,6 +70,7 @@ class SyntheticPeer {
 
  private:
   PseudoDifferentiator differentiator_;
+  double scale_;
   SideState state_;
   std::uint64_t sequence_ = 0;
 };
@@ -377,12 +381,14 @@ TEST(PeerSignals, LostSamplesKeepTheForceImpulseAndThePositionChange) {
 }
 
 // Two samples in one cycle and none in the next: the delivery's timing shifted, nothing was
-// lost. The newer sample is taken as it is (no doubled force), and so is a late one.
+// lost. The newer sample is taken as it is (no doubled force), and so is a late one. Forces of
+// 11-20 mN: the late sample's wrong correction (minus the last force) would pass the impulse's
+// plausibility bound, so only the sequence check keeps it out.
 TEST(PeerSignals, ATimingShiftIsNotALoss) {
   BilateralCycle c(IntegralConfig(PeerSignals::kIntegral));
   const AxisVector here = AxisVector::Zero(kAxes);
   c.Reset(here);
-  SyntheticPeer peer;
+  SyntheticPeer peer(0.01);
   SideState seen;
   int k = 0;
   for (; k < 300; ++k) {
@@ -401,28 +407,63 @@ TEST(PeerSignals, ATimingShiftIsNotALoss) {
   EXPECT_EQ(c.peer_velocity_used()(0), seen.velocity_m_per_s(0));
 }
 
-// A gap longer than kMaxIntegralGapCycles, a peer that sends no impulse (zeros), and one whose
-// impulse jumps: each new sample is taken as it is.
-TEST(PeerSignals, ALongGapOrAnImpulseThatDoesNotMatchIsTakenAsReceived) {
-  for (const char* kind : {"long gap", "no impulse", "impulse jump"}) {
-    SCOPED_TRACE(kind);
+// A gap of kMaxIntegralGapCycles held cycles is brought back; one cycle more is taken as it is.
+TEST(PeerSignals, AGapOfAtMostTheLimitIsBroughtBack) {
+  for (const int held : {kMaxIntegralGapCycles, kMaxIntegralGapCycles + 1}) {
+    SCOPED_TRACE(held);
     BilateralCycle c(IntegralConfig(PeerSignals::kIntegral));
     const AxisVector here = AxisVector::Zero(kAxes);
     c.Reset(here);
     SyntheticPeer peer;
     SideState seen;
-    const std::string what = kind;
     int k = 0;
-    for (; k < 400; ++k) {
+    for (; k < 300; ++k) {
+      seen = peer.Next();
+      c.Step(k * kPeriod, here, false, PeerView{&seen, 0.001, true, 0, peer.sequence()});
+    }
+    double missed = 0.0;  // the held forces' error, which the next sample brings back
+    const std::uint64_t held_sequence = peer.sequence();
+    for (int h = 0; h < held; ++h, ++k) {
+      missed += peer.Next().force_N(0) - seen.force_N(0);
+      c.Step(k * kPeriod, here, false, PeerView{&seen, 0.001, false, 0, held_sequence});
+    }
+    seen = peer.Next();
+    c.Step(k * kPeriod, here, false, PeerView{&seen, 0.001, true, 0, peer.sequence()});
+    if (held <= kMaxIntegralGapCycles) {
+      EXPECT_NEAR(c.peer_force_used()(0), seen.force_N(0) + missed, 1e-9);
+      EXPECT_GT(std::abs(missed), 1e-3) << "a test that tells the two apart";
+    } else {
+      EXPECT_EQ(c.peer_force_used()(0), seen.force_N(0));
+    }
+  }
+}
+
+// A gap longer than kMaxIntegralGapCycles, a peer that sends no impulse (an empty vector, or
+// zeros), and one whose impulse jumps: each new sample is taken as it is. Forces of 55-98 mN,
+// within the plausibility bound of a gap: a peer without an impulse must never get its force
+// zeroed or inverted after a loss.
+TEST(PeerSignals, ALongGapOrAnImpulseThatDoesNotMatchIsTakenAsReceived) {
+  for (const char* kind : {"long gap", "no impulse", "zero impulse", "impulse jump"}) {
+    SCOPED_TRACE(kind);
+    BilateralCycle c(IntegralConfig(PeerSignals::kIntegral));
+    const AxisVector here = AxisVector::Zero(kAxes);
+    c.Reset(here);
+    SyntheticPeer peer(0.05);
+    SideState seen;
+    const std::string what = kind;
+    for (int k = 0; k < 400; ++k) {
       const SideState& p = peer.Next();
-      const bool held = what == "long gap" && k >= 300 && k < 301 + kMaxIntegralGapCycles;
+      const bool long_gap = what == "long gap" && k >= 300 && k < 301 + kMaxIntegralGapCycles;
+      // The others lose every 5th sample.
+      const bool held = long_gap || (what != "long gap" && k > 210 && k % 5 == 0);
       if (!held) seen = p;
-      if (what == "no impulse") seen.force_impulse_N_s.setZero();
-      if (what == "impulse jump" && k == 350) seen.force_impulse_N_s(0) += 1.0;  // 1000 N for 1 ms
+      if (what == "no impulse") seen.force_impulse_N_s.resize(0);
+      if (what == "zero impulse") seen.force_impulse_N_s.setZero();
+      if (what == "impulse jump" && k == 352) seen.force_impulse_N_s(0) += 1.0;  // 1000 N for 1 ms
       c.Step(k * kPeriod, here, false, PeerView{&seen, 0.001, !held, 0, peer.sequence()});
       const bool check = what == "long gap"       ? k == 301 + kMaxIntegralGapCycles
-                         : what == "impulse jump" ? k == 350 || k == 351
-                                                  : k > 210;
+                         : what == "impulse jump" ? k == 352 || k == 353
+                                                  : k > 210 && !held;
       if (check) {
         ASSERT_EQ(c.peer_force_used()(0), seen.force_N(0)) << "cycle " << k;
         ASSERT_EQ(c.peer_velocity_used()(0), seen.velocity_m_per_s(0)) << "cycle " << k;

@@ -13,6 +13,7 @@
 #include "hapnet/link/delay_line.hpp"
 #include "hapnet/link/delay_variation.hpp"
 #include "hapnet/link/in_process_link.hpp"
+#include "hapnet/link/peer_inbox.hpp"
 #include "hapnet/link/sequence.hpp"
 #include "hapnet/node/bilateral_node.hpp"
 #include "hapnet/node/node_config.hpp"
@@ -79,6 +80,63 @@ TEST(Supervisor, WaitsThenRampsInSoftlyThenCouples) {
   o = s.Step(Fresh(1.5));
   EXPECT_TRUE(o.became_coupled);
   EXPECT_EQ(o.bilateral_weight, 1.0);
+}
+
+// A sample whose time on the way is not known yet (no round trip measured) may be older than it
+// looks: waiting (and safe) are left only once it is known.
+TEST(Supervisor, NeverStartsToCoupleOnSamplesOfUnknownAge) {
+  WatchdogConfig c;
+  c.recouple_after_samples = 1;
+  CouplingSupervisor s(c);
+  SupervisorInput unknown = Fresh(0.1);
+  unknown.peer_age_known = false;
+  for (int k = 0; k < 100; ++k) {
+    unknown.t_s = 0.1 + 1e-3 * k;
+    ASSERT_EQ(s.Step(unknown).state, CouplingState::kWaiting);
+  }
+  EXPECT_TRUE(s.Step(Fresh(0.2)).started_ramp_in);
+  SupervisorInput late = Fresh(0.3);
+  late.peer_age_s = 1.0;
+  EXPECT_TRUE(s.Step(late).entered_safe);
+  unknown.t_s = 0.4;
+  EXPECT_EQ(s.Step(unknown).state, CouplingState::kSafe);
+  EXPECT_TRUE(s.Step(Fresh(0.5)).started_ramp_in);
+}
+
+// The inbox knows a sample's age once an echo gave a round trip, or after
+// kAgeUnknownLimitNs of samples from a peer that never echoes.
+TEST(PeerInbox, KnowsTheAgeOnceARoundTripIsMeasuredOrAfterTheLimit) {
+  for (const bool echoes : {true, false}) {
+    SCOPED_TRACE(echoes ? "a peer that echoes" : "a peer that never echoes");
+    PeerInbox inbox(control::Side::kMaster, 2, Impairment{}, 1000.0);
+    const std::int64_t t0 = 5'000'000'000;
+    EXPECT_FALSE(inbox.AgeKnown(t0));
+    for (std::uint64_t k = 1; k <= 3; ++k) inbox.NoteSent(k, t0 + 1'000'000 * (k - 1), 0);
+    Arrival a;
+    a.sample.side = 1;
+    a.sample.axes = 2;
+    a.sample.session_id = 7;
+    a.sample.sequence = 1;
+    a.sample.monotonic_time_ns = t0;
+    a.rx_monotonic_ns = t0 + 60'000'000;  // 60 ms on the way
+    inbox.Offer(a);
+    inbox.Update(a.rx_monotonic_ns);
+    ASSERT_TRUE(inbox.have_peer());
+    EXPECT_FALSE(inbox.AgeKnown(a.rx_monotonic_ns)) << "no round trip yet";
+    EXPECT_FALSE(inbox.View(a.rx_monotonic_ns, true).age_known);
+    a.sample.sequence = 2;
+    a.sample.echo_sequence = echoes ? 1 : 0;  // our sample 1, sent at t0
+    a.sample.echo_hold_ns = 0;
+    a.rx_monotonic_ns = t0 + 120'000'000;
+    inbox.Offer(a);
+    inbox.Update(a.rx_monotonic_ns);
+    EXPECT_EQ(inbox.AgeKnown(a.rx_monotonic_ns), echoes);
+    if (echoes) {
+      EXPECT_GE(inbox.AgeS(a.rx_monotonic_ns), 0.059) << "half the 120 ms round trip";
+    }
+    const std::int64_t later = t0 + 60'000'000 + kAgeUnknownLimitNs;
+    EXPECT_TRUE(inbox.AgeKnown(later));
+  }
 }
 
 TEST(Supervisor, PeerTimeoutGoesSafeInTheFirstLateCycleAndRecouplesSoftly) {

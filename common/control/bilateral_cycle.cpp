@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <stdexcept>
 #include <string>
 
@@ -66,6 +67,7 @@ void BilateralCycle::Reset(const AxisVector& position_m) noexcept {
   peer_primed_ = false;
   peer_held_cycles_ = 0;
   peer_sequence_ = 0;
+  peer_impulse_trusted_ = false;
   hold_position_ = position_m;
   start_position_ = position_m;
   result_ = CycleResult{};
@@ -95,47 +97,58 @@ void BilateralCycle::SafeCurrent(AxisVector& current) noexcept {
 
 void BilateralCycle::IntegratePeer(const PeerView& peer, bool restart) noexcept {
   const SideState& p = *peer.state;
-  // After a longer gap the missed change would come as one large pulse: start again from what
-  // the peer sent.
+  const int n = config_.axes;
   const int gap = peer_held_cycles_;
   if (!peer.new_sample) {
-    ++peer_held_cycles_;
+    // Saturated: past kMaxIntegralGapCycles the next sample starts again anyway.
+    peer_held_cycles_ = std::min(peer_held_cycles_ + 1, kMaxIntegralGapCycles + 1);
   } else {
     // Only a gap the held cycles stood in for (as many samples as cycles) has something to
-    // bring; a shift in the delivery's timing has not.
-    const bool in_step =
-        peer.sequence != 0 && peer_sequence_ != 0 &&
-        peer.sequence - peer_sequence_ == static_cast<std::uint64_t>(peer_held_cycles_) + 1;
-    restart = restart || !in_step || peer_held_cycles_ > kMaxIntegralGapCycles;
+    // bring; a shift in the delivery's timing has not. After a longer gap the missed change
+    // would come as one large pulse.
+    const bool in_step = peer.sequence != 0 && peer_sequence_ != 0 &&
+                         peer.sequence - peer_sequence_ == static_cast<std::uint64_t>(gap) + 1;
+    restart = restart || !in_step || gap > kMaxIntegralGapCycles;
     peer_held_cycles_ = 0;
     peer_sequence_ = peer.sequence;
   }
+  const bool has_impulse = p.force_impulse_N_s.size() == n;
   const double t = config_.control.period_s;
   const double per_period = 1.0 / t;
   if (peer.new_sample && !restart && peer_primed_) {
-    // What the peer's impulse grew by since the last sample, less what the held cycles used,
-    // is the force of this cycle. The forces it brings back lay near the last and the new one;
-    // a correction far beyond is no force the peer had (an impulse that does not match its
-    // forces, or a peer that sends none): the sample is then taken as it is.
-    for (int i = 0; i < config_.axes; ++i) {
+    // The impulse's growth since the last sample, less what the held cycles used, is the force
+    // of this cycle. With no gap it is the new force to rounding, which proves the peer's
+    // impulse; only a proven impulse brings a gap's forces back, and those lay near the last and
+    // the new force. Anything else (no impulse, one that does not match the forces, overflow)
+    // is no force the peer had: the sample is then taken as it is.
+    restart = !has_impulse || (gap > 0 && !peer_impulse_trusted_);
+    for (int i = 0; i < n && !restart; ++i) {
       const double f = p.force_N(i);
-      const double bound = (gap + 1) * (std::abs(f - peer_last_force_(i)) + kIntegralForceSlack_N);
       const double correction = (p.force_impulse_N_s(i) - peer_impulse_used_(i)) * per_period - f;
-      if (!(std::abs(correction) <= bound)) restart = true;
+      const double bound =
+          gap == 0 ? kIntegralForceRounding_N + 4.0 * std::numeric_limits<double>::epsilon() *
+                                                    std::abs(p.force_impulse_N_s(i)) * per_period
+                   : (gap + 1) * (std::abs(f - peer_last_force_(i)) + kIntegralForceSlack_N);
+      if (!(std::isfinite(bound) && std::abs(correction) <= bound)) restart = true;
     }
+    peer_impulse_trusted_ = !restart;
   }
   if (restart || !peer_primed_) {
-    for (int i = 0; i < config_.axes; ++i) {
-      peer_differentiator_[i].Reset(p.position_m(i), p.velocity_m_per_s(i));
+    // Seeded as if the held cycles so far had run from this sample.
+    const double held_s = peer_held_cycles_ * t;
+    for (int i = 0; i < n; ++i) {
+      peer_differentiator_[i].Reset(p.position_m(i) + held_s * p.velocity_m_per_s(i),
+                                    p.velocity_m_per_s(i));
+      peer_impulse_used_(i) = (has_impulse ? p.force_impulse_N_s(i) : 0.0) + held_s * p.force_N(i);
     }
     peer_velocity_ = p.velocity_m_per_s;
     peer_force_ = p.force_N;
-    peer_impulse_used_ = p.force_impulse_N_s;
     peer_last_force_ = p.force_N;
+    peer_impulse_trusted_ = false;
     peer_primed_ = true;
     return;
   }
-  for (int i = 0; i < config_.axes; ++i) {
+  for (int i = 0; i < n; ++i) {
     // A held cycle feeds the differentiator the position the peer's velocity predicts: after the
     // gap only the prediction's error comes as a pulse.
     peer_velocity_(i) = peer_differentiator_[i].Update(p.position_m(i) + peer_held_cycles_ * t *
@@ -188,6 +201,7 @@ const CycleResult& BilateralCycle::Step(double t_s, const AxisVector& position_m
   in.t_s = t_s;
   in.have_peer = peer.state != nullptr && !config_.standalone;
   in.peer_age_s = peer.age_s;
+  in.peer_age_known = peer.age_known;
   in.new_peer_sample = peer.new_sample;
   in.peer_session_changed =
       peer.stream_epoch != 0 && peer_epoch_ != 0 && peer.stream_epoch != peer_epoch_;

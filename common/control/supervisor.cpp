@@ -66,7 +66,7 @@ SupervisorOutput CouplingSupervisor::Step(const SupervisorInput& in) noexcept {
   }
   switch (state_) {
     case CouplingState::kWaiting:
-      if (fresh) enter(CouplingState::kRampingIn, SafeReason::kNone);
+      if (fresh && in.peer_age_known) enter(CouplingState::kRampingIn, SafeReason::kNone);
       break;
     case CouplingState::kRampingIn:
     case CouplingState::kCoupled:
@@ -80,7 +80,8 @@ SupervisorOutput CouplingSupervisor::Step(const SupervisorInput& in) noexcept {
       }
       break;
     case CouplingState::kSafe:
-      if (!latched_ && fresh && fresh_samples_ >= config_.recouple_after_samples) {
+      if (!latched_ && fresh && in.peer_age_known &&
+          fresh_samples_ >= config_.recouple_after_samples) {
         enter(CouplingState::kRampingIn, SafeReason::kNone);
       }
       break;

@@ -150,6 +150,7 @@ void PeerInbox::Deliver(const Arrival& a, std::int64_t arrival_ns, std::uint32_t
   newest_.stream_epoch = epoch;
   newest_.rx_monotonic_ns = arrival_ns;
   newest_.rx_realtime_ns = rx_realtime;
+  if (!have_peer_) first_arrival_ns_ = arrival_ns;
   have_peer_ = true;
   fresh_ = true;
 }
@@ -175,6 +176,10 @@ double PeerInbox::AgeS(std::int64_t now_ns) const noexcept {
 
 namespace hapnet::link {
 
+bool PeerInbox::AgeKnown(std::int64_t now_ns) const noexcept {
+  return have_peer_ && (rtt_floor_ns_ > 0 || now_ns - first_arrival_ns_ >= kAgeUnknownLimitNs);
+}
+
 control::PeerView PeerInbox::View(std::int64_t now_ns, bool new_sample) const noexcept {
   control::PeerView v;
   v.state = have_peer_ ? &newest_state_ : nullptr;
@@ -182,6 +187,7 @@ control::PeerView PeerInbox::View(std::int64_t now_ns, bool new_sample) const no
   v.new_sample = new_sample;
   v.stream_epoch = have_peer_ ? newest_.stream_epoch : 0;
   v.sequence = have_peer_ ? newest_.sample.sequence : 0;
+  v.age_known = AgeKnown(now_ns);
   return v;
 }
 

@@ -37,10 +37,12 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
     }
     a.rx_realtime_ns = a.rx_monotonic_ns;
     inbox.Offer(a);
-    const control::PeerView view = inbox.View(now, inbox.Update(now));
+    control::PeerView view = inbox.View(now, inbox.Update(now));
+    // Coupled whenever fresh, whether or not a round trip is known: the most exposed path.
+    view.age_known = true;
     if (view.state &&
         !(view.state->position_m.allFinite() && view.state->velocity_m_per_s.allFinite() &&
-          view.state->force_N.allFinite())) {
+          view.state->force_N.allFinite() && view.state->force_impulse_N_s.allFinite())) {
       std::abort();  // an invalid sample was accepted as the peer's state
     }
     const control::CycleResult& r = cycle.Step(t, home, false, view);

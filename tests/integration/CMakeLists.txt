@@ -56,11 +56,17 @@ hapnet_integration_test(interop_fastdds test_interop.py)
 set_tests_properties(interop_fastdds PROPERTIES RUN_SERIAL TRUE LABELS "integration;interop"
                      TIMEOUT 150 SKIP_RETURN_CODE 77)
 
+# The kernel delays every packet of the slave's namespaced host (NFQUEUE and
+# hapnet-test-netdelay): no netem here. Left to .ci/run (label netdelay) with the other long ones.
+hapnet_integration_test(network_delay test_network_delay.py)
+set_tests_properties(network_delay PROPERTIES RUN_SERIAL TRUE LABELS "integration;two-host;netdelay"
+                     TIMEOUT 200 SKIP_RETURN_CODE 77)
+
 # The tests whose checks measure real time (detection and recovery times, loss and overruns at
 # 10 kHz, delays, rows recorded per second): only these are retried by deploy/test.sh, because
 # this class of shared VM sometimes stalls a vCPU for 10-100 ms. The others (security, interop,
 # the installed package) and every unit and physics test run once.
 set_property(TEST loopback_three_processes watchdog_kill_and_restart can_system link_emulator
                   latency_run two_host_netns pair_10khz pair_under_load delay_compensation
-                  recording_survives_kill faults_below_hapnet dashboard_browser
+                  recording_survives_kill faults_below_hapnet dashboard_browser network_delay
              APPEND PROPERTY LABELS timing)

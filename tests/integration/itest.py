@@ -372,6 +372,25 @@ def cyclone_xml_with(source, out_path, internal, spdp_interval="1s"):
     return out_path
 
 
+def netns(script, name, *args):
+    """Runs deploy/two-host/netns.sh (@p script) with @p args for the namespaces <name>-*;
+    returns the CompletedProcess (stdout and stderr together)."""
+    return subprocess.run(["bash", script] + list(args) + ["--name", name],
+                          stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+
+
+def remove_leftover_namespaces(script, prefix):
+    """Namespaces of an earlier run of a test that was killed before it could clean up (a CTest
+    timeout sends SIGKILL): <prefix><pid>-* whose process is gone. Nothing else is touched."""
+    names = subprocess.run(["ip", "netns", "list"], stdout=subprocess.PIPE, text=True).stdout
+    pattern = r"^%s(\d+)-(?:master|slave|analyzer|switch)\b" % re.escape(prefix)
+    for pid in sorted({m.group(1) for m in re.finditer(pattern, names, re.M)}):
+        if not os.path.exists("/proc/" + pid):
+            r = netns(script, prefix + pid, "down")
+            print("removed the namespaces %s%s-* of an earlier, killed run (%d)"
+                  % (prefix, pid, r.returncode))
+
+
 def udp_receive_buffer_errors():
     """The kernel's count of UDP datagrams dropped for a full socket receive buffer
     (/proc/net/snmp Udp RcvbufErrors, this network namespace); None where unreadable."""

@@ -9,8 +9,8 @@ invalid, no safe entry while the peer ran (10% independent loss never leaves a 5
 steady-grasp bounds of the loopback tests (itest.GRASP_BOUNDS at 1 kHz) hold, and the RMS of
 x_m - x_s in steady grasp is at most 1.2 times the run without loss, or 10 nm, whichever is
 larger: the simulated encoder resolves 10 nm, and below one count a single run measures
-quantization (the fault-free run itself gave 1 to 3 nm in repeated runs, the lossy one 1 to
-6 nm; deploy/faults.py --repeat gives medians). With control.peer_signals: received (the held
+quantization (in 11 repeated runs the fault-free one gave 0.9 to 10 nm, median 1.4 nm, the
+lossy one 1.2 to 6.7 nm, median 1.5 nm: deploy/faults.py --repeat). With control.peer_signals: received (the held
 samples' velocity and force changes lost) the lossy run gave 14 to 16 nm: this check fails.
 
 Run: /usr/bin/python3 -m pytest -s test_faults.py [--build BUILD] [--source SOURCE] [--keep]"""

@@ -69,21 +69,11 @@ def safe_count(path):
 
 
 def netns(script, *args):
-    return subprocess.run(["bash", script] + list(args) + ["--name", NAME],
-                          stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+    return itest.netns(script, NAME, *args)
 
 
 def remove_leftovers(script):
-    """Namespaces of an earlier run of this test that was killed before it could clean up (a
-    CTest timeout sends SIGKILL): hn<pid>-* whose process is gone. Nothing else is touched."""
-    names = subprocess.run(["ip", "netns", "list"], stdout=subprocess.PIPE, text=True).stdout
-    for pid in sorted({m.group(1) for m in re.finditer(r"^hn(\d+)-(?:master|slave|analyzer|"
-                                                         r"switch)\b", names, re.M)}):
-        if not os.path.exists("/proc/" + pid):
-            r = subprocess.run(["bash", script, "down", "--name", "hn" + pid],
-                               stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
-            print("removed the namespaces hn%s-* of an earlier, killed run (%d)"
-                  % (pid, r.returncode))
+    itest.remove_leftover_namespaces(script, "hn")
 
 
 def events_after(stats, t_ns, kind):

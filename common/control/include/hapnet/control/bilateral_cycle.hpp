@@ -54,6 +54,10 @@ inline constexpr int kMaxIntegralGapCycles = 8;
 /// PeerSignals::kIntegral: a sample whose impulse brings back more force than (cycles held + 1)
 /// times (the change of force since the last sample + this) is taken as it is. Unit: [N].
 inline constexpr double kIntegralForceSlack_N = 0.1;
+/// PeerSignals::kIntegral: with no cycle held, the impulse's growth must equal the sample's
+/// force to this (plus 4 ulp of the impulse over the period): otherwise the peer's impulse is
+/// not trusted, and the next gap is not brought back. Unit: [N].
+inline constexpr double kIntegralForceRounding_N = 1e-9;
 
 /// Parameters of a cycle.
 struct CycleConfig {
@@ -85,6 +89,9 @@ struct PeerView {
   /// The peer's sequence number of that state. 0: not known (PeerSignals::kIntegral then takes
   /// every new sample as it is).
   std::uint64_t sequence = 0;
+  /// Whether age_s includes the sample's time on the way (a round trip is known): a side never
+  /// starts to couple on samples whose age is not known (PeerInbox::AgeKnown).
+  bool age_known = true;
 };
 
 /// What one cycle decided: the current to apply, and what to publish.
@@ -167,6 +174,7 @@ class BilateralCycle {
   int peer_held_cycles_ = 0;         ///< Cycles since the last new peer sample.
   std::uint64_t peer_sequence_ = 0;  ///< The sequence of that sample.
   bool peer_primed_ = false;
+  bool peer_impulse_trusted_ = false;  ///< The last sample's impulse matched its force.
 };
 
 }  // namespace hapnet::control

@@ -20,10 +20,10 @@ namespace hapnet::control {
 enum class PeerSignals : std::uint8_t {
   /// Integral-preserving (docs/control.md, "Lost samples"). The velocity is the receiver's own
   /// pseudo-differentiator (velocity_cutoff_rad_s) on the peer positions as seen each cycle, and
-  /// the force comes from the peer's force impulse (SideState::force_impulse_N_s): a lost or
-  /// late sample is held for a cycle, and the next one brings what the held cycle missed. With
-  /// one new sample per cycle both equal what the peer sent (the velocity exactly, with the
-  /// same cut-off and period; the force to rounding).
+  /// the force comes from the peer's force impulse (SideState::force_impulse_N_s): a lost sample
+  /// is held for a cycle, and the next one brings what the held cycle missed (a late one is
+  /// taken as it is). With one new sample per cycle both equal what the peer sent (the velocity
+  /// exactly, with the same cut-off and period; the force to rounding).
   kIntegral = 0,
   /// The velocity and force fields of the peer's sample: a lost sample's are never seen.
   kReceived = 1,

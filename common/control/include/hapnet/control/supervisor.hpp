@@ -4,10 +4,11 @@
 /// to the safe state. A pure state machine (inputs in, decision out), stepped once per cycle.
 /// No equation of Shimono, Hatta and Motoi (2013): the paper assumes an ideal link.
 ///
-///   kWaiting --first fresh peer sample--> kRampingIn --ramp_in_s--> kCoupled
+///   kWaiting --first fresh peer sample of known age--> kRampingIn --ramp_in_s--> kCoupled
 ///   kRampingIn/kCoupled --peer older than peer_timeout_s--> kSafe (reason kPeerTimeout)
 ///   kRampingIn/kCoupled --peer session changed--> kSafe (reason kPeerSessionChanged)
-///   kSafe(peer timeout or session) --recouple_after_samples fresh samples--> kRampingIn
+///   kSafe(peer timeout or session) --recouple_after_samples fresh samples, age known-->
+///   kRampingIn
 ///   any --drive fault, non-finite command, travel or velocity limit--> kSafe, latched until
 ///   restart
 
@@ -56,9 +57,11 @@ struct WatchdogConfig {
 
 /// One cycle's inputs.
 struct SupervisorInput {
-  double t_s = 0.0;                   ///< Node time. Unit: [s].
-  bool have_peer = false;             ///< A peer sample has ever been accepted.
-  double peer_age_s = 1e9;            ///< Age of the newest accepted peer sample. Unit: [s].
+  double t_s = 0.0;         ///< Node time. Unit: [s].
+  bool have_peer = false;   ///< A peer sample has ever been accepted.
+  double peer_age_s = 1e9;  ///< Age of the newest accepted peer sample. Unit: [s].
+  /// Whether peer_age_s includes the time on the way; kWaiting and kSafe leave only when it does.
+  bool peer_age_known = true;
   bool new_peer_sample = false;       ///< A new peer sample was accepted this cycle.
   bool peer_session_changed = false;  ///< The newest sample is of another session than before.
   bool drive_fault = false;           ///< The drives reported a fault this cycle (latches kSafe).

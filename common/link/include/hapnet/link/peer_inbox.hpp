@@ -44,6 +44,10 @@ struct InboxCounters {
   std::uint64_t stale = 0;
 };
 
+/// How long samples may come without a measured round trip before their age counts as known
+/// without one (a peer that does not echo, such as another implementation). Unit: [ns].
+inline constexpr std::int64_t kAgeUnknownLimitNs = 1'000'000'000;
+
 class PeerInbox {
  public:
   /// @param own_side this side (the peer is the other one).
@@ -73,6 +77,10 @@ class PeerInbox {
   /// (half the windowed minimum round trip plus its own queueing delay). No synchronised clocks
   /// are needed. 1e9 before the first. Unit: [s].
   double AgeS(std::int64_t now_ns) const noexcept;
+  /// Whether AgeS() includes the transit: a round trip has been measured, or samples have come
+  /// for kAgeUnknownLimitNs without one (a peer that does not echo). Before, a sample delayed
+  /// longer than the peer timeout would look fresh. [ns]
+  bool AgeKnown(std::int64_t now_ns) const noexcept;
   /// The peer as the cycle sees it at @p now_ns (CLOCK_MONOTONIC): the newest state, its age,
   /// its stream epoch, and @p new_sample (what Update() returned). [ns]
   control::PeerView View(std::int64_t now_ns, bool new_sample) const noexcept;
@@ -103,6 +111,7 @@ class PeerInbox {
   bool have_peer_ = false;
   std::int64_t excess_ns_ = 0;
   std::int64_t rtt_floor_ns_ = 0;
+  std::int64_t first_arrival_ns_ = 0;  ///< The first delivered sample's arrival. [ns]
   std::int64_t last_rtt_ns_ = 0;
   bool fresh_ = false;
   latency::LatencyHistogram round_trip_;
