@@ -28,7 +28,8 @@ extern "C" {
 #include <cstring>
 #include <deque>
 #include <random>
-#include <vector>
+
+#include "hapnet/latency/histogram.hpp"
 
 namespace {
 
@@ -54,10 +55,8 @@ struct State {
   std::mt19937_64 rng{1};
   std::uint64_t packets = 0;
   std::size_t max_held = 0;
-  std::vector<double> late_us;  // release time - due time, per packet (the first kMaxLate)
+  hapnet::latency::LatencyHistogram late;  // release time - due time, per packet
 };
-
-constexpr std::size_t kMaxLate = 1 << 22;
 
 int OnPacket(nfq_q_handle*, nfgenmsg*, nfq_data* nfa, void* data) {
   auto* s = static_cast<State*>(data);
@@ -75,12 +74,6 @@ int OnPacket(nfq_q_handle*, nfgenmsg*, nfq_data* nfa, void* data) {
   s->max_held = std::max(s->max_held, s->held.size());
   ++s->packets;
   return 0;
-}
-
-double Percentile(std::vector<double> v, double q) {
-  if (v.empty()) return 0.0;
-  std::sort(v.begin(), v.end());
-  return v[static_cast<std::size_t>(q * static_cast<double>(v.size() - 1))];
 }
 
 }  // namespace
@@ -106,7 +99,6 @@ int main(int argc, char** argv) {
   State s;
   s.delay_ns = static_cast<std::int64_t>(delay_ms * 1e6);
   s.jitter_ns = static_cast<std::int64_t>(jitter_ms * 1e6);
-  s.late_us.reserve(kMaxLate);
   if (priority > 0) {
     sched_param sp{};
     sp.sched_priority = priority;
@@ -149,9 +141,7 @@ int main(int argc, char** argv) {
     const std::int64_t now = NowNs();
     while (!s.held.empty() && s.held.front().due_ns <= now) {
       nfq_set_verdict(qh, s.held.front().id, NF_ACCEPT, 0, nullptr);
-      if (s.late_us.size() < kMaxLate) {
-        s.late_us.push_back(static_cast<double>(NowNs() - s.held.front().due_ns) * 1e-3);
-      }
+      s.late.Add(NowNs() - s.held.front().due_ns);
       s.held.pop_front();
     }
     timespec wait{0, 100000000};  // at most 0.1 s, to see a signal
@@ -196,9 +186,10 @@ int main(int argc, char** argv) {
                "\"max_held\": %zu, \"notification_overflows\": %llu, \"late_p50_us\": %.1f, "
                "\"late_p99_us\": %.1f, \"late_max_us\": %.1f}\n",
                queue, delay_ms, jitter_ms, static_cast<unsigned long long>(s.packets), s.max_held,
-               static_cast<unsigned long long>(overflows), Percentile(s.late_us, 0.5),
-               Percentile(s.late_us, 0.99),
-               s.late_us.empty() ? 0.0 : *std::max_element(s.late_us.begin(), s.late_us.end()));
+               static_cast<unsigned long long>(overflows),
+               static_cast<double>(s.late.Percentile(50.0)) * 1e-3,
+               static_cast<double>(s.late.Percentile(99.0)) * 1e-3,
+               static_cast<double>(s.late.max_ns()) * 1e-3);
   if (out != stdout) std::fclose(out);
   return 0;
 }
