@@ -8,6 +8,7 @@
 #include <limits>
 #include <random>
 #include <sstream>
+#include <thread>
 
 #include "hapnet/analysis/offline.hpp"
 #include "hapnet/record/recording_csv.hpp"
@@ -75,6 +76,35 @@ TEST(Recording, WriteThenReadRoundTrips) {
     ++n;
   }
   EXPECT_EQ(n, 3);
+}
+
+// A row written after a flush stays in the process until the next flush falls due; FlushIfDue()
+// hands it to the kernel once kFlushIntervalS has passed, with no further row written.
+TEST(Recording, FlushIfDueHandsAQuietWritersRowsToTheKernelAfterTheInterval) {
+  test::TempDir dir;
+  const std::string file = dir.Path("rec.csv");
+  auto rows_on_disk = [&] {
+    std::ifstream in(file);
+    std::string line;
+    int rows = 0;
+    while (std::getline(in, line)) rows += !line.empty() && line[0] != '#' && line[0] != 't';
+    return rows;
+  };
+  record::RecordingWriter w(file, {{"angles_deg", "0"}}, 1, false);
+  record::RecordingRow row;
+  for (auto* v :
+       {&row.master_position_m, &row.slave_position_m, &row.master_force_N, &row.slave_force_N}) {
+    v->setZero(1);
+  }
+  w.Flush();
+  w.Write(row, "");
+  w.FlushIfDue();
+  EXPECT_EQ(rows_on_disk(), 0) << "flushed before the interval";
+  std::this_thread::sleep_for(
+      std::chrono::duration<double>(record::RecordingWriter::kFlushIntervalS + 0.05));
+  EXPECT_EQ(rows_on_disk(), 0) << "a row reached the disk without a flush";
+  w.FlushIfDue();
+  EXPECT_EQ(rows_on_disk(), 1);
 }
 
 TEST(Recording, ColumnsMayComeInAnyOrder) {

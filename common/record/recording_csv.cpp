@@ -368,8 +368,16 @@ void AppendRow(std::string& out, const RecordingRow& row, int axes, const std::s
 
 void RecordingWriter::Write(const RecordingRow& row, std::string_view phase, const double* extras) {
   AppendRow(buffer_, row, axes_, with_phase_ ? &phase : nullptr, extras, extras_);
-  if (buffer_.size() > (1 << 15) || std::chrono::steady_clock::now() - last_flush_ >
-                                        std::chrono::duration<double>(kFlushIntervalS)) {
+  if (buffer_.size() > (1 << 15)) {
+    Flush();
+  } else {
+    FlushIfDue();
+  }
+}
+
+void RecordingWriter::FlushIfDue() {
+  if (std::chrono::steady_clock::now() - last_flush_ >
+      std::chrono::duration<double>(kFlushIntervalS)) {
     Flush();
   }
 }

@@ -105,6 +105,11 @@ class RecordingWriter {
   /// a killed process leaves a file of whole rows. Write() does this itself at least every
   /// kFlushInterval. @throws RecordingError on a write error.
   void Flush();
+  /// Flush() if the last one is kFlushIntervalS or more ago. A caller whose rows may stop (the
+  /// live analyzer when the master goes quiet) calls it regularly, so that the rows it has
+  /// written reach the kernel within kFlushIntervalS even when no further row comes.
+  /// @throws RecordingError on a write error.
+  void FlushIfDue();
   /// Longest time a written row stays in the process. Unit: [s].
   static constexpr double kFlushIntervalS = 0.5;
   /// Flushes and closes. @throws RecordingError on a write error.
