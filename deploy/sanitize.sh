@@ -11,6 +11,11 @@
 #    (with real DDS in one process), and a master/slave pair as two processes over DDS for 6 s
 #    at 1 kHz whose logs must hold no ThreadSanitizer report, with the reviewed suppressions of
 #    deploy/sanitizers/tsan.supp (Cyclone DDS's uninstrumented library only).
+# ASan with clang (as deploy/fuzz.sh): with the sanitizers it compiles hapnet 2.5 times faster
+# than GCC (measured: the ASan build 201 s against 520 s on 2 cores), and CI has 30 minutes.
+# TSan with GCC: clang's static TSan runtime defines operator new and delete itself, which the
+# tests' allocation counter replaces (a duplicate definition at link time); the TSan build is
+# 5 targets.
 # Both without the Python module: an instrumented extension cannot load into python3.
 # Any sanitizer report fails the test that printed it (halt_on_error / exitcode).
 # Usage: deploy/sanitize.sh [asan|tsan|all]   (default all)
@@ -20,13 +25,26 @@ cd "$root"
 what="${1:-all}"
 bash deploy/setup-deps.sh >/dev/null
 status=0
+# The build's output only when it fails (its last 40 lines), then exit 1.
+quiet_build() {
+  local log
+  log=$(mktemp)
+  if ! cmake --build "$@" >"$log" 2>&1; then
+    tail -40 "$log"
+    echo "sanitize.sh: the build in $1 failed"
+    rm -f "$log"
+    exit 1
+  fi
+  rm -f "$log"
+}
 if [ "$what" = asan ] || [ "$what" = all ]; then
   echo "== AddressSanitizer + UndefinedBehaviorSanitizer (build-asan)"
   # -g1: line tables are all the reports need; full debug info only slows the build.
-  cmake -S . -B build-asan -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo \
+  cmake -S . -B build-asan -G Ninja -DCMAKE_C_COMPILER=clang -DCMAKE_CXX_COMPILER=clang++ \
+    -DCMAKE_BUILD_TYPE=RelWithDebInfo \
     -DCMAKE_CXX_FLAGS_RELWITHDEBINFO="-O2 -g1 -DNDEBUG" -DHAPNET_SANITIZE=ON \
     -DHAPNET_BUILD_BENCHMARKS=OFF -DHAPNET_PYTHON=OFF -DHAPNET_INTEROP=OFF >/dev/null
-  cmake --build build-asan >/dev/null
+  quiet_build build-asan
   export ASAN_OPTIONS=detect_leaks=1:abort_on_error=1:detect_stack_use_after_return=0
   export UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1
   (cd build-asan && ctest --output-on-failure --timeout 300 -LE "integration|socketcan|bench") ||
@@ -41,8 +59,7 @@ if [ "$what" = tsan ] || [ "$what" = all ]; then
   cmake -S . -B build-tsan -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo \
     -DCMAKE_CXX_FLAGS_RELWITHDEBINFO="-O2 -g1 -DNDEBUG" -DHAPNET_TSAN=ON \
     -DHAPNET_BUILD_BENCHMARKS=OFF -DHAPNET_PYTHON=OFF -DHAPNET_INTEROP=OFF >/dev/null
-  cmake --build build-tsan --target test_node test_cycle hapnet-master hapnet-slave \
-    hapnet-analyzer >/dev/null
+  quiet_build build-tsan --target test_node test_cycle hapnet-master hapnet-slave hapnet-analyzer
   export TSAN_OPTIONS="suppressions=$root/deploy/sanitizers/tsan.supp:halt_on_error=1:exitcode=66"
   (cd build-tsan && ctest --output-on-failure --timeout 300 \
     -R "^(BilateralNode|Supervisor|SpscQueue|LoopTimer|BilateralCycle|PeerInbox)\." ) || status=1

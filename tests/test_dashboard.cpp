@@ -231,6 +231,9 @@ TEST_F(DashboardServer, AStalledBrowserCostsFramesNotData) {
   const auto [stalled_s, stalled_longest_s] = feed(3000, true);
   done = true;
   downloader.join();
+  // The last pairs may have found the history held by a download; the analyzer's loop hands
+  // them over next.
+  dash_->FlushPending();
   int queued = 0;
   ioctl(fd, FIONREAD, &queued);
   std::printf(

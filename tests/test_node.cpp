@@ -103,6 +103,40 @@ TEST(Supervisor, NeverStartsToCoupleOnSamplesOfUnknownAge) {
   EXPECT_TRUE(s.Step(Fresh(0.5)).started_ramp_in);
 }
 
+// Samples that keep arriving, of known age, but older than the timeout (a one-way delay above
+// it): the node keeps waiting and says why, once, and still couples when they become fresh.
+TEST(Supervisor, SaysWhenThePeersSamplesArriveTooOld) {
+  WatchdogConfig c;
+  c.peer_timeout_s = 0.05;
+  CouplingSupervisor s(c);
+  SupervisorInput old = Fresh(0.1);
+  old.peer_age_s = 0.060;
+  old.peer_age_known = false;  // before the first round trip: plain waiting
+  SupervisorOutput o = s.Step(old);
+  EXPECT_EQ(o.state, CouplingState::kWaiting);
+  EXPECT_EQ(o.reason, SafeReason::kWaitingForPeer);
+  EXPECT_FALSE(o.reason_changed);
+  old.peer_age_known = true;
+  old.new_peer_sample = false;  // no sample this cycle: nothing arrived too old yet
+  EXPECT_EQ(s.Step(old).reason, SafeReason::kWaitingForPeer);
+  old.new_peer_sample = true;
+  o = s.Step(old);
+  EXPECT_EQ(o.state, CouplingState::kWaiting);
+  EXPECT_EQ(o.reason, SafeReason::kPeerTooOld);
+  EXPECT_TRUE(o.reason_changed);
+  EXPECT_EQ(o.bilateral_weight, 0.0);
+  EXPECT_STREQ(control::SafeReasonName(o.reason), "peer samples too old");
+  for (int k = 0; k < 50; ++k) {
+    old.t_s = 0.2 + 1e-3 * k;
+    o = s.Step(old);
+    ASSERT_FALSE(o.reason_changed) << "reported once, not every cycle";
+    ASSERT_EQ(o.state, CouplingState::kWaiting);
+  }
+  o = s.Step(Fresh(0.3));
+  EXPECT_TRUE(o.started_ramp_in);
+  EXPECT_EQ(o.reason, SafeReason::kNone);
+}
+
 // The inbox knows a sample's age once an echo gave a round trip, or after
 // kAgeUnknownLimitNs of samples from a peer that never echoes.
 TEST(PeerInbox, KnowsTheAgeOnceARoundTripIsMeasuredOrAfterTheLimit) {
@@ -411,8 +445,30 @@ TEST(LatencyHistogram, PercentilesAtMicrosecondResolution) {
   EXPECT_EQ(h.Percentile(50), 50000);
   EXPECT_EQ(h.Percentile(99), 99000);
   EXPECT_EQ(h.max_ns(), 100000);
-  h.Add(50'000'000);  // beyond the last bin: reported as the maximum
-  EXPECT_EQ(h.Percentile(100), 50'000'000);
+  h.Add(3'000'000'000);  // beyond the last bin (2 s): reported as the maximum
+  EXPECT_EQ(h.Percentile(100), 3'000'000'000);
+}
+
+TEST(LatencyHistogram, MillisecondBinsFrom20msTo2s) {
+  EXPECT_EQ(LatencyHistogram::BinStartNs(LatencyHistogram::kFineBins - 1), 19'999'000);
+  EXPECT_EQ(LatencyHistogram::BinStartNs(LatencyHistogram::kFineBins), 20'000'000);
+  EXPECT_EQ(LatencyHistogram::BinStartNs(LatencyHistogram::kFineBins + 1), 21'000'000);
+  EXPECT_EQ(LatencyHistogram::BinStartNs(LatencyHistogram::kOverflowBin), 2'000'000'000);
+  LatencyHistogram h;
+  // Round trips of a 60 ms path each way: 120.3 ms falls in the [120, 121) ms bin.
+  for (int i = 0; i < 99; ++i) h.Add(120'300'000 + i * 1000);
+  h.Add(19'999'999);  // the last 1 us bin
+  h.Add(20'000'000);  // the first 1 ms bin
+  EXPECT_EQ(h.bins()[LatencyHistogram::kFineBins - 1], 1u);
+  EXPECT_EQ(h.bins()[LatencyHistogram::kFineBins], 1u);
+  EXPECT_EQ(h.bins()[LatencyHistogram::kFineBins + 100], 99u);
+  EXPECT_EQ(h.Percentile(50), 120'000'000);
+  EXPECT_EQ(h.Percentile(0), 19'999'000);
+  EXPECT_EQ(h.bins()[LatencyHistogram::kOverflowBin], 0u);
+  h.Add(1'999'999'999);
+  EXPECT_EQ(h.bins()[LatencyHistogram::kOverflowBin - 1], 1u);
+  h.Add(2'000'000'000);
+  EXPECT_EQ(h.bins()[LatencyHistogram::kOverflowBin], 1u);
 }
 
 TEST(LoopTimer, CountsOverrunsAndDoesNotBurst) {

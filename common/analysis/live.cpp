@@ -320,6 +320,7 @@ LiveStats RunLive(const LiveOptions& o, const std::atomic<bool>& stop, PhaseSumm
       pair_ready(false);
     }
     if (rec) rec->FlushIfDue();
+    if (dash) dash->FlushPending();
     if (o.status_interval_s > 0 && now >= next_status) {
       next_status += std::chrono::milliseconds(static_cast<long>(o.status_interval_s * 1000));
       std::fprintf(stderr,

@@ -113,6 +113,11 @@ class SocketCanTransport final : public Transport {
   ~SocketCanTransport() override { close(sock_); }
 
   SendResult Send(const CanFrame& f) noexcept override {
+    // The kernel refuses an FD frame on a classic socket (EINVAL); no system call for it.
+    if (f.fd && !fd_mode_) {
+      ++stats_.tx_errors;
+      return SendResult::kError;
+    }
     canfd_frame k{};
     k.can_id = LinuxCanId(f);
     k.len = f.len;

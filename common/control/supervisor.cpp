@@ -34,6 +34,8 @@ const char* SafeReasonName(SafeReason r) noexcept {
       return "velocity limit";
     case SafeReason::kPeerSessionChanged:
       return "peer session changed";
+    case SafeReason::kPeerTooOld:
+      return "peer samples too old";
   }
   return "?";
 }
@@ -66,7 +68,13 @@ SupervisorOutput CouplingSupervisor::Step(const SupervisorInput& in) noexcept {
   }
   switch (state_) {
     case CouplingState::kWaiting:
-      if (fresh && in.peer_age_known) enter(CouplingState::kRampingIn, SafeReason::kNone);
+      if (fresh && in.peer_age_known) {
+        enter(CouplingState::kRampingIn, SafeReason::kNone);
+      } else if (in.new_peer_sample && in.peer_age_known && !fresh &&
+                 reason_ != SafeReason::kPeerTooOld) {
+        reason_ = SafeReason::kPeerTooOld;
+        out.reason_changed = true;
+      }
       break;
     case CouplingState::kRampingIn:
     case CouplingState::kCoupled:

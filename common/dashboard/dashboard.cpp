@@ -533,19 +533,27 @@ void Dashboard::FeedPair(const record::RecordingRow& row, const std::string& lab
   r[1 + 4 * m.n] = static_cast<double>(m.LabelIndex(label));
   std::copy(extras, extras + 3, r + 2 + 4 * m.n);
   m.pending.insert(m.pending.end(), r, r + m.stride);
-  if (std::unique_lock<std::mutex> lock(m.history_mu, std::try_to_lock); lock.owns_lock()) {
-    for (std::size_t at = 0; at < m.pending.size(); at += m.stride) {
-      m.history->Push(m.pending.data() + at);
-    }
-    m.pending.clear();
-    m.history->DropBefore(row.t_s - m.o.history_s);
-  }
+  FlushPending();
   m.have_pair = true;
   m.last_row = row;
   m.last_label = label;
   m.last_modes = pm;
   m.last_extras = {extras[0], extras[1], extras[2]};
   m.Publish(Clock::now());
+}
+
+void Dashboard::FlushPending() {
+  Impl& m = *impl_;
+  if (m.pending.empty()) return;
+  // Never waits for a download: the rows stay pending until the history is free.
+  if (std::unique_lock<std::mutex> lock(m.history_mu, std::try_to_lock); lock.owns_lock()) {
+    for (std::size_t at = 0; at < m.pending.size(); at += m.stride) {
+      m.history->Push(m.pending.data() + at);
+    }
+    const double newest_t_s = m.pending[m.pending.size() - m.stride];
+    m.pending.clear();
+    m.history->DropBefore(newest_t_s - m.o.history_s);
+  }
 }
 
 }  // namespace hapnet::dashboard

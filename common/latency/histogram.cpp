@@ -14,8 +14,9 @@ std::size_t NearestRankIndex(double p, std::size_t count) noexcept {
 
 void LatencyHistogram::Add(std::int64_t ns) noexcept {
   if (ns < 0) ns = 0;
-  const std::int64_t bin = ns / 1000;
-  ++bins_[bin < kBins ? static_cast<std::size_t>(bin) : kBins];
+  std::int64_t bin = ns / 1000;
+  if (bin >= kFineBins) bin = kFineBins + (ns - kFineBins * 1000LL) / 1'000'000;
+  ++bins_[bin < kOverflowBin ? static_cast<std::size_t>(bin) : kOverflowBin];
   ++count_;
   if (ns > max_ns_) max_ns_ = ns;
 }
@@ -26,8 +27,7 @@ std::int64_t LatencyHistogram::Percentile(double p) const noexcept {
   std::uint64_t seen = 0;
   for (std::size_t i = 0; i < bins_.size(); ++i) {
     seen += bins_[i];
-    if (seen > target)
-      return i < static_cast<std::size_t>(kBins) ? static_cast<std::int64_t>(i) * 1000 : max_ns_;
+    if (seen > target) return i < static_cast<std::size_t>(kOverflowBin) ? BinStartNs(i) : max_ns_;
   }
   return max_ns_;
 }

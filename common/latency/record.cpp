@@ -104,7 +104,8 @@ void WriteLoopHistograms(const std::string& path, const std::string& side, doubl
   const auto& a = peer_age.bins();
   for (std::size_t i = 0; i < w.size(); ++i) {
     if (w[i] == 0 && c[i] == 0 && a[i] == 0) continue;
-    loop << i << ',' << w[i] << ',' << c[i] << ',' << a[i] << '\n';
+    loop << LatencyHistogram::BinStartNs(i) / 1000 << ',' << w[i] << ',' << c[i] << ',' << a[i]
+         << '\n';
   }
   if (!loop) throw std::runtime_error(path + ": cannot write the loop-timing histograms");
 }

@@ -185,6 +185,14 @@ void BilateralNode::Impl::LogEvent(const NodeEvent& e) const {
     case NodeEvent::Kind::kCoupled:
       spdlog::info("{}: t={:.3f} s: coupled", side, e.t_s);
       break;
+    case NodeEvent::Kind::kWaiting:
+      spdlog::warn(
+          "{}: t={:.3f} s: not coupling ({}): peer samples arrive {:.1f} ms old, above the "
+          "{:.1f} ms timeout (a one-way delay above watchdog.peer_timeout_s?); waiting for "
+          "fresh ones",
+          side, e.t_s, control::SafeReasonName(e.reason), e.peer_age_s * 1e3,
+          config.watchdog.peer_timeout_s * 1e3);
+      break;
     case NodeEvent::Kind::kEnteredSafe:
       if (e.reason == SafeReason::kDriveFault) {
         // The drive wrote its text before the loop queued the event (release/acquire).

@@ -31,6 +31,8 @@ const char* NodeEventName(NodeEvent::Kind k) noexcept {
       return "coupled";
     case NodeEvent::Kind::kEnteredSafe:
       return "safe";
+    case NodeEvent::Kind::kWaiting:
+      return "waiting";
   }
   return "unknown";
 }
@@ -65,6 +67,10 @@ void Telemetry::OnCycle(const control::CycleResult& r, double t_s, double peer_a
     }
     events_.Push({NodeEvent::Kind::kEnteredSafe, sup.reason, t_s, peer_age_s, wake_s,
                   cycle_start_ns, 0.0, r.limit_axis, r.limit_value});
+  }
+  if (sup.reason_changed) {
+    events_.Push({NodeEvent::Kind::kWaiting, sup.reason, t_s, peer_age_s, wake_s, cycle_start_ns,
+                  0.0});
   }
   if (r.control_status & control::kCurrentSaturated) ++s.saturated_cycles;
   if (sup.state == CouplingState::kRampingIn && !sup.started_ramp_in) {

@@ -1,10 +1,12 @@
 #include "hapnet/record/recording_csv.hpp"
 
+#include <algorithm>
 #include <bit>
 #include <charconv>
 #include <cmath>
 #include <cstdint>
 #include <cstring>
+#include <filesystem>
 #include <sstream>
 
 namespace hapnet::record {
@@ -174,8 +176,22 @@ bool RecordingReader::ReadLine(std::string_view& line) {
   }
 }
 
+namespace {
+
+// A block of 1 MiB for a long recording; a short file needs no more than its size (a fuzzer's
+// input: zeroing 1 MiB per file was most of its time). Not a regular file: 1 MiB.
+std::size_t FirstBlockBytes(const std::string& path) {
+  constexpr std::size_t kMax = std::size_t{1} << 20;
+  std::error_code ec;
+  const std::uintmax_t size = std::filesystem::file_size(path, ec);
+  if (ec || size >= kMax) return kMax;
+  return std::max<std::size_t>(static_cast<std::size_t>(size) + 1, 4096);
+}
+
+}  // namespace
+
 RecordingReader::RecordingReader(const std::string& path)
-    : path_(path), in_(path, std::ios::binary), chunk_(std::size_t{1} << 20) {
+    : path_(path), in_(path, std::ios::binary), chunk_(FirstBlockBytes(path)) {
   if (!in_) throw RecordingError(path + ": cannot open the recording for reading");
   bool have_header = false;
   std::string_view raw;

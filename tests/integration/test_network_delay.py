@@ -198,6 +198,9 @@ def test_network_delay(options, exe, work, processes, check):
         lo, hi = 120.0 + LONG_RTT_TOLERANCE_MS[0], 120.0 + LONG_RTT_TOLERANCE_MS[1]
         check(lo <= last_rtt_ms(st) <= hi, "delay60: %s measured a round trip of %.1f ms "
               "(%.0f-%.0f)" % (side, last_rtt_ms(st), lo, hi))
+        # The histogram has 1 ms bins above 20 ms: its p50 is the bin's start, 1 ms below.
+        check(lo - 1.0 <= rtt_ms(st) <= hi, "delay60: %s round trip p50 %.1f ms in the "
+              "histogram (%.0f-%.0f)" % (side, rtt_ms(st), lo - 1.0, hi))
         timeout_ms = st.get("peer_timeout_ms", 50.0)
         for ramp in kinds(st, "ramp_in"):
             after = [e for e in kinds(st, "safe") if e["monotonic_ns"] >= ramp["monotonic_ns"]]
@@ -209,6 +212,15 @@ def test_network_delay(options, exe, work, processes, check):
                   took_ms <= 120.0 + timeout_ms + 30.0,
                   "delay60: %s safe (peer timeout) within 2 x 60 + %g + 30 ms of a ramp-in on "
                   "samples of unknown age (%s ms)" % (side, timeout_ms, took_ms))
+        waiting = kinds(st, "waiting")
+        check(len(waiting) == 1 and waiting[0].get("reason") == "peer samples too old" and
+              waiting[0].get("peer_age_ms", 0) > timeout_ms,
+              "delay60: %s said once why it waits (%s)" % (
+                  side, ", ".join("%s at %.1f ms" % (e.get("reason"), e.get("peer_age_ms", 0))
+                                  for e in waiting) or "no waiting event"))
+        if st.get("final_state") == "waiting":
+            check(st.get("final_reason") == "peer samples too old",
+                  "delay60: %s final reason %s" % (side, st.get("final_reason")))
         check(st.get("final_state") in ("waiting", "safe"),
               "delay60: %s ends %s (%s), not coupled" % (side, st.get("final_state"),
                                                          st.get("final_reason")))

@@ -5,6 +5,7 @@
 /// No equation of Shimono, Hatta and Motoi (2013): the paper assumes an ideal link.
 ///
 ///   kWaiting --first fresh peer sample of known age--> kRampingIn --ramp_in_s--> kCoupled
+///   kWaiting stays kWaiting with reason kPeerTooOld while samples of known age arrive too old
 ///   kRampingIn/kCoupled --peer older than peer_timeout_s--> kSafe (reason kPeerTimeout)
 ///   kRampingIn/kCoupled --peer session changed--> kSafe (reason kPeerSessionChanged)
 ///   kSafe(peer timeout or session) --recouple_after_samples fresh samples, age known-->
@@ -31,6 +32,9 @@ enum class SafeReason : std::uint8_t {
   /// The peer's session changed while coupled (restart, or another publisher in its role):
   /// safe, then a new soft ramp-in once its samples are fresh.
   kPeerSessionChanged,
+  /// Waiting: the peer's samples arrive, of known age, but older than peer_timeout_s (a one-way
+  /// delay above the timeout, or a clock far off): no coupling until they are fresh.
+  kPeerTooOld,
 };
 
 /// What the drives do in the safe state.
@@ -81,6 +85,8 @@ struct SupervisorOutput {
   bool entered_safe = false;     ///< This cycle entered kSafe.
   bool started_ramp_in = false;  ///< This cycle entered kRampingIn.
   bool became_coupled = false;   ///< This cycle entered kCoupled.
+  /// The reason changed this cycle with no change of state (kWaiting: kPeerTooOld).
+  bool reason_changed = false;
 };
 
 /// The coupling state machine of this file; starts in kWaiting (reason kWaitingForPeer).

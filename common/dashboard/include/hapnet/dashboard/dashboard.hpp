@@ -82,6 +82,11 @@ class Dashboard {
   /// recording's extra columns (m_seq, s_seq, pair_skew_s).
   void FeedPair(const record::RecordingRow& row, const std::string& label,
                 const analysis::PairModes& modes, const double extras[3]);
+  /// Adds the pairs that FeedPair() had to keep back (a download held the history) to the
+  /// history, unless a download holds it now. FeedPair() does this itself at each pair; the live
+  /// analyzer also calls this every loop, so that the last pairs of a run reach the download
+  /// when no further pair comes.
+  void FlushPending();
 
   /// The page's address, with the token where one is needed.
   std::string url() const;

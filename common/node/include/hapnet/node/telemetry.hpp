@@ -23,7 +23,8 @@ using control::SafeReason;
 
 /// Something the loop reports; logged by a non-real-time thread.
 struct NodeEvent {
-  enum class Kind : std::uint8_t { kStartedRampIn, kCoupled, kEnteredSafe };
+  /// kWaiting: the reason for waiting changed (SafeReason::kPeerTooOld).
+  enum class Kind : std::uint8_t { kStartedRampIn, kCoupled, kEnteredSafe, kWaiting };
   Kind kind = Kind::kEnteredSafe;
   SafeReason reason = SafeReason::kNone;
   double t_s = 0.0;               ///< Node time. Unit: [s].
@@ -36,7 +37,8 @@ struct NodeEvent {
   double limit_value = 0.0;  ///< Its position [m] or velocity [m/s].
 };
 
-/// Name of an event kind as written in the statistics JSON ("ramp_in", "coupled", "safe").
+/// Name of an event kind as written in the statistics JSON ("ramp_in", "coupled", "safe",
+/// "waiting").
 const char* NodeEventName(NodeEvent::Kind k) noexcept;
 
 /// The delay compensation of a run, for the statistics.
