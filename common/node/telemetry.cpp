@@ -69,8 +69,8 @@ void Telemetry::OnCycle(const control::CycleResult& r, double t_s, double peer_a
                   cycle_start_ns, 0.0, r.limit_axis, r.limit_value});
   }
   if (sup.reason_changed) {
-    events_.Push({NodeEvent::Kind::kWaiting, sup.reason, t_s, peer_age_s, wake_s, cycle_start_ns,
-                  0.0});
+    events_.Push(
+        {NodeEvent::Kind::kWaiting, sup.reason, t_s, peer_age_s, wake_s, cycle_start_ns, 0.0});
   }
   if (r.control_status & control::kCurrentSaturated) ++s.saturated_cycles;
   if (sup.state == CouplingState::kRampingIn && !sup.started_ramp_in) {
