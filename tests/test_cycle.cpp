@@ -438,6 +438,35 @@ TEST(PeerSignals, AGapOfAtMostTheLimitIsBroughtBack) {
   }
 }
 
+// A sample held for longer than the limit (10 ms of jitter holds most cycles' samples, a stall
+// holds them for 100 ms): the law keeps the held sample's velocity and force, as received,
+// through every held cycle. Before, the prediction stopped growing at the limit and the
+// differentiator took the peer's velocity to zero (the force error under 10 ms of jitter rose
+// from 0.16 to 0.41 N RMS in the paper scenario).
+TEST(PeerSignals, ASampleHeldPastTheLimitKeepsItsVelocityAndForce) {
+  BilateralCycle c(IntegralConfig(PeerSignals::kIntegral));
+  const AxisVector here = AxisVector::Zero(kAxes);
+  c.Reset(here);
+  SyntheticPeer peer;
+  SideState seen;
+  int k = 0;
+  for (; k < 300; ++k) {
+    seen = peer.Next();
+    c.Step(k * kPeriod, here, false, PeerView{&seen, 0.001, true, 0, peer.sequence()});
+  }
+  ASSERT_GT(std::abs(seen.velocity_m_per_s(0)), 1e-4) << "a test that tells the two apart";
+  const std::uint64_t held_sequence = peer.sequence();
+  double worst_velocity = 0.0, worst_force = 0.0;
+  for (int h = 0; h < 10 * kMaxIntegralGapCycles; ++h, ++k) {
+    c.Step(k * kPeriod, here, false, PeerView{&seen, 0.001, false, 0, held_sequence});
+    worst_velocity =
+        std::max(worst_velocity, std::abs(c.peer_velocity_used()(0) - seen.velocity_m_per_s(0)));
+    worst_force = std::max(worst_force, std::abs(c.peer_force_used()(0) - seen.force_N(0)));
+  }
+  EXPECT_LT(worst_velocity, 1e-9 + 1e-6 * std::abs(seen.velocity_m_per_s(0)));
+  EXPECT_EQ(worst_force, 0.0);
+}
+
 // A gap longer than kMaxIntegralGapCycles, a peer that sends no impulse (an empty vector, or
 // zeros), and one whose impulse jumps: each new sample is taken as it is. Forces of 55-98 mN,
 // within the plausibility bound of a gap: a peer without an impulse must never get its force
