@@ -245,10 +245,7 @@ TEST(BilateralLoop, AControlCycleDoesNotAllocate) {
 // coupling stays bounded, and the observer never sees the channel release more energy than
 // entered it. Without compensation the same case is unstable, so this can fail.
 TEST(DelayCompensation, PassivityKeepsTheCouplingStableAt100ms) {
-  sim::Scenario s = sim::LoadScenario(std::string(HAPNET_SCENARIO_DIR) + "/paper.yaml");
-  // The samples as received: the integral peer signals (the default) alone keep this case
-  // bounded (1.4 mm max |x_m - x_s|, hapnet-sim, one run), which is not what this test is about.
-  s.control.peer_signals = PeerSignals::kReceived;
+  const sim::Scenario s = sim::LoadScenario(std::string(HAPNET_SCENARIO_DIR) + "/paper.yaml");
   auto run = [&](control::DelayCompensation m) {
     sim::Scenario x = s;
     x.control.delay_compensation = static_cast<std::uint8_t>(m);
