@@ -81,6 +81,18 @@ CycleConfig IntegralConfig(PeerSignals signals) {
   return c;
 }
 
+// Couples @p c (Reset at zero) with @p peer for 300 cycles, one sample per cycle; @p seen ends as
+// the last sample. Returns the next cycle's index.
+int CoupleInStep(BilateralCycle& c, SyntheticPeer& peer, SideState& seen) {
+  const AxisVector here = AxisVector::Zero(kAxes);
+  int k = 0;
+  for (; k < 300; ++k) {
+    seen = peer.Next();
+    c.Step(k * kPeriod, here, false, PeerView{&seen, 0.001, true, 0, peer.sequence()});
+  }
+  return k;
+}
+
 }  // namespace
 
 TEST(BilateralCycle, WaitsHoldingItsPositionUntilThePeerAppears) {
@@ -390,11 +402,7 @@ TEST(PeerSignals, ATimingShiftIsNotALoss) {
   c.Reset(here);
   SyntheticPeer peer(0.01);
   SideState seen;
-  int k = 0;
-  for (; k < 300; ++k) {
-    seen = peer.Next();
-    c.Step(k * kPeriod, here, false, PeerView{&seen, 0.001, true, 0, peer.sequence()});
-  }
+  int k = CoupleInStep(c, peer, seen);
   peer.Next();
   seen = peer.Next();  // two at once: sequence + 2 with no cycle held
   c.Step(k++ * kPeriod, here, false, PeerView{&seen, 0.001, true, 0, peer.sequence()});
@@ -416,11 +424,7 @@ TEST(PeerSignals, AGapOfAtMostTheLimitIsBroughtBack) {
     c.Reset(here);
     SyntheticPeer peer;
     SideState seen;
-    int k = 0;
-    for (; k < 300; ++k) {
-      seen = peer.Next();
-      c.Step(k * kPeriod, here, false, PeerView{&seen, 0.001, true, 0, peer.sequence()});
-    }
+    int k = CoupleInStep(c, peer, seen);
     double missed = 0.0;  // the held forces' error, which the next sample brings back
     const std::uint64_t held_sequence = peer.sequence();
     for (int h = 0; h < held; ++h, ++k) {
@@ -449,11 +453,7 @@ TEST(PeerSignals, ASampleHeldPastTheLimitKeepsItsVelocityAndForce) {
   c.Reset(here);
   SyntheticPeer peer;
   SideState seen;
-  int k = 0;
-  for (; k < 300; ++k) {
-    seen = peer.Next();
-    c.Step(k * kPeriod, here, false, PeerView{&seen, 0.001, true, 0, peer.sequence()});
-  }
+  int k = CoupleInStep(c, peer, seen);
   ASSERT_GT(std::abs(seen.velocity_m_per_s(0)), 1e-4) << "a test that tells the two apart";
   const std::uint64_t held_sequence = peer.sequence();
   double worst_velocity = 0.0, worst_force = 0.0;
