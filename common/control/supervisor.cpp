@@ -70,8 +70,8 @@ SupervisorOutput CouplingSupervisor::Step(const SupervisorInput& in) noexcept {
     case CouplingState::kWaiting:
       if (fresh && in.peer_age_known) {
         enter(CouplingState::kRampingIn, SafeReason::kNone);
-      } else if (in.new_peer_sample && in.peer_age_known && !fresh &&
-                 reason_ != SafeReason::kPeerTooOld) {
+      } else if (in.peer_age_known && in.new_peer_sample && reason_ != SafeReason::kPeerTooOld) {
+        // Known age, not fresh: the samples arrive too old.
         reason_ = SafeReason::kPeerTooOld;
         out.reason_changed = true;
       }
