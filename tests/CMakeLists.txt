@@ -57,7 +57,7 @@ find_package(PkgConfig REQUIRED)
 pkg_check_modules(NETFILTER_QUEUE REQUIRED IMPORTED_TARGET libnetfilter_queue)
 add_executable(hapnet-test-netdelay tools/netdelay.cpp)
 target_link_libraries(hapnet-test-netdelay PRIVATE PkgConfig::NETFILTER_QUEUE CLI11::CLI11
-                      hapnet::latency hapnet_warnings)
+                      hapnet::latency hapnet::config nlohmann_json::nlohmann_json hapnet_warnings)
 add_executable(hapnet-test-modes-echo tools/modes_echo.cpp)
 target_link_libraries(hapnet-test-modes-echo PRIVATE hapnet::dds CLI11::CLI11 hapnet_warnings)
 # The suite's two credential sets are made once per ctest run (4 s), not once per test process.

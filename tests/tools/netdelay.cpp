@@ -14,6 +14,7 @@
 #include <sys/socket.h>
 #include <time.h>
 #include <CLI/CLI.hpp>
+#include <nlohmann/json.hpp>
 
 extern "C" {
 #include <libnetfilter_queue/libnetfilter_queue.h>
@@ -27,8 +28,11 @@ extern "C" {
 #include <cstdio>
 #include <cstring>
 #include <deque>
+#include <iostream>
 #include <random>
+#include <stdexcept>
 
+#include "hapnet/config/files.hpp"
 #include "hapnet/latency/histogram.hpp"
 
 namespace {
@@ -74,6 +78,22 @@ int OnPacket(nfq_q_handle*, nfgenmsg*, nfq_data* nfa, void* data) {
   s->max_held = std::max(s->max_held, s->held.size());
   ++s->packets;
   return 0;
+}
+
+// Hands every notification the kernel has ready to OnPacket, without waiting. Overflows (the
+// kernel dropped notifications; its queue kept the packets) are counted, not fatal.
+void DrainNotifications(nfq_handle* h, int fd, std::uint64_t& overflows) {
+  alignas(8) static char buffer[1 << 16];
+  for (;;) {
+    const ssize_t n = recv(fd, buffer, sizeof buffer, MSG_DONTWAIT);
+    if (n > 0) {
+      nfq_handle_packet(h, buffer, static_cast<int>(n));
+    } else if (n < 0 && errno == ENOBUFS) {
+      ++overflows;
+    } else {
+      return;
+    }
+  }
 }
 
 }  // namespace
@@ -135,7 +155,6 @@ int main(int argc, char** argv) {
   const int fd = nfq_fd(h);
   std::fprintf(stderr, "hapnet-test-netdelay: queue %d, delay %.3f ms, jitter %.3f ms\n", queue,
                delay_ms, jitter_ms);
-  alignas(8) static char buffer[1 << 16];
   std::uint64_t overflows = 0;
   while (!g_stop) {
     const std::int64_t now = NowNs();
@@ -150,46 +169,32 @@ int main(int argc, char** argv) {
       wait = {static_cast<time_t>(left / 1000000000), static_cast<long>(left % 1000000000)};
     }
     pollfd p{fd, POLLIN, 0};
-    if (ppoll(&p, 1, &wait, nullptr) > 0) {
-      for (;;) {
-        const ssize_t n = recv(fd, buffer, sizeof buffer, MSG_DONTWAIT);
-        if (n > 0) {
-          nfq_handle_packet(h, buffer, static_cast<int>(n));
-          continue;
-        }
-        // The kernel dropped notifications (its queue kept the packets): go on.
-        if (n < 0 && errno == ENOBUFS) {
-          ++overflows;
-          continue;
-        }
-        break;
-      }
-    }
+    if (ppoll(&p, 1, &wait, nullptr) > 0) DrainNotifications(h, fd, overflows);
   }
   // What is still held, and what the kernel has queued but not yet notified, goes through.
-  for (;;) {
-    const ssize_t n = recv(fd, buffer, sizeof buffer, MSG_DONTWAIT);
-    if (n <= 0 && !(n < 0 && errno == ENOBUFS)) break;
-    if (n > 0) nfq_handle_packet(h, buffer, static_cast<int>(n));
-  }
+  DrainNotifications(h, fd, overflows);
   for (const Held& e : s.held) nfq_set_verdict(qh, e.id, NF_ACCEPT, 0, nullptr);
   nfq_destroy_queue(qh);
   nfq_close(h);
 
-  std::FILE* out = stats.empty() ? stdout : std::fopen(stats.c_str(), "w");
-  if (out == nullptr) {
-    std::fprintf(stderr, "hapnet-test-netdelay: cannot write %s\n", stats.c_str());
+  const nlohmann::json j = {{"queue", queue},
+                            {"delay_ms", delay_ms},
+                            {"jitter_ms", jitter_ms},
+                            {"packets", s.packets},
+                            {"max_held", s.max_held},
+                            {"notification_overflows", overflows},
+                            {"late_p50_us", static_cast<double>(s.late.Percentile(50.0)) * 1e-3},
+                            {"late_p99_us", static_cast<double>(s.late.Percentile(99.0)) * 1e-3},
+                            {"late_max_us", static_cast<double>(s.late.max_ns()) * 1e-3}};
+  if (stats.empty()) {
+    std::cout << j.dump() << '\n';
+    return 0;
+  }
+  try {
+    hapnet::config::WriteFileAtomically(stats, j.dump() + '\n');
+  } catch (const std::runtime_error& e) {
+    std::fprintf(stderr, "hapnet-test-netdelay: %s\n", e.what());
     return 1;
   }
-  std::fprintf(out,
-               "{\"queue\": %d, \"delay_ms\": %.6f, \"jitter_ms\": %.6f, \"packets\": %llu, "
-               "\"max_held\": %zu, \"notification_overflows\": %llu, \"late_p50_us\": %.1f, "
-               "\"late_p99_us\": %.1f, \"late_max_us\": %.1f}\n",
-               queue, delay_ms, jitter_ms, static_cast<unsigned long long>(s.packets), s.max_held,
-               static_cast<unsigned long long>(overflows),
-               static_cast<double>(s.late.Percentile(50.0)) * 1e-3,
-               static_cast<double>(s.late.Percentile(99.0)) * 1e-3,
-               static_cast<double>(s.late.max_ns()) * 1e-3);
-  if (out != stdout) std::fclose(out);
   return 0;
 }
