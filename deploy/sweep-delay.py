@@ -16,7 +16,7 @@ import sys
 import tempfile
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
-METHODS = ("none", "tdpa")
+METHODS = ("none", "tdpa", "mmt")
 DELAYS_MS = (0, 5, 10, 20, 50, 100, 200)
 JITTERS_MS = (0, 10)
 LOSSES = (0, 0.2)
@@ -48,10 +48,10 @@ def num(r, k):
 
 def table(rows):
     """One line per delay and method: the clean link, and the worst of jitter and loss."""
-    lines = ["| one-way delay [ms] | method | stable (all 4 link cases) | RMS x_m-x_s [um] | "
-             "RMS f_m+f_s [N] | slave THD x in grasp | Section 5.2 findings (all 4) | "
-             "energy dissipated [J] |",
-             "|---|---|---|---|---|---|---|---|"]
+    lines = ["| one-way delay T [ms] | method | stable (all 4 link cases) | RMS x_m-x_s [um] | "
+             "RMS x_m(t-T)-x_s(t) [um] | RMS f_m+f_s [N] | RMS f_m(t)+f_s(t-T) [N] | "
+             "slave THD x in grasp | Section 5.2 findings (all 4) | energy dissipated [J] |",
+             "|---|---|---|---|---|---|---|---|---|---|"]
     for d in DELAYS_MS:
         for m in METHODS:
             pts = [r for r in rows if r["method"] == m and num(r, "delay_ms") == d]
@@ -60,15 +60,23 @@ def table(rows):
             findings = sum(int(r["findings_hold"]) for r in pts)
             worst_x = max(num(r, "rms_position_error_um") for r in pts)
             worst_f = max(num(r, "rms_force_sum_N") for r in pts)
+            worst_dx = max(num(r, "rms_delayed_tracking_um") for r in pts)
+            worst_df = max(num(r, "rms_delayed_force_N") for r in pts)
             fmt_x = "%.1f (worst %.1f)" % (num(clean, "rms_position_error_um"), worst_x)
             fmt_f = "%.2f (worst %.2f)" % (num(clean, "rms_force_sum_N"), worst_f)
-            if not int(clean["stable"]):
-                fmt_x = fmt_f = "unstable"
+            fmt_dx = "%.1f (worst %.1f)" % (num(clean, "rms_delayed_tracking_um"), worst_dx)
+            fmt_df = "%.2f (worst %.2f)" % (num(clean, "rms_delayed_force_N"), worst_df)
+            if stable < len(pts):
+                unstable = "unstable" if not int(clean["stable"]) else None
+                fmt_x = unstable or fmt_x + " *"
+                fmt_f = unstable or fmt_f + " *"
+                fmt_dx = unstable or fmt_dx + " *"
+                fmt_df = unstable or fmt_df + " *"
             thd = clean["mean_thd_x_slave"]
-            lines.append("| %d | %s | %d/4 | %s | %s | %s | %d/4 | %.3g |" % (
-                d, m, stable, fmt_x, fmt_f,
+            lines.append("| %d | %s | %d/4 | %s | %s | %s | %s | %s | %d/4 | %.3g |" % (
+                d, m, stable, fmt_x, fmt_dx, fmt_f, fmt_df,
                 "%.3f" % float(thd) if int(clean["stable"]) and thd != "nan" else "-",
-                findings, num(clean, "tdpa_dissipated_J")))
+                findings, num(clean, "tdpa_dissipated_J") + num(clean, "mmt_dissipated_J")))
     return "\n".join(lines) + "\n"
 
 
@@ -80,29 +88,35 @@ def figure(rows, path):
     except ImportError:
         print("sweep-delay: matplotlib missing (apt install python3-matplotlib): no figure")
         return False
-    fig, axes = plt.subplots(1, 2, figsize=(11, 4.2))
-    styles = {"none": ("tab:red", "o"), "tdpa": ("tab:blue", "s")}
+    fig, grid = plt.subplots(2, 2, figsize=(11, 7.6))
+    styles = {"none": ("tab:red", "o"), "tdpa": ("tab:blue", "s"), "mmt": ("tab:green", "^"),
+              "tdpa-pdc": ("tab:purple", "D")}
+    panels = ((grid[0][0], "rms_position_error_um", "RMS x_m - x_s [um]"),
+              (grid[0][1], "rms_force_sum_N", "RMS f_m + f_s [N]"),
+              (grid[1][0], "rms_delayed_tracking_um", "RMS x_m(t - T) - x_s(t) [um]"),
+              (grid[1][1], "rms_delayed_force_N", "RMS f_m(t) + f_s(t - T) [N]"))
     for m in METHODS:
         for jit, loss, ls in ((0, 0, "-"), (10, 0.2, "--")):
             pts = sorted((r for r in rows if r["method"] == m and num(r, "jitter_ms") == jit
                           and num(r, "loss_rate") == loss), key=lambda r: num(r, "delay_ms"))
             x = [max(num(r, "delay_ms"), 0.5) for r in pts]
-            color, marker = styles[m]
+            color, marker = styles.get(m, ("k", "x"))
             label = "%s%s" % (m, "" if jit == 0 else ", 10 ms jitter, 20% loss")
-            for ax, key in ((axes[0], "rms_position_error_um"), (axes[1], "rms_force_sum_N")):
+            for ax, key, _ in panels:
                 y = [num(r, key) for r in pts]
                 ax.plot(x, y, ls, color=color, marker=marker, label=label, alpha=0.9)
                 bad = [(xi, yi) for xi, yi, r in zip(x, y, pts) if not int(r["stable"])]
                 if bad:
                     ax.scatter(*zip(*bad), s=120, facecolors="none", edgecolors="k", zorder=5)
-    axes[0].set_ylabel("RMS x_m - x_s [um]")
-    axes[1].set_ylabel("RMS f_m + f_s [N]")
-    for ax in axes:
+    for ax, _, ylabel in panels:
+        ax.set_ylabel(ylabel)
         ax.set_xscale("log")
-        ax.set_xlabel("one-way delay [ms] (0 drawn at 0.5)")
+        ax.set_yscale("log")
+        ax.set_xlabel("one-way delay T [ms] (0 drawn at 0.5)")
         ax.grid(True, which="both", alpha=0.3)
-    axes[0].set_yscale("log")
-    axes[0].legend(fontsize=8)
+    grid[1][0].axhline(50, color="k", lw=0.8, ls=":")
+    grid[1][1].axhline(0.3, color="k", lw=0.8, ls=":")
+    grid[0][0].legend(fontsize=7)
     fig.suptitle("paper scenario, lockstep simulation at 10 kHz; circled: unstable "
                  "(|x_m - x_s| > 10 mm or non-finite)", fontsize=10)
     fig.tight_layout()

@@ -25,6 +25,7 @@ hapnet_test(test_observers DEPS hapnet::control hapnet::sim LABELS physics)
 hapnet_test(test_bilateral DEPS hapnet::control hapnet::sim hapnet::analysis hapnet_alloc_counter
             LABELS physics)
 hapnet_test(test_cycle DEPS hapnet::control hapnet_alloc_counter LABELS physics)
+hapnet_test(test_model_mediation DEPS hapnet::control hapnet_alloc_counter LABELS physics)
 hapnet_test(test_alloc_counter DEPS hapnet_alloc_counter LABELS unit)
 hapnet_test(test_paper_findings DEPS hapnet::sim hapnet::analysis LABELS physics)
 hapnet_test(test_config DEPS hapnet::config hapnet::sim LABELS unit)

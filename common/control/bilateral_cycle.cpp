@@ -23,7 +23,10 @@ BilateralCycle::BilateralCycle(const CycleConfig& config)
       controller_(config.side, config.axes, config.control),
       supervisor_(config.watchdog),
       compensation_(static_cast<DelayCompensation>(config.control.delay_compensation)),
-      passivity_(config.axes, config.control.period_s) {
+      passivity_(config.axes, config.control.period_s),
+      estimators_(static_cast<std::size_t>(std::max(config.axes, 0)),
+                  ContactEstimator(config.control.mmt, config.control.period_s)),
+      renderer_(config.axes, config.control.period_s) {
   RequireNonNegative("hold_kp_per_s2", config.hold_kp_per_s2);
   RequireNonNegative("hold_kv_per_s", config.hold_kv_per_s);
   RequireNonNegative("watchdog.peer_timeout_s", config.watchdog.peer_timeout_s);
@@ -68,6 +71,12 @@ void BilateralCycle::Reset(const AxisVector& position_m) noexcept {
   peer_held_cycles_ = 0;
   peer_sequence_ = 0;
   peer_impulse_trusted_ = false;
+  for (ContactEstimator& e : estimators_) e.Reset();
+  renderer_.Reset();
+  for (ContactModel& m : seen_models_) m = ContactModel{};
+  mediated_acceleration_.setZero(n);
+  mediation_ = mediation_weight_ = 0.0;
+  mediation_engaged_ = false;
   hold_position_ = position_m;
   start_position_ = position_m;
   result_ = CycleResult{};
@@ -173,6 +182,76 @@ void BilateralCycle::IntegratePeer(const PeerView& peer, bool restart) noexcept 
   }
 }
 
+void BilateralCycle::UpdateMediation(const PeerView& peer, bool restart) noexcept {
+  const ModelMediationConfig& m = config_.control.mmt;
+  if (config_.side == Side::kSlave) {
+    // The master decides; the slave follows its weight as received, a one-way delay later.
+    const double w = peer.state->mediation;
+    mediation_ = mediation_weight_ = std::isfinite(w) ? std::clamp(w, 0.0, 1.0) : 0.0;
+    return;
+  }
+  if (m.engage_delay_s <= 0.0 || peer.one_way_delay_s > m.engage_delay_s) {
+    mediation_engaged_ = true;
+  } else if (peer.one_way_delay_s < 0.8 * m.engage_delay_s) {
+    mediation_engaged_ = false;
+  }
+  const double target = mediation_engaged_ ? 1.0 : 0.0;
+  if (restart) {
+    // A coupling starts from the safe command through its own ramp: no hand-over needed.
+    mediation_ = target;
+  } else {
+    const double step = config_.control.period_s / m.handover_s;
+    mediation_ += std::clamp(target - mediation_, -step, step);
+  }
+  mediation_weight_ = Smoothstep(mediation_);
+}
+
+std::uint32_t BilateralCycle::MediatedCommand(const SideState& peer, double coupling,
+                                              AxisVector& current) noexcept {
+  const int n = config_.axes;
+  const ControlConfig& c = config_.control;
+  const SideState& st = controller_.state();
+  const AxisVector& law = controller_.acceleration_reference();
+  const double beta = mediation_weight_;
+  AxisVector& a = mediated_acceleration_;
+  a.resize(n);
+  if (config_.side == Side::kMaster) {
+    // The slave's models, in the master's frame (the alignment offset fades with the ramp).
+    const bool has_models = peer.model_position_m.size() == n && peer.model_force_N.size() == n &&
+                            peer.model_stiffness_N_per_m.size() == n;
+    for (int i = 0; i < n; ++i) {
+      seen_models_[i] =
+          has_models ? ContactModel{peer.model_position_m(i) + (1.0 - coupling) * alignment_offset_(i),
+                                    peer.model_force_N(i), peer.model_stiffness_N_per_m(i)}
+                     : ContactModel{};
+    }
+    const AxisVector& f =
+        renderer_.Step(seen_models_, st.position_m, st.velocity_m_per_s, beta * coupling);
+    // The common mode's force servo against the model instead of the delayed slave force:
+    // x''_m = -Kf (f_m + f_model) / 2, eq. (5)-(6) with the model standing in for f_s.
+    for (int i = 0; i < n; ++i) {
+      a(i) = (1.0 - beta) * law(i) - 0.5 * c.gains.kf_m_per_s2_N * (beta * st.force_N(i) + f(i));
+    }
+  } else {
+    // The slave's own position loop on the master's delayed position (the paper's Kp, Kv).
+    for (int i = 0; i < n; ++i) {
+      const double servo =
+          c.gains.kp_per_s2 * (peer.position_m(i) - st.position_m(i)) +
+          c.gains.kv_per_s * (peer.velocity_m_per_s(i) - st.velocity_m_per_s(i));
+      a(i) = (1.0 - beta) * law(i) + beta * coupling * servo;
+    }
+  }
+  const double mass_over_kt = c.nominal_mass_kg / c.nominal_force_constant_N_per_A;
+  std::uint32_t status = kControlOk;
+  current.resize(n);
+  for (int i = 0; i < n; ++i) {
+    current(i) = LimitCurrent(
+        mass_over_kt * a(i) + controller_.disturbance_N()(i) / c.nominal_force_constant_N_per_A,
+        c.current_limit_A, status);
+  }
+  return status;
+}
+
 SafeReason BilateralCycle::CheckLimits(const SideState& local) noexcept {
   const AxisLimits& l = config_.limits;
   result_.limit_axis = 0;
@@ -205,6 +284,13 @@ const CycleResult& BilateralCycle::Step(double t_s, const AxisVector& position_m
   }
   r.excursion_m = (position_m - start_position_).cwiseAbs().maxCoeff();
   const SafeReason limit = CheckLimits(local);
+  const bool mediated = compensation_ == DelayCompensation::kMmt;
+  if (mediated && config_.side == Side::kSlave) {
+    for (int i = 0; i < n; ++i) {
+      controller_.SetContactModel(
+          i, estimators_[static_cast<std::size_t>(i)].Update(local.position_m(i), local.force_N(i)));
+    }
+  }
 
   SupervisorInput in;
   in.t_s = t_s;
@@ -228,6 +314,7 @@ const CycleResult& BilateralCycle::Step(double t_s, const AxisVector& position_m
     // The position error at the moment of coupling is taken out and fades with the ramp.
     alignment_offset_ = local.position_m - peer.state->position_m;
     passivity_.Reset(peer.state->energy_in_J);
+    renderer_.Reset();
   }
   if (sup.entered_safe) {
     entry_current_ = last_current_;
@@ -265,6 +352,17 @@ const CycleResult& BilateralCycle::Step(double t_s, const AxisVector& position_m
       }
       const SideState& seen = (blend_safe || integral) ? aligned_peer_ : *peer.state;
       status = controller_.Command(seen, w, bilateral_current_);
+      if (mediated) {
+        // The law's aligned view of the peer, with the peer's models and weight as received.
+        UpdateMediation(peer, sup.started_ramp_in);
+        if (mediation_weight_ > 0.0) {
+          aligned_peer_.model_position_m = peer.state->model_position_m;
+          aligned_peer_.model_force_N = peer.state->model_force_N;
+          aligned_peer_.model_stiffness_N_per_m = peer.state->model_stiffness_N_per_m;
+          const SideState& mp = (blend_safe || integral) ? aligned_peer_ : *peer.state;
+          status = MediatedCommand(mp, w, bilateral_current_);
+        }
+      }
       if (compensation_ == DelayCompensation::kTdpa) {
         // The channel's force at this port: what the peer's data adds to the law. The local
         // force term (-Kf f_local / 2, the common mode's mass reduction) and the DOB's share are
@@ -311,6 +409,7 @@ const CycleResult& BilateralCycle::Step(double t_s, const AxisVector& position_m
   controller_.SetAppliedCurrent(current);
   if (compensation_ == DelayCompensation::kTdpa)
     controller_.SetChannelEnergy(passivity_.energy_in_J());
+  if (mediated) controller_.SetMediation(mediation_weight_);
   r.sample_status = (status & kCurrentSaturated ? kStatusSaturated : 0u) |
                     (status & kNonFiniteCommand ? kStatusNonFinite : 0u) |
                     (drive_fault ? kStatusDriveFault : 0u) |

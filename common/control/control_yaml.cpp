@@ -26,9 +26,10 @@ void ReadControlConfig(MapReader m, ControlConfig& c) {
   const std::string method =
       m.String("delay_compensation",
                DelayCompensationName(static_cast<DelayCompensation>(c.delay_compensation)),
-               {"none", "tdpa"});
-  c.delay_compensation = static_cast<std::uint8_t>(method == "tdpa" ? DelayCompensation::kTdpa
-                                                                    : DelayCompensation::kNone);
+               {"none", "tdpa", "mmt"});
+  c.delay_compensation = static_cast<std::uint8_t>(method == "tdpa"  ? DelayCompensation::kTdpa
+                                                   : method == "mmt" ? DelayCompensation::kMmt
+                                                                     : DelayCompensation::kNone);
   c.peer_signals = m.String("peer_signals", PeerSignalsName(c.peer_signals),
                             {"integral", "received"}) == "received"
                        ? PeerSignals::kReceived
@@ -40,6 +41,22 @@ void ReadControlConfig(MapReader m, ControlConfig& c) {
   c.rfob_friction.stiction_velocity_m_per_s =
       f.Number("stiction_velocity_m_per_s", c.rfob_friction.stiction_velocity_m_per_s, kPositive);
   f.Finish();
+  MapReader mm = m.Map("mmt");
+  ModelMediationConfig& x = c.mmt;
+  x.contact_force_N = mm.Number("contact_force_N", x.contact_force_N, Range{0.0, 1e4, true});
+  x.release_force_N = mm.Number("release_force_N", x.release_force_N, Range{0.0, 1e4, false});
+  if (!(x.release_force_N < x.contact_force_N)) {
+    mm.Fail("release_force_N", "value " + std::to_string(x.release_force_N) +
+                                   " is not below contact_force_N " +
+                                   std::to_string(x.contact_force_N));
+  }
+  x.forgetting_s = mm.Number("forgetting_s", x.forgetting_s, Range{0.0, 100.0, true});
+  x.max_stiffness_N_per_m =
+      mm.Number("max_stiffness_N_per_m", x.max_stiffness_N_per_m, Range{0.0, 1e9, true});
+  x.forget_distance_m = mm.Number("forget_distance_m", x.forget_distance_m, Range{0.0, 1.0, false});
+  x.engage_delay_s = mm.Number("engage_delay_s", x.engage_delay_s, Range{0.0, 10.0, false});
+  x.handover_s = mm.Number("handover_s", x.handover_s, Range{0.0, 60.0, true});
+  mm.Finish();
   m.Finish();
 }
 

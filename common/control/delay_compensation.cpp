@@ -11,6 +11,8 @@ const char* DelayCompensationName(DelayCompensation m) noexcept {
       return "none";
     case DelayCompensation::kTdpa:
       return "tdpa";
+    case DelayCompensation::kMmt:
+      return "mmt";
   }
   return "?";
 }

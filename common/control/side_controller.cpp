@@ -38,14 +38,15 @@ void ValidateControlConfig(const ControlConfig& c) {
   RequirePositive("rfob_cutoff_rad_s", c.rfob_cutoff_rad_s);
   RequirePositive("velocity_cutoff_rad_s", c.velocity_cutoff_rad_s);
   RequirePositive("current_limit_A", c.current_limit_A);
-  if (c.delay_compensation > 1) {
-    throw std::invalid_argument("delay_compensation must be 0 (none) or 1 (tdpa), got " +
+  if (c.delay_compensation > 2) {
+    throw std::invalid_argument("delay_compensation must be 0 (none), 1 (tdpa) or 2 (mmt), got " +
                                 std::to_string(c.delay_compensation));
   }
   if (c.peer_signals != PeerSignals::kIntegral && c.peer_signals != PeerSignals::kReceived) {
     throw std::invalid_argument("peer_signals must be 0 (integral) or 1 (received), got " +
                                 std::to_string(static_cast<int>(c.peer_signals)));
   }
+  ValidateModelMediationConfig(c.mmt);
   RequireNonNegative("rfob_friction.coulomb_N", c.rfob_friction.coulomb_N);
   RequireNonNegative("rfob_friction.viscous_N_s_per_m", c.rfob_friction.viscous_N_s_per_m);
   RequirePositive("rfob_friction.stiction_velocity_m_per_s",
@@ -79,6 +80,10 @@ void SideController::Reset(const AxisVector& position_m) noexcept {
   state_.current_A.setZero(axes_);
   state_.energy_in_J.setZero(axes_);
   state_.force_impulse_N_s.setZero(axes_);
+  state_.model_position_m.setZero(axes_);
+  state_.model_force_N.setZero(axes_);
+  state_.model_stiffness_N_per_m.setZero(axes_);
+  state_.mediation = 0.0;
   disturbance_.setZero(axes_);
   acceleration_ref_.setZero(axes_);
   for (int i = 0; i < axes_; ++i) {

@@ -35,6 +35,11 @@ void ToWire(const link::PeerSample& s, hapnet_msg_StateSample& m) noexcept {
   m.last_round_trip_ns = s.last_round_trip_ns;
   std::memcpy(m.channel_energy_J, s.channel_energy_J, sizeof m.channel_energy_J);
   std::memcpy(m.force_impulse_N_s, s.force_impulse_N_s, sizeof m.force_impulse_N_s);
+  std::memcpy(m.model_position_m, s.model_position_m, sizeof m.model_position_m);
+  std::memcpy(m.model_force_N, s.model_force_N, sizeof m.model_force_N);
+  std::memcpy(m.model_stiffness_N_per_m, s.model_stiffness_N_per_m,
+              sizeof m.model_stiffness_N_per_m);
+  m.mediation = s.mediation;
 }
 
 void FromWire(const hapnet_msg_StateSample& m, link::PeerSample& s) noexcept {
@@ -57,6 +62,11 @@ void FromWire(const hapnet_msg_StateSample& m, link::PeerSample& s) noexcept {
   s.last_round_trip_ns = m.last_round_trip_ns;
   std::memcpy(s.channel_energy_J, m.channel_energy_J, sizeof s.channel_energy_J);
   std::memcpy(s.force_impulse_N_s, m.force_impulse_N_s, sizeof s.force_impulse_N_s);
+  std::memcpy(s.model_position_m, m.model_position_m, sizeof s.model_position_m);
+  std::memcpy(s.model_force_N, m.model_force_N, sizeof s.model_force_N);
+  std::memcpy(s.model_stiffness_N_per_m, m.model_stiffness_N_per_m,
+              sizeof s.model_stiffness_N_per_m);
+  s.mediation = m.mediation;
 }
 
 }  // namespace

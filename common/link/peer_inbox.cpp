@@ -14,6 +14,10 @@ void ToSideState(const PeerSample& s, int axes, control::SideState& st) noexcept
   st.current_A.resize(axes);
   st.energy_in_J.resize(axes);
   st.force_impulse_N_s.resize(axes);
+  st.model_position_m.resize(axes);
+  st.model_force_N.resize(axes);
+  st.model_stiffness_N_per_m.resize(axes);
+  st.mediation = s.mediation;
   for (int i = 0; i < axes; ++i) {
     st.position_m(i) = s.position_m[i];
     st.velocity_m_per_s(i) = s.velocity_m_per_s[i];
@@ -21,6 +25,9 @@ void ToSideState(const PeerSample& s, int axes, control::SideState& st) noexcept
     st.current_A(i) = s.current_A[i];
     st.energy_in_J(i) = s.channel_energy_J[i];
     st.force_impulse_N_s(i) = s.force_impulse_N_s[i];
+    st.model_position_m(i) = s.model_position_m[i];
+    st.model_force_N(i) = s.model_force_N[i];
+    st.model_stiffness_N_per_m(i) = s.model_stiffness_N_per_m[i];
   }
 }
 
@@ -28,6 +35,10 @@ void FromSideState(const control::SideState& st, PeerSample& s) noexcept {
   const int n = static_cast<int>(st.position_m.size());
   const int energies = std::min(n, static_cast<int>(st.energy_in_J.size()));
   const int impulses = std::min(n, static_cast<int>(st.force_impulse_N_s.size()));
+  const int models = std::min(n, static_cast<int>(std::min({st.model_position_m.size(),
+                                                             st.model_force_N.size(),
+                                                             st.model_stiffness_N_per_m.size()})));
+  s.mediation = st.mediation;
   for (int i = 0; i < n; ++i) {
     s.position_m[i] = st.position_m(i);
     s.velocity_m_per_s[i] = st.velocity_m_per_s(i);
@@ -35,10 +46,14 @@ void FromSideState(const control::SideState& st, PeerSample& s) noexcept {
     s.current_A[i] = st.current_A(i);
     s.channel_energy_J[i] = i < energies ? st.energy_in_J(i) : 0.0;
     s.force_impulse_N_s[i] = i < impulses ? st.force_impulse_N_s(i) : 0.0;
+    s.model_position_m[i] = i < models ? st.model_position_m(i) : 0.0;
+    s.model_force_N[i] = i < models ? st.model_force_N(i) : 0.0;
+    s.model_stiffness_N_per_m[i] = i < models ? st.model_stiffness_N_per_m(i) : 0.0;
   }
   for (int i = n; i < kMaxAxes; ++i) {
     s.position_m[i] = s.velocity_m_per_s[i] = s.force_N[i] = s.current_A[i] = 0.0;
     s.channel_energy_J[i] = s.force_impulse_N_s[i] = 0.0;
+    s.model_position_m[i] = s.model_force_N[i] = s.model_stiffness_N_per_m[i] = 0.0;
   }
 }
 
@@ -63,11 +78,13 @@ PeerInbox::Rejection PeerInbox::Check(const PeerSample& s) const noexcept {
   for (int i = 0; i < axes_; ++i) {
     if (!std::isfinite(s.position_m[i]) || !std::isfinite(s.velocity_m_per_s[i]) ||
         !std::isfinite(s.force_N[i]) || !std::isfinite(s.channel_energy_J[i]) ||
-        !std::isfinite(s.force_impulse_N_s[i])) {
+        !std::isfinite(s.force_impulse_N_s[i]) || !std::isfinite(s.model_position_m[i]) ||
+        !std::isfinite(s.model_force_N[i]) || !std::isfinite(s.model_stiffness_N_per_m[i])) {
       return Rejection::kNonFinite;
     }
   }
-  return std::isfinite(s.coupling) ? Rejection::kNone : Rejection::kNonFinite;
+  return std::isfinite(s.coupling) && std::isfinite(s.mediation) ? Rejection::kNone
+                                                                  : Rejection::kNonFinite;
 }
 
 void PeerInbox::Offer(const Arrival& a) noexcept {
@@ -188,6 +205,7 @@ control::PeerView PeerInbox::View(std::int64_t now_ns, bool new_sample) const no
   v.stream_epoch = have_peer_ ? newest_.stream_epoch : 0;
   v.sequence = have_peer_ ? newest_.sample.sequence : 0;
   v.age_known = AgeKnown(now_ns);
+  v.one_way_delay_s = 1e-9 * static_cast<double>(rtt_floor_ns_ / 2);
   return v;
 }
 

@@ -11,6 +11,64 @@
 
 namespace hapnet::sim {
 
+DelayedTransparency::DelayedTransparency(int delay_cycles, double period_s, int labels,
+                                         std::uint64_t max_cycles, double window_s)
+    : delay_(std::max(delay_cycles, 0)),
+      window_cycles_(std::max(1, static_cast<int>(std::lround(window_s / period_s)))),
+      master_x_(static_cast<std::size_t>(delay_) + 1),
+      slave_f_(static_cast<std::size_t>(delay_) + 1),
+      per_label_(static_cast<std::size_t>(std::max(labels, 1))),
+      per_label_size_(per_label_.size(), 0) {
+  for (auto& v : per_label_) v.resize(static_cast<std::size_t>(max_cycles));
+}
+
+void DelayedTransparency::Add(const AxisVector& master_position_m,
+                              const AxisVector& slave_position_m, const AxisVector& master_force_N,
+                              const AxisVector& slave_force_N, int label) noexcept {
+  const std::size_t ring = master_x_.size();
+  const std::size_t now = static_cast<std::size_t>(k_ % ring);
+  master_x_[now] = master_position_m;
+  slave_f_[now] = slave_force_N;
+  ++k_;
+  if (k_ <= static_cast<std::uint64_t>(delay_)) return;
+  // The oldest entry of the ring is T cycles old.
+  const std::size_t then = static_cast<std::size_t>(k_ % ring);
+  const double ex = (master_x_[then] - slave_position_m).squaredNorm();
+  const double ef = (master_force_N + slave_f_[then]).squaredNorm();
+  sq_x_ += ex;
+  sq_f_ += ef;
+  n_ += static_cast<std::uint64_t>(slave_position_m.size());
+  const std::size_t l = static_cast<std::size_t>(std::clamp(label, 0, static_cast<int>(per_label_.size()) - 1));
+  if (per_label_size_[l] < per_label_[l].size()) {
+    per_label_[l][per_label_size_[l]++] = ex / static_cast<double>(slave_position_m.size());
+  }
+}
+
+double DelayedTransparency::rms_tracking_m() const noexcept {
+  return n_ ? std::sqrt(sq_x_ / static_cast<double>(n_)) : 0.0;
+}
+
+double DelayedTransparency::rms_force_N() const noexcept {
+  return n_ ? std::sqrt(sq_f_ / static_cast<double>(n_)) : 0.0;
+}
+
+double DelayedTransparency::drift_ratio() const noexcept {
+  double worst = std::nan("");
+  const auto w = static_cast<std::size_t>(window_cycles_);
+  for (std::size_t l = 0; l < per_label_.size(); ++l) {
+    const std::size_t size = per_label_size_[l];
+    if (size < 2 * w) continue;
+    double first = 0.0, last = 0.0;
+    for (std::size_t i = 0; i < w; ++i) {
+      first += per_label_[l][i];
+      last += per_label_[l][size - w + i];
+    }
+    const double ratio = first > 0.0 ? std::sqrt(last / first) : (last > 0.0 ? 1e9 : 1.0);
+    if (!(worst >= ratio)) worst = ratio;
+  }
+  return worst;
+}
+
 std::vector<SweepPoint> RunSweep(const Scenario& scenario, const std::vector<double>& delays_s,
                                  const std::vector<double>& loss_rates, int analysis_stride,
                                  double duration_s, const std::vector<double>& jitters_s) {
@@ -30,6 +88,16 @@ std::vector<SweepPoint> RunSweep(const Scenario& scenario, const std::vector<dou
         swept.watchdog.peer_timeout_s =
             std::max(scenario.watchdog.peer_timeout_s, 2.0 * (delay + jitter) + 0.05);
         LockstepSimulation s(swept, link);
+        std::vector<std::string> labels;
+        std::vector<int> label_of_phase;
+        for (const Phase& ph : scenario.phases) {
+          auto it = std::find(labels.begin(), labels.end(), ph.label);
+          label_of_phase.push_back(static_cast<int>(it - labels.begin()));
+          if (it == labels.end()) labels.push_back(ph.label);
+        }
+        DelayedTransparency delayed(static_cast<int>(std::lround(delay * scenario.rate_hz)),
+                                    scenario.period_s(), static_cast<int>(labels.size()), cycles);
+        double mediation_sum = 0.0;
         analysis::PairAnalyzer analyzer(transform, modal::IndexFloors{});
         analysis::PhaseSummary summary(analyzer.transform().mode_names());
         record::RecordingRow row;
@@ -56,6 +124,9 @@ std::vector<SweepPoint> RunSweep(const Scenario& scenario, const std::vector<dou
             break;
           }
           p.max_position_error_m = std::max(p.max_position_error_m, max_ex);
+          delayed.Add(m.position_m, sl.position_m, m.force_N, sl.force_N,
+                      label_of_phase[static_cast<std::size_t>(s.phase_index())]);
+          mediation_sum += s.master_cycle().mediation();
           for (const control::BilateralCycle* c : {&s.master_cycle(), &s.slave_cycle()}) {
             if (c->delay_compensation() != control::DelayCompensation::kTdpa) continue;
             p.tdpa_min_margin_J =
@@ -73,7 +144,12 @@ std::vector<SweepPoint> RunSweep(const Scenario& scenario, const std::vector<dou
         if (s.stats().non_finite_cycles > 0 || s.stats().safe_entries > 0) p.stable = false;
         for (const control::BilateralCycle* c : {&s.master_cycle(), &s.slave_cycle()}) {
           p.tdpa_dissipated_J += c->passivity().dissipated_J();
+          p.mmt_dissipated_J += c->model_renderer().dissipated_J();
         }
+        p.rms_delayed_tracking_m = delayed.rms_tracking_m();
+        p.rms_delayed_force_N = delayed.rms_force_N();
+        p.drift_ratio = delayed.drift_ratio();
+        p.mean_mediation = k ? mediation_sum / static_cast<double>(k) : 0.0;
         const double n = samples ? static_cast<double>(samples) : 1.0;
         p.rms_position_error_m = std::sqrt(sq_x / n);
         p.rms_force_sum_N = std::sqrt(sq_f / n);
@@ -110,16 +186,20 @@ std::string SweepCsv(const std::vector<SweepPoint>& points) {
   std::string csv =
       "delay_ms,jitter_ms,loss_rate,rms_position_error_um,rms_force_sum_N,max_position_error_um,"
       "mean_thd_x_slave,stable,thd_x_free_slave,grasp_thd_over_free,a0_leads_grasp,"
-      "a1_in_horizontal,b1_in_vertical,findings_hold,tdpa_dissipated_J,tdpa_min_margin_J\n";
+      "a1_in_horizontal,b1_in_vertical,findings_hold,tdpa_dissipated_J,tdpa_min_margin_J,"
+      "rms_delayed_tracking_um,rms_delayed_force_N,drift_ratio,mean_mediation,mmt_dissipated_J\n";
   char line[512];
   for (const SweepPoint& p : points) {
     std::snprintf(line, sizeof(line),
-                  "%.3f,%.3f,%.3f,%.4f,%.5f,%.4f,%.5f,%d,%.5f,%d,%d,%d,%d,%d,%.6g,%.6g\n",
+                  "%.3f,%.3f,%.3f,%.4f,%.5f,%.4f,%.5f,%d,%.5f,%d,%d,%d,%d,%d,%.6g,%.6g,%.4f,%.5f,"
+                  "%.4f,%.4f,%.6g\n",
                   p.delay_s * 1e3, p.jitter_s * 1e3, p.loss_rate, p.rms_position_error_m * 1e6,
                   p.rms_force_sum_N, p.max_position_error_m * 1e6, p.mean_thd_x_slave,
                   p.stable ? 1 : 0, p.thd_x_free_slave, p.grasp_thd_over_free ? 1 : 0,
                   p.a0_leads_grasp ? 1 : 0, p.a1_in_horizontal ? 1 : 0, p.b1_in_vertical ? 1 : 0,
-                  p.findings_hold() ? 1 : 0, p.tdpa_dissipated_J, p.tdpa_min_margin_J);
+                  p.findings_hold() ? 1 : 0, p.tdpa_dissipated_J, p.tdpa_min_margin_J,
+                  p.rms_delayed_tracking_m * 1e6, p.rms_delayed_force_N, p.drift_ratio,
+                  p.mean_mediation, p.mmt_dissipated_J);
     csv += line;
   }
   return csv;

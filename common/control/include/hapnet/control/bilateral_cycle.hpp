@@ -16,6 +16,7 @@
 #include <vector>
 
 #include "hapnet/control/delay_compensation.hpp"
+#include "hapnet/control/model_mediation.hpp"
 #include "hapnet/control/side_controller.hpp"
 #include "hapnet/control/supervisor.hpp"
 
@@ -92,6 +93,9 @@ struct PeerView {
   /// Whether age_s includes the sample's time on the way (a round trip is known): a side never
   /// starts to couple on samples whose age is not known (PeerInbox::AgeKnown).
   bool age_known = true;
+  /// The measured one-way delay (half the windowed minimum round trip; 0 while none is known):
+  /// what model mediation engages by. Unit: [s].
+  double one_way_delay_s = 0.0;
 };
 
 /// What one cycle decided: the current to apply, and what to publish.
@@ -141,6 +145,15 @@ class BilateralCycle {
   DelayCompensation delay_compensation() const noexcept { return compensation_; }
   /// The time-domain passivity observer and controller of this side's port.
   const PassivityController& passivity() const noexcept { return passivity_; }
+  /// Model mediation: the slave's contact estimator of axis @p axis.
+  const ContactEstimator& contact_estimator(int axis) const noexcept {
+    return estimators_[static_cast<std::size_t>(axis)];
+  }
+  /// Model mediation: the master's rendering of the slave's models.
+  const ModelRenderer& model_renderer() const noexcept { return renderer_; }
+  /// Model mediation: the weight of the model in the last Step()'s command, in [0, 1] (after the
+  /// hand-over's smoothstep; 0 with other methods).
+  double mediation() const noexcept { return mediation_weight_; }
   /// PeerSignals::kIntegral: the peer velocity the last Step() used in eq. (4). Unit: [m/s].
   const AxisVector& peer_velocity_used() const noexcept { return peer_velocity_; }
   /// PeerSignals::kIntegral: the peer force the last Step() used in eq. (5). Unit: [N].
@@ -152,12 +165,22 @@ class BilateralCycle {
   void SafeCurrent(AxisVector& current) noexcept;
   SafeReason CheckLimits(const SideState& local) noexcept;
   void IntegratePeer(const PeerView& peer, bool restart) noexcept;
+  void UpdateMediation(const PeerView& peer, bool restart) noexcept;
+  std::uint32_t MediatedCommand(const SideState& seen, double coupling,
+                                AxisVector& current) noexcept;
 
   CycleConfig config_;
   SideController controller_;
   CouplingSupervisor supervisor_;
   DelayCompensation compensation_;
   PassivityController passivity_;
+  std::vector<ContactEstimator> estimators_;  ///< Model mediation, slave: one per axis.
+  ModelRenderer renderer_;                    ///< Model mediation, master.
+  ContactModel seen_models_[kMaxAxes];        ///< The peer's models in this side's frame.
+  AxisVector mediated_acceleration_;          ///< Unit: [m/s^2].
+  double mediation_ = 0.0;         ///< Hand-over progress towards the model, in [0, 1].
+  double mediation_weight_ = 0.0;  ///< Its smoothstep: the weight used.
+  bool mediation_engaged_ = false;  ///< The master's decision (with hysteresis).
   AxisVector coupling_force_, local_acceleration_;
   SideState local_only_;
   CycleResult result_;

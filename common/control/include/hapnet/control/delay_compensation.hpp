@@ -20,9 +20,12 @@ namespace hapnet::control {
 enum class DelayCompensation : std::uint8_t {
   kNone = 0,  ///< The paper's law on the received peer state.
   kTdpa = 1,  ///< Time-domain passivity (observer and controller, TDPN).
+  /// Model-mediated teleoperation (hapnet/control/model_mediation.hpp), engaged by the measured
+  /// delay (ModelMediationConfig::engage_delay_s), the paper's law below it.
+  kMmt = 2,
 };
 
-/// "none", "tdpa"; "?" for an unknown value. No equation of the paper.
+/// "none", "tdpa", "mmt"; "?" for an unknown value. No equation of the paper.
 const char* DelayCompensationName(DelayCompensation m) noexcept;
 
 /// The passivity observer and controller of one side's channel port. No equation of the paper.

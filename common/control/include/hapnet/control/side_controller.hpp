@@ -10,6 +10,7 @@
 #include <vector>
 
 #include "hapnet/control/bilateral.hpp"
+#include "hapnet/control/model_mediation.hpp"
 #include "hapnet/control/observers.hpp"
 #include "hapnet/modal/types.hpp"
 
@@ -45,9 +46,11 @@ struct ControlConfig {
   double velocity_cutoff_rad_s = 20000.0;
   double current_limit_A = 10.0;  ///< |I_ref| limit. Unit: [A].
   FrictionModel rfob_friction;    ///< Friction removed by the RFOB.
-  /// Time-delay compensation: 0 none, 1 time-domain passivity (DelayCompensation in
-  /// hapnet/control/delay_compensation.hpp).
+  /// Time-delay compensation: 0 none, 1 time-domain passivity, 2 model mediation
+  /// (DelayCompensation in hapnet/control/delay_compensation.hpp).
   std::uint8_t delay_compensation = 0;
+  /// Parameters of model mediation (delay_compensation 2).
+  ModelMediationConfig mmt;
   /// How the peer's velocity and force enter eq. (4)-(5) (PeerSignals).
   PeerSignals peer_signals = PeerSignals::kIntegral;
 };
@@ -72,6 +75,14 @@ struct SideState {
   /// period per cycle): what lets a receiver keep the force impulse of samples it missed
   /// (PeerSignals::kIntegral). Unit: [N s].
   AxisVector force_impulse_N_s;
+  /// Model mediation (slave): the contact model of each axis (ContactModel: anchor position
+  /// [m], force at the anchor [N], stiffness [N/m]); zero with other methods.
+  AxisVector model_position_m;
+  AxisVector model_force_N;            ///< Unit: [N].
+  AxisVector model_stiffness_N_per_m;  ///< Unit: [N/m].
+  /// Model mediation: the weight of the model in this side's command, 0 (the paper's law) to 1;
+  /// the master decides it and the slave follows the master's. Dimensionless.
+  double mediation = 0.0;
 };
 
 /// Checks @p current_A for finiteness (non-finite -> 0, flag kNonFiniteCommand) and clamps it to
@@ -129,6 +140,14 @@ class SideController {
   void SetChannelEnergy(const AxisVector& energy_in_J) noexcept {
     state_.energy_in_J = energy_in_J;
   }
+  /// The contact model of axis @p axis to publish (model mediation). Units: [m], [N], [N/m].
+  void SetContactModel(int axis, const ContactModel& m) noexcept {
+    state_.model_position_m(axis) = m.position_m;
+    state_.model_force_N(axis) = m.force_N;
+    state_.model_stiffness_N_per_m(axis) = m.stiffness_N_per_m;
+  }
+  /// The mediation weight to publish (model mediation), in [0, 1].
+  void SetMediation(double weight) noexcept { state_.mediation = weight; }
 
   /// Acceleration references of the last Command(). Unit: [m/s^2].
   const AxisVector& acceleration_reference() const noexcept { return acceleration_ref_; }

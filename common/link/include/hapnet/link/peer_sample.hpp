@@ -36,6 +36,11 @@ struct PeerSample {
   double channel_energy_J[kMaxAxes]{};  ///< Cumulative channel input energy (TDPA). Unit: [J].
   /// Integral of force_N over the sender's cycles since it started. Unit: [N s].
   double force_impulse_N_s[kMaxAxes]{};
+  /// Model mediation: the sender's contact model per axis (control::ContactModel). Unit: [m].
+  double model_position_m[kMaxAxes]{};
+  double model_force_N[kMaxAxes]{};            ///< Unit: [N].
+  double model_stiffness_N_per_m[kMaxAxes]{};  ///< Unit: [N/m].
+  double mediation = 0.0;                      ///< Weight of the model in [0, 1].
 };
 
 /// A peer sample as it arrived at this side.

@@ -4,12 +4,48 @@
 /// a grid of one-way delays and loss rates, each point summarised by the RMS of x_m - x_s and of
 /// f_m + f_s, stability, and the slave's mean position THD.
 
+#include <cstdint>
 #include <string>
 #include <vector>
 
 #include "hapnet/sim/scenario.hpp"
 
 namespace hapnet::sim {
+
+/// Transparency under a one-way delay T (docs/control.md, "Transparency under delay"): the
+/// slave's tracking of the master's delayed position, RMS of x_m(t - T) - x_s(t), and the
+/// master's rendering of the slave's delayed force, RMS of f_m(t) + f_s(t - T), over all axes
+/// and cycles from T on; and whether the tracking error drifts: per phase label with at least
+/// 2 window_s of time in it, the RMS over the last window_s of that label's cycles against the
+/// first window_s. Preallocated at construction; Add() does not allocate.
+class DelayedTransparency {
+ public:
+  /// @p delay_cycles T in control periods (>= 0); @p period_s ([s]); @p labels the number of
+  /// distinct phase labels; @p max_cycles the most cycles Add() will see.
+  DelayedTransparency(int delay_cycles, double period_s, int labels, std::uint64_t max_cycles,
+                      double window_s = 5.0);
+  /// One cycle: this cycle's positions ([m]) and forces ([N]) of both sides, and its phase
+  /// label's index in [0, labels).
+  void Add(const AxisVector& master_position_m, const AxisVector& slave_position_m,
+           const AxisVector& master_force_N, const AxisVector& slave_force_N, int label) noexcept;
+  /// RMS of x_m(t - T) - x_s(t). Unit: [m].
+  double rms_tracking_m() const noexcept;
+  /// RMS of f_m(t) + f_s(t - T). Unit: [N].
+  double rms_force_N() const noexcept;
+  /// The largest ratio, over the labels with at least 2 windows of time, of the tracking RMS of
+  /// the label's last window to its first; NaN when no label has that much time.
+  double drift_ratio() const noexcept;
+
+ private:
+  int delay_;
+  int window_cycles_;
+  std::vector<AxisVector> master_x_, slave_f_;  ///< Ring of the last delay_ + 1 cycles.
+  std::uint64_t k_ = 0;
+  double sq_x_ = 0.0, sq_f_ = 0.0;
+  std::uint64_t n_ = 0;
+  std::vector<std::vector<double>> per_label_;  ///< Per label: per-cycle squared error sums.
+  std::vector<std::size_t> per_label_size_;
+};
 
 /// One grid point.
 struct SweepPoint {
@@ -35,6 +71,15 @@ struct SweepPoint {
   /// the controller on). Unit: [J].
   double tdpa_dissipated_J = 0.0;
   double tdpa_min_margin_J = 0.0;
+  /// DelayedTransparency with T = delay_s: RMS of x_m(t - T) - x_s(t) [m], of f_m(t) + f_s(t - T)
+  /// [N], and the drift ratio (NaN when no phase label has 10 s).
+  double rms_delayed_tracking_m = 0.0;
+  double rms_delayed_force_N = 0.0;
+  double drift_ratio = 0.0;
+  /// Model mediation: the master's mean model weight, and the energy its renderer's passivity
+  /// controller removed. Unit: [J].
+  double mean_mediation = 0.0;
+  double mmt_dissipated_J = 0.0;
 };
 
 /// Runs the grid (delays x jitters x losses) over the first @p duration_s of the scenario (0:

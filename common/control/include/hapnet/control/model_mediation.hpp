@@ -1,0 +1,145 @@
+#pragma once
+/// @file
+/// Model-mediated teleoperation (MMT, control.delay_compensation: mmt; docs/control.md, "Model
+/// mediation"): Mitra and Niemeyer (2008); Xu, Cizmeci, Schuwerk and Steinbach (IEEE Access
+/// 2016). The slave estimates, per axis, a contact model of what it touches, f = k (x - x0) in
+/// contact and 0 outside, by recursive least squares with forgetting on its own positions and
+/// RFOB forces, and sends the model with its state. The master renders the model at its own rate
+/// against its own position, so no delay lies inside its force loop, and a passivity observer
+/// on the rendered port keeps every model update from injecting energy. The slave tracks the
+/// master's delayed position with its own position loop. Pure and allocation-free, stepped once
+/// per control period. No equation of Shimono, Hatta and Motoi (2013), which assumes no delay.
+
+#include <cstdint>
+
+#include "hapnet/modal/types.hpp"
+
+namespace hapnet::control {
+
+/// Parameters of model mediation (control.mmt).
+struct ModelMediationConfig {
+  /// A slave axis is in contact once its reaction force exceeds this. Unit: [N].
+  double contact_force_N = 0.1;
+  /// And leaves contact once the force falls below this (hysteresis). Unit: [N].
+  double release_force_N = 0.05;
+  /// Memory of the estimator: the forgetting factor is exp(-period / forgetting_s). Unit: [s].
+  double forgetting_s = 0.3;
+  /// Largest stiffness the estimator reports. Unit: [N/m].
+  double max_stiffness_N_per_m = 2e4;
+  /// A remembered surface is forgotten once the slave is this far beyond it with no force (the
+  /// object is gone). Unit: [m].
+  double forget_distance_m = 1e-3;
+  /// The master mediates (renders the model) while the measured one-way delay exceeds this, and
+  /// returns to the paper's law below 0.8 times it; 0: always mediate. Unit: [s].
+  double engage_delay_s = 0.025;
+  /// Duration of the hand-over between the law and the model, each way. Unit: [s].
+  double handover_s = 0.5;
+};
+
+/// One axis' contact model as sent: f(x) = max(0, force_N + stiffness_N_per_m (x - position_m)).
+/// All zero: no object known (free space).
+struct ContactModel {
+  double position_m = 0.0;         ///< Anchor position x_a. Unit: [m].
+  double force_N = 0.0;            ///< Model force at the anchor, >= 0. Unit: [N].
+  double stiffness_N_per_m = 0.0;  ///< Local stiffness k, >= 0. Unit: [N/m].
+};
+
+/// The reaction force of @p model at position @p x_m ([m]), >= 0. Unit: [N]. Never throws.
+double ContactModelForce(const ContactModel& model, double x_m) noexcept;
+
+/// Throws std::invalid_argument naming the first out-of-range parameter of @p c.
+void ValidateModelMediationConfig(const ModelMediationConfig& c);
+
+/// The slave's estimator of one axis' contact model: recursive least squares with exponential
+/// forgetting on f = k (x - x_r) + b, with the regressor centred on a low-pass x_r of the
+/// position (so that a still finger does not confuse k with b), the covariance bounded (no
+/// wind-up while the finger is still), and k projected onto [0, max_stiffness].
+class ContactEstimator {
+ public:
+  /// An estimator stepped every @p period_s ([s]), no object known.
+  ContactEstimator(const ModelMediationConfig& config, double period_s) noexcept;
+  /// Forgets everything (no object known).
+  void Reset() noexcept;
+  /// One period with the slave's position @p x_m ([m]) and reaction force @p f_N ([N]).
+  /// @return the model to send.
+  const ContactModel& Update(double x_m, double f_N) noexcept;
+  /// The model of the last Update().
+  const ContactModel& model() const noexcept { return model_; }
+  /// Whether the axis is in contact (force above the contact threshold, with hysteresis).
+  bool in_contact() const noexcept { return in_contact_; }
+  /// The estimated stiffness k. Unit: [N/m].
+  double stiffness_N_per_m() const noexcept { return k_; }
+
+  /// Bound of the covariance's stiffness entry. Unit: [1/m^2].
+  static constexpr double kMaxCovarianceK = 1e7;
+  /// Bound of the covariance's force entry (dimensionless).
+  static constexpr double kMaxCovarianceB = 1.0;
+  /// A surface is remembered after a release only with at least this stiffness. Unit: [N/m].
+  static constexpr double kMinMemoryStiffness_N_per_m = 10.0;
+
+ private:
+  ModelMediationConfig config_;
+  double lambda_;     ///< Forgetting factor per period.
+  double centre_a_;   ///< Low-pass coefficient of the regressor's centre.
+  bool in_contact_ = false;
+  bool remembered_ = false;
+  double x_ref_ = 0.0;  ///< Regressor centre. Unit: [m].
+  double k_ = 0.0;      ///< Unit: [N/m].
+  double b_ = 0.0;      ///< Force at x_ref_. Unit: [N].
+  double p00_ = 0.0, p01_ = 0.0, p11_ = 0.0;
+  ContactModel model_;
+};
+
+/// The master's rendering of the received models, per axis, as a passive port: the energy E the
+/// model holds (what the operator put in, the integral of f v dt) never goes below zero, so
+/// neither the model nor any update of it gives back more than the operator put in. The force
+/// rendered is the model's, but at most sqrt(2 k_e E), the force of a spring of stiffness k_e
+/// that holds E (k_e = max(kEnergyStiffness_N_per_m, 2 k)); a force under that bound cannot
+/// drive E below zero. A model that arrives while the master is already inside the object is so
+/// caught up by the operator's own push (0.2 mm of travel for 2 N), not injected. A passivity
+/// controller catches what discrete time leaves.
+class ModelRenderer {
+ public:
+  /// A renderer for @p axes axes stepped every @p period_s ([s]).
+  ModelRenderer(int axes, double period_s) noexcept;
+  /// Starts the energy account afresh (at every start of a coupling).
+  void Reset() noexcept;
+  /// One period: renders @p model (one per axis) at the master's positions @p position_m ([m])
+  /// and velocities @p velocity_m_per_s ([m/s]), scaled by @p scale (in [0, 1]: the coupling
+  /// ramp and the hand-over). A rising scale credits each axis with its share of the model's
+  /// own potential energy at the present position (f^2 / 2k), as if it had been rendered all
+  /// along; nothing else may add energy. @return the reaction force to render per axis ([N],
+  /// >= 0), limited so that the port stays passive. Never throws.
+  const AxisVector& Step(const ContactModel* model, const AxisVector& position_m,
+                         const AxisVector& velocity_m_per_s, double scale = 1.0) noexcept;
+  /// The energy each axis' model holds from the operator (>= 0). Unit: [J].
+  const AxisVector& energy_J() const noexcept { return energy_; }
+  /// The energy the passivity controller removed so far (all axes). Unit: [J].
+  double dissipated_J() const noexcept { return dissipated_; }
+  /// The model's force of the last Step(), before the energy bound. Unit: [N].
+  const AxisVector& model_force_N() const noexcept { return raw_; }
+  /// How much the energy bound held back in the last Step() (model force - rendered). Unit: [N].
+  const AxisVector& limited_N() const noexcept { return limited_; }
+
+  /// The least k_e of the energy bound. Unit: [N/m].
+  static constexpr double kEnergyStiffness_N_per_m = 1e4;
+  /// The energy an axis holds at the start (the initial storage E_0 of the passivity inequality,
+  /// integral(f v) >= -E_0): it lets a contact start, sqrt(2 k_e E_0) = 0.14 N. Unit: [J].
+  static constexpr double kSeedEnergy_J = 1e-6;
+  /// An axis below kSeedEnergy_J is refilled at this power, at most: the one source of energy
+  /// besides the operator, 1 uJ in 0.1 s (a hand's 4 N s/m damping dissipates 40 times that at
+  /// 10 mm/s). Without it a model emptied while the finger is inside would stay limp. Unit: [W].
+  static constexpr double kSeedPower_W = 1e-5;
+  /// The energy the trickle has added so far (all axes). Unit: [J].
+  double seeded_J() const noexcept { return seeded_; }
+
+ private:
+  int axes_;
+  double dt_;
+  AxisVector energy_, raw_, force_, limited_;
+  double dissipated_ = 0.0;
+  double seeded_ = 0.0;
+  double scale_ = 0.0;
+};
+
+}  // namespace hapnet::control
