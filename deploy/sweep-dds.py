@@ -6,7 +6,8 @@ rate, so the two can be compared. About 15 s per point.
 Usage: deploy/sweep-dds.py [--build build] [--points 0:0,5:0,20:0,5:0.1] [--out out/sweep-dds]
                            [--method none|tdpa]
 A point is DELAY_MS:LOSS, one-way and per direction. Both sides run at 1 kHz, with
-control.delay_compensation METHOD and the watchdog's timeout above the delay."""
+control.delay_compensation METHOD and the default watchdog (liveness by the gap between
+arrivals); watchdog.max_delay_s is raised above the delay only beyond 0.25 s."""
 import argparse
 import csv
 import math
@@ -26,10 +27,10 @@ def run_dds(bin_dir, tmp, delay_ms, loss, domain, method):
         path = os.path.join(tmp, "%s-%g-%g.yaml" % (side, delay_ms, loss))
         with open(path, "w") as f:
             f.write("base: %s\nrate_hz: 1000\ncontrol: {delay_compensation: %s}\n"
-                    "watchdog: {peer_timeout_s: %g}\n"
+                    "watchdog: {max_delay_s: %g}\n"
                     "link_emulator: {delay_s: %g, loss_rate: %g}\n"
                     % (os.path.join(cfg, side + ".yaml"), method,
-                       max(0.05, 2 * delay_ms / 1e3 + 0.05), delay_ms / 1e3, loss))
+                       max(0.3, delay_ms / 1e3 + 0.05), delay_ms / 1e3, loss))
         files[side] = path
     rec = os.path.join(tmp, "rec-%g-%g.csv" % (delay_ms, loss))
     modes = os.path.join(tmp, "modes-%g-%g.csv" % (delay_ms, loss))

@@ -260,6 +260,40 @@ TEST(DelayCompensation, PassivityKeepsTheCouplingStableAt100ms) {
   EXPECT_FALSE(none.stable);
 }
 
+// A long but steady link, 60 ms one-way, with the DEFAULT watchdog (peer_timeout_s 0.05 below
+// the delay, max_delay_s 0.3): liveness goes by the gap between arrivals, so the pair couples
+// in the pre-roll and stays coupled through 4 s of the paper scenario (tdpa keeps the delayed
+// coupling stable) with no safe entry. Before max_delay_s every sample was too old: it never
+// coupled.
+TEST(Watchdog, ASixtyMillisecondLinkCouplesWithTheDefaultWatchdog) {
+  sim::Scenario x = sim::LoadScenario(kPaper);
+  ASSERT_DOUBLE_EQ(x.watchdog.peer_timeout_s, 0.05);
+  ASSERT_DOUBLE_EQ(x.watchdog.max_delay_s, 0.3);
+  x.control.delay_compensation = static_cast<std::uint8_t>(control::DelayCompensation::kTdpa);
+  sim::LinkParameters link = x.link;
+  link.delay_s = 0.060;
+  link.jitter_s = 0.0;
+  link.loss_rate = 0.0;
+  sim::LockstepSimulation s(x, link);
+  ASSERT_EQ(s.master_cycle().state(), CouplingState::kCoupled) << "pre-roll";
+  ASSERT_EQ(s.slave_cycle().state(), CouplingState::kCoupled) << "pre-roll";
+  const auto cycles = static_cast<int>(4.0 * x.rate_hz);
+  double max_abs_position_m = 0.0;
+  for (int k = 0; k < cycles; ++k) {
+    s.Step();
+    ASSERT_EQ(s.master_cycle().state(), CouplingState::kCoupled) << "cycle " << k;
+    ASSERT_EQ(s.slave_cycle().state(), CouplingState::kCoupled) << "cycle " << k;
+    max_abs_position_m =
+        std::max(max_abs_position_m, s.slave_state().position_m.cwiseAbs().maxCoeff());
+  }
+  EXPECT_EQ(s.stats().safe_entries, 0u);
+  EXPECT_EQ(s.stats().non_finite_cycles, 0u);
+  EXPECT_LT(max_abs_position_m, 0.05);
+  // The delay is there: a 120 ms round trip, samples older than the 50 ms timeout.
+  EXPECT_GE(s.master_inbox().last_round_trip_ns(), 120'000'000);
+  EXPECT_LT(s.master_inbox().last_round_trip_ns(), 122'000'000);
+}
+
 // Below the delay where the plain law holds (20 ms), the passivity controller is not needed and
 // barely acts: the same tracking as without it.
 TEST(DelayCompensation, PassivityLeavesAStableCouplingAloneAt20ms) {

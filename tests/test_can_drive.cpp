@@ -475,6 +475,8 @@ TEST(CanDrive, ATravelLimitStopsTheAxisAtTheEdgeOfItsWindow) {
   peer.velocity_m_per_s.setZero(kAxes);
   peer.force_N.setZero(kAxes);
   peer.current_A.setZero(kAxes);
+  control::PeerView view{&peer, 0.001, true};
+  view.since_arrival_s = 0.001;  // a sample every cycle
   int tripped_at = -1;
   double worst_out_m = 0.0, last_out_m = 0.0;
   for (int n = 0; n < 4000; ++n) {
@@ -483,8 +485,7 @@ TEST(CanDrive, ATravelLimitStopsTheAxisAtTheEdgeOfItsWindow) {
     const double pull = rig.t > 0.3 ? 0.005 * (rig.t - 0.3) : 0.0;
     peer.position_m = start + AxisVector::Constant(kAxes, pull);
     peer.velocity_m_per_s.setConstant(rig.t > 0.3 ? 0.005 : 0.0);
-    const control::CycleResult& r =
-        cycle.Step(rig.t, x, false, control::PeerView{&peer, 0.001, true});
+    const control::CycleResult& r = cycle.Step(rig.t, x, false, view);
     if (tripped_at < 0 && r.supervisor.entered_safe) {
       tripped_at = n;
       EXPECT_EQ(r.supervisor.reason, control::SafeReason::kTravelLimit);

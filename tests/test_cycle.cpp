@@ -75,6 +75,15 @@ class SyntheticPeer {
   std::uint64_t sequence_ = 0;
 };
 
+// A view of a peer sample with no time on the way: it arrived @p age_s ago (since_arrival_s =
+// age_s). No arguments: no peer yet.
+PeerView Arrived(const SideState* state = nullptr, double age_s = 1e9, bool new_sample = false,
+                 std::uint32_t epoch = 0, std::uint64_t sequence = 0) {
+  PeerView v{state, age_s, new_sample, epoch, sequence};
+  v.since_arrival_s = age_s;
+  return v;
+}
+
 CycleConfig IntegralConfig(PeerSignals signals) {
   CycleConfig c = Config();
   c.control.peer_signals = signals;
@@ -88,7 +97,7 @@ int CoupleInStep(BilateralCycle& c, SyntheticPeer& peer, SideState& seen) {
   int k = 0;
   for (; k < 300; ++k) {
     seen = peer.Next();
-    c.Step(k * kPeriod, here, false, PeerView{&seen, 0.001, true, 0, peer.sequence()});
+    c.Step(k * kPeriod, here, false, Arrived(&seen, 0.001, true, 0, peer.sequence()));
   }
   return k;
 }
@@ -99,10 +108,10 @@ TEST(BilateralCycle, WaitsHoldingItsPositionUntilThePeerAppears) {
   BilateralCycle c(Config());
   const AxisVector home = AxisVector::Zero(kAxes);
   c.Reset(home);
-  c.Step(0.0, home, false, PeerView{});
+  c.Step(0.0, home, false, Arrived());
   EXPECT_EQ(c.state(), CouplingState::kWaiting);
   // Pushed 1 mm off, the hold law pulls back (negative current on a positive error).
-  const CycleResult& r = c.Step(kPeriod, AxisVector::Constant(kAxes, 1e-3), false, PeerView{});
+  const CycleResult& r = c.Step(kPeriod, AxisVector::Constant(kAxes, 1e-3), false, Arrived());
   EXPECT_EQ(c.state(), CouplingState::kWaiting);
   EXPECT_LT(r.current_A(0), 0.0);
   EXPECT_EQ(r.supervisor.bilateral_weight, 0.0);
@@ -116,7 +125,7 @@ TEST(BilateralCycle, RampsInWithoutAJumpDespiteAPositionOffset) {
   double max_step_N = 0.0;
   int k = 0;
   for (; k < 400; ++k) {
-    const CycleResult& r = c.Step(k * kPeriod, here, false, PeerView{&peer, 0.001, true});
+    const CycleResult& r = c.Step(k * kPeriod, here, false, Arrived(&peer, 0.001, true));
     if (k > 0) max_step_N = std::max(max_step_N, r.force_step_N);
     if (r.supervisor.became_coupled) break;
   }
@@ -132,16 +141,16 @@ TEST(BilateralCycle, StalePeerGoesSafeInTheFirstLateCycleAndBlendsToTheHoldComma
   const AxisVector here = AxisVector::Zero(kAxes);
   c.Reset(here);
   const SideState peer = Peer(0.0);
-  for (int k = 0; k < 10; ++k) c.Step(k * kPeriod, here, false, PeerView{&peer, 0.001, true});
+  for (int k = 0; k < 10; ++k) c.Step(k * kPeriod, here, false, Arrived(&peer, 0.001, true));
   ASSERT_EQ(c.state(), CouplingState::kCoupled);
-  const CycleResult& late = c.Step(10 * kPeriod, here, false, PeerView{&peer, 0.051, false});
+  const CycleResult& late = c.Step(10 * kPeriod, here, false, Arrived(&peer, 0.051, false));
   EXPECT_TRUE(late.supervisor.entered_safe);
   EXPECT_EQ(c.reason(), SafeReason::kPeerTimeout);
   EXPECT_TRUE(late.sample_status & kStatusSafe);
   // After safe_ramp_s the command is the hold law's alone: pushed off, it pulls back.
   CycleResult r;
   for (int k = 11; k < 40; ++k) {
-    r = c.Step(k * kPeriod, AxisVector::Constant(kAxes, 1e-3), false, PeerView{&peer, 1.0, false});
+    r = c.Step(k * kPeriod, AxisVector::Constant(kAxes, 1e-3), false, Arrived(&peer, 1.0, false));
   }
   EXPECT_DOUBLE_EQ(r.supervisor.safe_progress, 1.0);
   EXPECT_LT(r.current_A(0), 0.0);
@@ -152,12 +161,12 @@ TEST(BilateralCycle, DriveFaultCutsTheCurrentAtOnceAndLatches) {
   const AxisVector here = AxisVector::Zero(kAxes);
   c.Reset(here);
   const SideState peer = Peer(1e-3);
-  for (int k = 0; k < 300; ++k) c.Step(k * kPeriod, here, false, PeerView{&peer, 0.001, true});
-  const CycleResult& r = c.Step(0.3, here, true, PeerView{&peer, 0.001, true});
+  for (int k = 0; k < 300; ++k) c.Step(k * kPeriod, here, false, Arrived(&peer, 0.001, true));
+  const CycleResult& r = c.Step(0.3, here, true, Arrived(&peer, 0.001, true));
   EXPECT_EQ(c.reason(), SafeReason::kDriveFault);
   EXPECT_EQ(r.current_A.cwiseAbs().maxCoeff(), 0.0);
   EXPECT_TRUE(r.sample_status & kStatusDriveFault);
-  for (int k = 301; k < 400; ++k) c.Step(k * kPeriod, here, false, PeerView{&peer, 0.001, true});
+  for (int k = 301; k < 400; ++k) c.Step(k * kPeriod, here, false, Arrived(&peer, 0.001, true));
   EXPECT_EQ(c.state(), CouplingState::kSafe) << "latched until restart";
 }
 
@@ -168,12 +177,12 @@ TEST(BilateralCycle, NonFiniteCommandGivesZeroCurrentAndLatchesSafe) {
   const AxisVector here = AxisVector::Zero(kAxes);
   c.Reset(here);
   SideState peer = Peer(0.0);
-  for (int k = 0; k < 5; ++k) c.Step(k * kPeriod, here, false, PeerView{&peer, 0.001, true});
+  for (int k = 0; k < 5; ++k) c.Step(k * kPeriod, here, false, Arrived(&peer, 0.001, true));
   peer.force_N(1) = std::numeric_limits<double>::infinity();
-  const CycleResult& r = c.Step(5 * kPeriod, here, false, PeerView{&peer, 0.001, true});
+  const CycleResult& r = c.Step(5 * kPeriod, here, false, Arrived(&peer, 0.001, true));
   EXPECT_TRUE(r.control_status & kNonFiniteCommand);
   EXPECT_EQ(r.current_A(1), 0.0);
-  c.Step(6 * kPeriod, here, false, PeerView{&peer, 0.001, true});
+  c.Step(6 * kPeriod, here, false, Arrived(&peer, 0.001, true));
   EXPECT_EQ(c.reason(), SafeReason::kNonFiniteCommand);
   EXPECT_EQ(c.result().current_A.cwiseAbs().maxCoeff(), 0.0);
 }
@@ -187,7 +196,7 @@ TEST(BilateralCycle, LimitsTheCurrent) {
   c.Reset(here);
   const SideState far = Peer(0.05);  // a 5 cm error with the offset gone asks for far more
   CycleResult r;
-  for (int k = 0; k < 5; ++k) r = c.Step(k * kPeriod, here, false, PeerView{&far, 0.001, true});
+  for (int k = 0; k < 5; ++k) r = c.Step(k * kPeriod, here, false, Arrived(&far, 0.001, true));
   // Without a ramp the alignment offset is gone at once: the law sees the full error.
   EXPECT_TRUE(r.control_status & kCurrentSaturated);
   EXPECT_LE(r.current_A.cwiseAbs().maxCoeff(), 0.5);
@@ -200,7 +209,7 @@ TEST(BilateralCycle, StandaloneNeverCouples) {
   const AxisVector here = AxisVector::Zero(kAxes);
   c.Reset(here);
   const SideState peer = Peer(0.0);
-  for (int k = 0; k < 500; ++k) c.Step(k * kPeriod, here, false, PeerView{&peer, 0.001, true});
+  for (int k = 0; k < 500; ++k) c.Step(k * kPeriod, here, false, Arrived(&peer, 0.001, true));
   EXPECT_EQ(c.state(), CouplingState::kWaiting);
 }
 
@@ -209,9 +218,9 @@ TEST(BilateralCycle, AStepDoesNotAllocate) {
   const AxisVector here = AxisVector::Zero(kAxes);
   c.Reset(here);
   const SideState peer = Peer(1e-3);
-  c.Step(0.0, here, false, PeerView{&peer, 0.001, true});
+  c.Step(0.0, here, false, Arrived(&peer, 0.001, true));
   const auto before = test::AllocationCount();
-  for (int k = 1; k < 2000; ++k) c.Step(k * kPeriod, here, false, PeerView{&peer, 0.001, true});
+  for (int k = 1; k < 2000; ++k) c.Step(k * kPeriod, here, false, Arrived(&peer, 0.001, true));
   EXPECT_EQ(test::AllocationCount(), before);
 }
 
@@ -232,10 +241,10 @@ TEST(BilateralCycle, LeavingTheTravelWindowIsSafeInThatCycleAndHoldsAtTheEdge) {
   c.Reset(x);
   const SideState peer = Peer(0.0);
   double t = 0.0;
-  for (int n = 0; n < 300; ++n, t += kPeriod) c.Step(t, x, false, PeerView{&peer, 0.001, true});
+  for (int n = 0; n < 300; ++n, t += kPeriod) c.Step(t, x, false, Arrived(&peer, 0.001, true));
   ASSERT_EQ(c.state(), CouplingState::kCoupled);
   x(1) = 0.0021;  // axis 2 is pushed 0.1 mm past the window
-  const CycleResult& r = c.Step(t, x, false, PeerView{&peer, 0.001, true});
+  const CycleResult& r = c.Step(t, x, false, Arrived(&peer, 0.001, true));
   EXPECT_TRUE(r.supervisor.entered_safe);
   EXPECT_EQ(r.supervisor.reason, SafeReason::kTravelLimit);
   EXPECT_EQ(r.limit_axis, 2);
@@ -245,7 +254,7 @@ TEST(BilateralCycle, LeavingTheTravelWindowIsSafeInThatCycleAndHoldsAtTheEdge) {
   x(1) = 0.0;
   for (int n = 0; n < 200; ++n) {
     t += kPeriod;
-    c.Step(t, x, false, PeerView{&peer, 0.001, true});
+    c.Step(t, x, false, Arrived(&peer, 0.001, true));
   }
   EXPECT_EQ(c.state(), CouplingState::kSafe);
   EXPECT_EQ(c.reason(), SafeReason::kTravelLimit);
@@ -261,7 +270,7 @@ TEST(BilateralCycle, MovingFasterThanTheVelocityLimitIsSafeInThatCycle) {
   int tripped = -1;
   for (int n = 0; n < 200 && tripped < 0; ++n, t += kPeriod) {
     x(0) = 0.3 * t;  // 0.3 m/s on axis 1
-    if (c.Step(t, x, false, PeerView{}).supervisor.entered_safe) tripped = n;
+    if (c.Step(t, x, false, Arrived()).supervisor.entered_safe) tripped = n;
   }
   EXPECT_EQ(c.reason(), SafeReason::kVelocityLimit);
   EXPECT_EQ(c.result().limit_axis, 1);
@@ -329,7 +338,7 @@ TEST(PeerSignals, WithOneSamplePerCycleTheIntegralSignalsAreTheReceivedOnes) {
   double max_velocity_diff = 0.0, max_force_diff = 0.0, max_current_diff = 0.0;
   for (int k = 0; k < 600; ++k) {
     const SideState& p = peer.Next();
-    const PeerView view{&p, 0.001, true, 0, peer.sequence()};
+    const PeerView view = Arrived(&p, 0.001, true, 0, peer.sequence());
     const AxisVector a = integral.Step(k * kPeriod, here, false, view).current_A;
     const AxisVector& b = received.Step(k * kPeriod, here, false, view).current_A;
     max_current_diff = std::max(max_current_diff, (a - b).cwiseAbs().maxCoeff());
@@ -365,7 +374,7 @@ TEST(PeerSignals, LostSamplesKeepTheForceImpulseAndThePositionChange) {
     // Samples 7, 17, 27, ... are lost, and 50, 51 (two in a row).
     const bool lose = k > start && (k % 10 == 7 || k % 100 == 50 || k % 100 == 51);
     if (!lose) seen = p;
-    const PeerView view{&seen, 0.001, !lose, 0, lose ? 0 : peer.sequence()};
+    const PeerView view = Arrived(&seen, 0.001, !lose, 0, lose ? 0 : peer.sequence());
     integral.Step(k * kPeriod, here, false, view);
     received.Step(k * kPeriod, here, false, view);
     if (k == start) {
@@ -405,12 +414,12 @@ TEST(PeerSignals, ATimingShiftIsNotALoss) {
   int k = CoupleInStep(c, peer, seen);
   peer.Next();
   seen = peer.Next();  // two at once: sequence + 2 with no cycle held
-  c.Step(k++ * kPeriod, here, false, PeerView{&seen, 0.001, true, 0, peer.sequence()});
+  c.Step(k++ * kPeriod, here, false, Arrived(&seen, 0.001, true, 0, peer.sequence()));
   EXPECT_EQ(c.peer_force_used()(0), seen.force_N(0));
   EXPECT_EQ(c.peer_velocity_used()(0), seen.velocity_m_per_s(0));
-  c.Step(k++ * kPeriod, here, false, PeerView{&seen, 0.001, false, 0, peer.sequence()});
+  c.Step(k++ * kPeriod, here, false, Arrived(&seen, 0.001, false, 0, peer.sequence()));
   seen = peer.Next();  // late: sequence + 1 after a held cycle
-  c.Step(k++ * kPeriod, here, false, PeerView{&seen, 0.001, true, 0, peer.sequence()});
+  c.Step(k++ * kPeriod, here, false, Arrived(&seen, 0.001, true, 0, peer.sequence()));
   EXPECT_EQ(c.peer_force_used()(0), seen.force_N(0));
   EXPECT_EQ(c.peer_velocity_used()(0), seen.velocity_m_per_s(0));
 }
@@ -429,10 +438,10 @@ TEST(PeerSignals, AGapOfAtMostTheLimitIsBroughtBack) {
     const std::uint64_t held_sequence = peer.sequence();
     for (int h = 0; h < held; ++h, ++k) {
       missed += peer.Next().force_N(0) - seen.force_N(0);
-      c.Step(k * kPeriod, here, false, PeerView{&seen, 0.001, false, 0, held_sequence});
+      c.Step(k * kPeriod, here, false, Arrived(&seen, 0.001, false, 0, held_sequence));
     }
     seen = peer.Next();
-    c.Step(k * kPeriod, here, false, PeerView{&seen, 0.001, true, 0, peer.sequence()});
+    c.Step(k * kPeriod, here, false, Arrived(&seen, 0.001, true, 0, peer.sequence()));
     if (held <= kMaxIntegralGapCycles) {
       EXPECT_NEAR(c.peer_force_used()(0), seen.force_N(0) + missed, 1e-9);
       EXPECT_GT(std::abs(missed), 1e-3) << "a test that tells the two apart";
@@ -458,7 +467,7 @@ TEST(PeerSignals, ASampleHeldPastTheLimitKeepsItsVelocityAndForce) {
   const std::uint64_t held_sequence = peer.sequence();
   double worst_velocity = 0.0, worst_force = 0.0;
   for (int h = 0; h < 10 * kMaxIntegralGapCycles; ++h, ++k) {
-    c.Step(k * kPeriod, here, false, PeerView{&seen, 0.001, false, 0, held_sequence});
+    c.Step(k * kPeriod, here, false, Arrived(&seen, 0.001, false, 0, held_sequence));
     worst_velocity =
         std::max(worst_velocity, std::abs(c.peer_velocity_used()(0) - seen.velocity_m_per_s(0)));
     worst_force = std::max(worst_force, std::abs(c.peer_force_used()(0) - seen.force_N(0)));
@@ -489,7 +498,7 @@ TEST(PeerSignals, ALongGapOrAnImpulseThatDoesNotMatchIsTakenAsReceived) {
       if (what == "no impulse") seen.force_impulse_N_s.resize(0);
       if (what == "zero impulse") seen.force_impulse_N_s.setZero();
       if (what == "impulse jump" && k == 352) seen.force_impulse_N_s(0) += 1.0;  // 1000 N for 1 ms
-      c.Step(k * kPeriod, here, false, PeerView{&seen, 0.001, !held, 0, peer.sequence()});
+      c.Step(k * kPeriod, here, false, Arrived(&seen, 0.001, !held, 0, peer.sequence()));
       const bool check = what == "long gap"       ? k == 301 + kMaxIntegralGapCycles
                          : what == "impulse jump" ? k == 352 || k == 353
                                                   : k > 210 && !held;

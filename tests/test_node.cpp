@@ -2,6 +2,8 @@
 // timer, node configs, and a whole node cycle without allocation.
 #include <gtest/gtest.h>
 
+#include <nlohmann/json.hpp>
+
 #include <cmath>
 #include <filesystem>
 #include <limits>
@@ -58,7 +60,16 @@ SupervisorInput Fresh(double t, bool new_sample = true) {
   in.t_s = t;
   in.have_peer = true;
   in.peer_age_s = 0.001;
+  in.since_arrival_s = 0.001;
   in.new_peer_sample = new_sample;
+  return in;
+}
+
+// A steady stream of samples @p age_s old that arrived @p since_arrival_s ago (node time t).
+SupervisorInput Stream(double t, double age_s, double since_arrival_s = 0.0) {
+  SupervisorInput in = Fresh(t, since_arrival_s == 0.0);
+  in.peer_age_s = age_s;
+  in.since_arrival_s = since_arrival_s;
   return in;
 }
 
@@ -96,21 +107,22 @@ TEST(Supervisor, NeverStartsToCoupleOnSamplesOfUnknownAge) {
   }
   EXPECT_TRUE(s.Step(Fresh(0.2)).started_ramp_in);
   SupervisorInput late = Fresh(0.3);
-  late.peer_age_s = 1.0;
+  late.peer_age_s = late.since_arrival_s = 1.0;
   EXPECT_TRUE(s.Step(late).entered_safe);
   unknown.t_s = 0.4;
   EXPECT_EQ(s.Step(unknown).state, CouplingState::kSafe);
   EXPECT_TRUE(s.Step(Fresh(0.5)).started_ramp_in);
 }
 
-// Samples that keep arriving, of known age, but older than the timeout (a one-way delay above
-// it): the node keeps waiting and says why, once, and still couples when they become fresh.
+// Samples that keep arriving, of known age, but older than max_delay_s (a one-way delay above
+// it): the node keeps waiting and says why, once, and still couples when they become young.
 TEST(Supervisor, SaysWhenThePeersSamplesArriveTooOld) {
   WatchdogConfig c;
   c.peer_timeout_s = 0.05;
+  c.max_delay_s = 0.3;
   CouplingSupervisor s(c);
   SupervisorInput old = Fresh(0.1);
-  old.peer_age_s = 0.060;
+  old.peer_age_s = 0.301;
   old.peer_age_known = false;  // before the first round trip: plain waiting
   SupervisorOutput o = s.Step(old);
   EXPECT_EQ(o.state, CouplingState::kWaiting);
@@ -183,9 +195,9 @@ TEST(Supervisor, PeerTimeoutGoesSafeInTheFirstLateCycleAndRecouplesSoftly) {
   s.Step(Fresh(0.2));
   ASSERT_EQ(s.state(), CouplingState::kCoupled);
   SupervisorInput late = Fresh(0.3, false);
-  late.peer_age_s = 0.050;  // exactly at the timeout: still fresh
+  late.peer_age_s = late.since_arrival_s = 0.050;  // exactly at the timeout: still live
   EXPECT_EQ(s.Step(late).state, CouplingState::kCoupled);
-  late.peer_age_s = 0.051;
+  late.peer_age_s = late.since_arrival_s = 0.051;
   SupervisorOutput o = s.Step(late);
   EXPECT_TRUE(o.entered_safe);
   EXPECT_EQ(o.reason, SafeReason::kPeerTimeout);
@@ -196,6 +208,185 @@ TEST(Supervisor, PeerTimeoutGoesSafeInTheFirstLateCycleAndRecouplesSoftly) {
   o = s.Step(Fresh(0.402));
   EXPECT_TRUE(o.started_ramp_in);
   EXPECT_EQ(o.bilateral_weight, 0.0);
+}
+
+// A long but steady link: every sample is 120 ms old (above the 50 ms timeout), but one arrives
+// every cycle. Liveness goes by the gap between arrivals, the age against max_delay_s (0.3 s):
+// it couples and stays coupled (before max_delay_s it waited, kPeerTooOld, for ever).
+TEST(Supervisor, ASteadyStreamOfOldSamplesCouples) {
+  WatchdogConfig c;  // the defaults: peer_timeout_s 0.05, max_delay_s 0.3
+  c.ramp_in_s = 0.1;
+  ASSERT_DOUBLE_EQ(c.peer_timeout_s, 0.05);
+  ASSERT_DOUBLE_EQ(c.max_delay_s, 0.3);
+  CouplingSupervisor s(c);
+  SupervisorOutput o = s.Step(Stream(0.0, 0.120));
+  EXPECT_TRUE(o.started_ramp_in);
+  int coupled_at = -1;
+  for (int k = 1; k <= 1000; ++k) {
+    o = s.Step(Stream(k / 1000.0, 0.120));
+    ASSERT_FALSE(o.entered_safe) << "cycle " << k;
+    ASSERT_NE(o.reason, SafeReason::kPeerTooOld) << "cycle " << k;
+    if (o.became_coupled) coupled_at = k;
+  }
+  EXPECT_EQ(coupled_at, 100) << "after ramp_in_s";
+  EXPECT_EQ(s.state(), CouplingState::kCoupled);
+}
+
+// The same 120 ms-old stream stops arriving: the side stays coupled while the gap since the
+// last arrival is at most peer_timeout_s, and goes safe (peer timeout) in the first cycle past
+// it, 51 ms on at 1 kHz, long before the age (171 ms) reaches max_delay_s.
+TEST(Supervisor, ArrivalsThatStopGoSafeInTheFirstCycleTheGapExceedsTheTimeout) {
+  WatchdogConfig c;
+  c.ramp_in_s = 0.01;
+  CouplingSupervisor s(c);
+  int k = 0;
+  for (; k < 100; ++k) s.Step(Stream(k / 1000.0, 0.120));
+  ASSERT_EQ(s.state(), CouplingState::kCoupled);
+  const int last_arrival = k - 1;
+  int safe_at = -1, entries = 0;
+  for (int gap = 1; gap <= 200; ++gap) {
+    const SupervisorOutput o =
+        s.Step(Stream((last_arrival + gap) / 1000.0, 0.120 + gap / 1000.0, gap / 1000.0));
+    if (o.entered_safe) {
+      ++entries;
+      safe_at = gap;
+      EXPECT_EQ(o.reason, SafeReason::kPeerTimeout);
+    }
+    if (gap <= 50) {
+      ASSERT_EQ(o.state, CouplingState::kCoupled) << "gap " << gap << " ms";
+    }
+  }
+  EXPECT_EQ(safe_at, 51) << "the first cycle whose gap exceeds 50 ms";
+  EXPECT_EQ(entries, 1);
+  EXPECT_EQ(s.reason(), SafeReason::kPeerTimeout) << "still the timeout once the age is 320 ms";
+}
+
+// Samples older than max_delay_s: waiting stays waiting (kPeerTooOld, said once); a coupled side
+// whose samples grow too old while they still arrive every cycle goes safe with kPeerTooOld (not
+// the timeout: the link is live), and re-couples through a new ramp after
+// recouple_after_samples young samples.
+TEST(Supervisor, SamplesOlderThanTheLargestDelayNeverCoupleAndMakeACoupledSideSafe) {
+  WatchdogConfig c;
+  c.max_delay_s = 0.3;
+  c.ramp_in_s = 0.01;
+  c.recouple_after_samples = 5;
+  CouplingSupervisor waiting(c);
+  int reported = 0;
+  for (int k = 0; k < 500; ++k) {
+    const SupervisorOutput o = waiting.Step(Stream(k / 1000.0, 0.301));
+    ASSERT_EQ(o.state, CouplingState::kWaiting) << "cycle " << k;
+    ASSERT_EQ(o.bilateral_weight, 0.0);
+    if (o.reason_changed) ++reported;
+  }
+  EXPECT_EQ(waiting.reason(), SafeReason::kPeerTooOld);
+  EXPECT_EQ(reported, 1);
+  EXPECT_TRUE(waiting.Step(Stream(0.5, 0.300)).started_ramp_in) << "exactly at the limit: young";
+
+  CouplingSupervisor s(c);
+  int k = 0;
+  for (; k < 100; ++k) s.Step(Stream(k / 1000.0, 0.120));
+  ASSERT_EQ(s.state(), CouplingState::kCoupled);
+  EXPECT_EQ(s.Step(Stream(k++ / 1000.0, 0.300)).state, CouplingState::kCoupled);
+  SupervisorOutput o = s.Step(Stream(k++ / 1000.0, 0.301));
+  EXPECT_TRUE(o.entered_safe);
+  EXPECT_EQ(o.reason, SafeReason::kPeerTooOld);
+  EXPECT_STREQ(control::SafeReasonName(o.reason), "peer samples too old");
+  for (int n = 0; n < 50; ++n) {
+    o = s.Step(Stream(k++ / 1000.0, 0.400));
+    ASSERT_EQ(o.state, CouplingState::kSafe);
+    ASSERT_FALSE(o.entered_safe) << "one entry";
+  }
+  int cycles = 1;
+  while (!s.Step(Stream(k++ / 1000.0, 0.120)).started_ramp_in && cycles < 100) ++cycles;
+  EXPECT_EQ(cycles, 5) << "recouple_after_samples young samples";
+}
+
+// The inbox's view through a 60 ms emulated delay (the peer echoes, so the round trip, 120 ms,
+// is known): each cycle's delivery makes since_arrival_s 0 while the age is the 60 ms transit;
+// once the peer falls silent, since_arrival_s counts from the last delayed arrival, 1 ms a
+// cycle, and a default supervisor fed from the view stays coupled until it passes 50 ms.
+TEST(PeerInbox, ViewGivesTheTimeSinceTheNewestArrivalBehindAnEmulatedDelay) {
+  Impairment delay;
+  delay.delay_s = 0.060;
+  PeerInbox inbox(control::Side::kMaster, 2, delay, 1000.0);
+  WatchdogConfig wc;
+  wc.ramp_in_s = 0.05;
+  CouplingSupervisor sup(wc);
+  const std::int64_t t0 = 10'000'000'000, ms = 1'000'000;
+  const int silent_from = 1000;  // the peer's last sample leaves at t0 + 999 ms
+  int last_delivery = -1, safe_at = -1;
+  for (int k = 0; k < 1200; ++k) {
+    const std::int64_t now = t0 + k * ms;
+    inbox.NoteSent(static_cast<std::uint64_t>(k + 1), now, 0);
+    if (k < silent_from) {
+      Arrival a;
+      a.sample.side = 1;
+      a.sample.axes = 2;
+      a.sample.session_id = 9;
+      a.sample.sequence = static_cast<std::uint64_t>(k + 1);
+      a.sample.monotonic_time_ns = now;
+      // The peer answers our sample that reached it 60 ms ago, at once: a 120 ms round trip.
+      a.sample.echo_sequence = k >= 60 ? static_cast<std::uint64_t>(k - 60 + 1) : 0;
+      a.rx_monotonic_ns = now;
+      inbox.Offer(a);
+    }
+    const bool delivered = inbox.Update(now);
+    const PeerView v = inbox.View(now, delivered);
+    if (k < 60) {
+      ASSERT_EQ(v.state, nullptr) << "nothing through the 60 ms delay yet, cycle " << k;
+      EXPECT_EQ(v.since_arrival_s, 1e9);
+      continue;
+    }
+    if (delivered) last_delivery = k;
+    EXPECT_EQ(delivered, k < silent_from + 60) << "cycle " << k;
+    EXPECT_NEAR(v.since_arrival_s, (k - last_delivery) * 1e-3, 1e-12) << "cycle " << k;
+    if (k >= 200) {
+      ASSERT_TRUE(v.age_known);
+      EXPECT_NEAR(v.age_s - v.since_arrival_s, 0.060, 1e-6) << "half the round trip";
+    }
+    SupervisorInput in;
+    in.t_s = k * 1e-3;
+    in.have_peer = v.state != nullptr;
+    in.peer_age_s = v.age_s;
+    in.since_arrival_s = v.since_arrival_s;
+    in.peer_age_known = v.age_known;
+    in.new_peer_sample = v.new_sample;
+    if (sup.Step(in).entered_safe && safe_at < 0) safe_at = k;
+    if (k == silent_from) {
+      EXPECT_EQ(sup.state(), CouplingState::kCoupled);
+    }
+  }
+  EXPECT_EQ(last_delivery, silent_from + 59);
+  EXPECT_EQ(safe_at, last_delivery + 51);
+  EXPECT_EQ(sup.reason(), SafeReason::kPeerTimeout);
+}
+
+// The statistics measure a timeout's detection from the last arrival (the liveness check), not
+// from the sample's age, and report both limits.
+TEST(Telemetry, MeasuresDetectionFromTheLastArrivalAndReportsBothLimits) {
+  Telemetry tm(RunInfo{"master", 1000.0, 2, 0.05, 0.3, false});
+  control::CycleResult r;
+  r.supervisor.state = CouplingState::kSafe;
+  r.supervisor.reason = SafeReason::kPeerTimeout;
+  r.supervisor.entered_safe = true;
+  // A 120 ms-old stream whose arrivals stopped 51 ms ago; the cycle woke 0.1 ms late.
+  tm.OnCycle(r, 1.0, 0.171, 0.051, true, 100'000, 5'000'000'000);
+  EXPECT_NEAR(tm.stats().max_safe_detection_s, 0.0509, 1e-12);
+  EXPECT_EQ(tm.stats().stale_cycles, 1u);
+  r.supervisor.reason = SafeReason::kPeerTooOld;  // not a detection of a cut
+  tm.OnCycle(r, 1.1, 0.9, 0.2, true, 0, 5'100'000'000);
+  EXPECT_NEAR(tm.stats().max_safe_detection_s, 0.0509, 1e-12);
+  std::vector<NodeEvent> events;
+  tm.DrainEvents([&](const NodeEvent& e) { events.push_back(e); });
+  ASSERT_EQ(events.size(), 2u);
+  EXPECT_DOUBLE_EQ(events[0].since_arrival_s, 0.051);
+  EXPECT_DOUBLE_EQ(events[0].peer_age_s, 0.171);
+  const auto j =
+      nlohmann::json::parse(tm.Json(CouplingState::kSafe, SafeReason::kPeerTimeout, "", 0));
+  EXPECT_DOUBLE_EQ(j.at("peer_timeout_ms").get<double>(), 50.0);
+  EXPECT_DOUBLE_EQ(j.at("max_delay_ms").get<double>(), 300.0);
+  EXPECT_NEAR(j.at("max_safe_detection_ms").get<double>(), 50.9, 1e-9);
+  EXPECT_DOUBLE_EQ(j.at("events").at(0).at("since_arrival_ms").get<double>(), 51.0);
 }
 
 TEST(Supervisor, DriveFaultAndNonFiniteCommandsLatch) {
@@ -220,7 +411,7 @@ TEST(Supervisor, SafeRampProgressesOverSafeRampTime) {
   CouplingSupervisor s(c);
   s.Step(Fresh(0.0));
   SupervisorInput late = Fresh(1.0, false);
-  late.peer_age_s = 1.0;
+  late.peer_age_s = late.since_arrival_s = 1.0;
   s.Step(late);
   late.t_s = 1.01;
   EXPECT_NEAR(s.Step(late).safe_progress, 0.5, 1e-12);
@@ -493,6 +684,8 @@ TEST(NodeConfig, LoadsTheShippedConfigs) {
   EXPECT_NE(m.sim_scenario_file.find("paper.yaml"), std::string::npos);
   EXPECT_FALSE(m.limits.has_travel());
   EXPECT_EQ(m.watchdog.safe_action, SafeAction::kHold);
+  EXPECT_DOUBLE_EQ(m.watchdog.peer_timeout_s, 0.05);
+  EXPECT_DOUBLE_EQ(m.watchdog.max_delay_s, 0.3);
   const NodeConfig s = app::LoadNodeConfig(kConfigDir + "/slave.yaml", control::Side::kSlave);
   EXPECT_FALSE(s.stop_at_scenario_end);
 }
@@ -518,6 +711,19 @@ TEST(NodeConfig, RefusesBadFilesNamingFileKeyAndValue) {
   refuse("rate: 100\n", control::Side::kMaster, {"unknown key 'rate'"});
   refuse("watchdog: {peer_timeout_s: 0.0001}\n", control::Side::kMaster,
          {"watchdog.peer_timeout_s", "shorter than two loop periods"});
+  refuse("watchdog: {max_delay_s: 0}\n", control::Side::kMaster,
+         {"key 'watchdog.max_delay_s'", "out of range"});
+  refuse("watchdog: {max_delay_s: -0.3}\n", control::Side::kMaster,
+         {"key 'watchdog.max_delay_s'", "out of range"});
+  refuse("watchdog: {max_delay_s: inf}\n", control::Side::kMaster,
+         {"key 'watchdog.max_delay_s'", "expected a finite number"});
+  refuse("watchdog: {max_delay_s: nan}\n", control::Side::kMaster,
+         {"key 'watchdog.max_delay_s'", "expected a finite number"});
+  refuse("watchdog: {max_delay_s: 0.05}\n", control::Side::kMaster,
+         {":2:25", "key 'watchdog.max_delay_s'", "must be above peer_timeout_s 0.05"});
+  // The old workaround for a long link (a timeout above the delay) now says what to set.
+  refuse("watchdog: {peer_timeout_s: 0.5}\n", control::Side::kSlave,
+         {"key 'watchdog.peer_timeout_s'", "max_delay_s 0.3", "must be above peer_timeout_s 0.5"});
   refuse("watchdog: {safe_action: brake}\n", control::Side::kMaster,
          {"watchdog.safe_action", "'brake' is not one of: hold, disable"});
   refuse("dds: {domain: 300}\n", control::Side::kSlave, {"key 'dds.domain'", "300"});
@@ -567,6 +773,7 @@ TEST(BilateralNode, CoupledCyclesOverDdsDoNotAllocate) {
     c.dds.publish_from_thread = true;
     c.watchdog.ramp_in_s = 0.05;
     c.watchdog.peer_timeout_s = 0.5;  // the test thread is not a real-time loop
+    c.watchdog.max_delay_s = 1.0;     // (and a sample's age includes the stall)
     return std::make_unique<BilateralNode>(c, app::MakeDrive(c), MakeDdsPeerLink(c));
   };
   auto master = make(control::Side::kMaster);

@@ -210,6 +210,7 @@ const CycleResult& BilateralCycle::Step(double t_s, const AxisVector& position_m
   in.t_s = t_s;
   in.have_peer = peer.state != nullptr && !config_.standalone;
   in.peer_age_s = peer.age_s;
+  in.since_arrival_s = peer.since_arrival_s;
   in.peer_age_known = peer.age_known;
   in.new_peer_sample = peer.new_sample;
   in.peer_session_changed =

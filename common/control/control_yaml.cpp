@@ -1,5 +1,6 @@
 #include "hapnet/control/control_yaml.hpp"
 
+#include <cstdio>
 #include <string>
 
 namespace hapnet::control {
@@ -9,6 +10,13 @@ using config::kNonNegative;
 using config::kPositive;
 using config::MapReader;
 using config::Range;
+
+// A number as a user would write it (0.3, not 0.300000).
+std::string Text(double v) {
+  char buf[32];
+  std::snprintf(buf, sizeof buf, "%g", v);
+  return buf;
+}
 
 }  // namespace
 
@@ -49,6 +57,14 @@ void ReadWatchdog(MapReader& w, WatchdogConfig& wd, double& hold_kp_per_s2, doub
   if (wd.peer_timeout_s < 2.0 * period_s) {
     w.Fail("peer_timeout_s",
            "value " + std::to_string(wd.peer_timeout_s) + " is shorter than two loop periods");
+  }
+  wd.max_delay_s = w.Number("max_delay_s", wd.max_delay_s, Range{0.0, 10.0, true});
+  // The age includes the gap since the arrival: a limit at or below the timeout would shorten
+  // the timeout and report a cut as samples too old.
+  if (!(wd.max_delay_s > wd.peer_timeout_s)) {
+    w.Fail(w.Has("max_delay_s") ? "max_delay_s" : "peer_timeout_s",
+           "max_delay_s " + Text(wd.max_delay_s) + " must be above peer_timeout_s " +
+               Text(wd.peer_timeout_s) + " (a sample's age includes the time since its arrival)");
   }
   wd.ramp_in_s = w.Number("ramp_in_s", wd.ramp_in_s, Range{0.0, 60.0, true});
   wd.safe_ramp_s = w.Number("safe_ramp_s", wd.safe_ramp_s, Range{0.0, 10.0, false});

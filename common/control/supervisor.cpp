@@ -56,7 +56,11 @@ SupervisorOutput CouplingSupervisor::Step(const SupervisorInput& in) noexcept {
     if (s == CouplingState::kRampingIn) out.started_ramp_in = true;
     if (s == CouplingState::kCoupled) out.became_coupled = true;
   };
-  const bool fresh = in.have_peer && in.peer_age_s <= config_.peer_timeout_s;
+  // Liveness by the gap since the last arrival, so that a long but steady link stays live; the
+  // age (which includes the delay) only against the largest acceptable delay.
+  const bool live = in.have_peer && in.since_arrival_s <= config_.peer_timeout_s;
+  const bool young = in.have_peer && in.peer_age_s <= config_.max_delay_s;
+  const bool fresh = live && young;
   fresh_samples_ =
       fresh && !in.peer_session_changed ? fresh_samples_ + (in.new_peer_sample ? 1 : 0) : 0;
 
@@ -70,16 +74,19 @@ SupervisorOutput CouplingSupervisor::Step(const SupervisorInput& in) noexcept {
     case CouplingState::kWaiting:
       if (fresh && in.peer_age_known) {
         enter(CouplingState::kRampingIn, SafeReason::kNone);
-      } else if (in.peer_age_known && in.new_peer_sample && reason_ != SafeReason::kPeerTooOld) {
-        // Known age, not fresh: the samples arrive too old.
+      } else if (live && in.peer_age_known && in.new_peer_sample &&
+                 reason_ != SafeReason::kPeerTooOld) {
+        // Arriving, of known age, not young: the samples arrive too old.
         reason_ = SafeReason::kPeerTooOld;
         out.reason_changed = true;
       }
       break;
     case CouplingState::kRampingIn:
     case CouplingState::kCoupled:
-      if (!fresh) {
+      if (!live) {
         enter(CouplingState::kSafe, SafeReason::kPeerTimeout);
+      } else if (!young) {
+        enter(CouplingState::kSafe, SafeReason::kPeerTooOld);
       } else if (in.peer_session_changed) {
         enter(CouplingState::kSafe, SafeReason::kPeerSessionChanged);
       } else if (state_ == CouplingState::kRampingIn &&

@@ -188,6 +188,8 @@ control::PeerView PeerInbox::View(std::int64_t now_ns, bool new_sample) const no
   v.stream_epoch = have_peer_ ? newest_.stream_epoch : 0;
   v.sequence = have_peer_ ? newest_.sample.sequence : 0;
   v.age_known = AgeKnown(now_ns);
+  v.since_arrival_s =
+      have_peer_ ? static_cast<double>(now_ns - newest_.rx_monotonic_ns) * 1e-9 : 1e9;
   return v;
 }
 

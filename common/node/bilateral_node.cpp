@@ -90,7 +90,7 @@ struct BilateralNode::Impl {
                          4'000'000))),
         inbox(c.side, c.axes(), c.link_emulator, c.rate_hz, record.get()),
         telemetry(RunInfo{control::SideName(c.side), c.rate_hz, c.axes(), c.watchdog.peer_timeout_s,
-                          c.dds.security.enabled}),
+                          c.watchdog.max_delay_s, c.dds.security.enabled}),
         session_id(NewSessionId()) {
     if (drive->axes() != c.axes()) {
       throw std::runtime_error("the drives have " + std::to_string(drive->axes()) +
@@ -141,7 +141,8 @@ bool BilateralNode::Impl::Cycle(double t_s, std::int64_t wake_latency_ns,
   if (cycle.delay_compensation() == control::DelayCompensation::kTdpa) {
     tdpa_min_margin_J = std::min(tdpa_min_margin_J, cycle.passivity().margin_J().minCoeff());
   }
-  telemetry.OnCycle(r, t_s, view.age_s, inbox.have_peer(), wake_latency_ns, start);
+  telemetry.OnCycle(r, t_s, view.age_s, view.since_arrival_s, inbox.have_peer(), wake_latency_ns,
+                    start);
   if (r.supervisor.became_coupled && !coupled_once) {
     // A simulated operator starts its scenario once the coupling is complete.
     coupled_once = true;
@@ -188,10 +189,10 @@ void BilateralNode::Impl::LogEvent(const NodeEvent& e) const {
     case NodeEvent::Kind::kWaiting:
       spdlog::warn(
           "{}: t={:.3f} s: not coupling ({}): peer samples arrive {:.1f} ms old, above the "
-          "{:.1f} ms timeout (a one-way delay above watchdog.peer_timeout_s?); waiting for "
-          "fresh ones",
+          "{:.1f} ms largest acceptable delay (a one-way delay above watchdog.max_delay_s, or a "
+          "clock far off?); waiting for younger ones",
           side, e.t_s, control::SafeReasonName(e.reason), e.peer_age_s * 1e3,
-          config.watchdog.peer_timeout_s * 1e3);
+          config.watchdog.max_delay_s * 1e3);
       break;
     case NodeEvent::Kind::kEnteredSafe:
       if (e.reason == SafeReason::kDriveFault) {
@@ -221,10 +222,12 @@ void BilateralNode::Impl::LogEvent(const NodeEvent& e) const {
         break;
       }
       spdlog::warn(
-          "{}: t={:.3f} s: SAFE STATE ({}): newest peer sample {:.1f} ms old (timeout {:.1f} ms, "
-          "wakeup latency {:.3f} ms); drives {}",
-          side, e.t_s, control::SafeReasonName(e.reason), e.peer_age_s * 1e3,
-          config.watchdog.peer_timeout_s * 1e3, e.wake_latency_s * 1e3,
+          "{}: t={:.3f} s: SAFE STATE ({}): no peer sample for {:.1f} ms (timeout {:.1f} ms), "
+          "newest {:.1f} ms old (largest acceptable delay {:.1f} ms), wakeup latency {:.3f} ms; "
+          "drives {}",
+          side, e.t_s, control::SafeReasonName(e.reason), e.since_arrival_s * 1e3,
+          config.watchdog.peer_timeout_s * 1e3, e.peer_age_s * 1e3,
+          config.watchdog.max_delay_s * 1e3, e.wake_latency_s * 1e3,
           config.watchdog.safe_action == control::SafeAction::kHold ? "hold position"
                                                                     : "ramp to zero and disable");
       break;

@@ -38,22 +38,35 @@ const char* NodeEventName(NodeEvent::Kind k) noexcept {
 }
 
 void Telemetry::OnCycle(const control::CycleResult& r, double t_s, double peer_age_s,
-                        bool have_peer, std::int64_t wake_latency_ns,
+                        double since_arrival_s, bool have_peer, std::int64_t wake_latency_ns,
                         std::int64_t cycle_start_ns) noexcept {
   NodeStats& s = stats_;
   const control::SupervisorOutput& sup = r.supervisor;
   const double wake_s = static_cast<double>(wake_latency_ns) * 1e-9;
+  auto event = [&](NodeEvent::Kind kind, SafeReason reason) {
+    NodeEvent e;
+    e.kind = kind;
+    e.reason = reason;
+    e.t_s = t_s;
+    e.peer_age_s = peer_age_s;
+    e.since_arrival_s = since_arrival_s;
+    e.wake_latency_s = wake_s;
+    e.monotonic_ns = cycle_start_ns;
+    return e;
+  };
   s.max_excursion_m = std::max(s.max_excursion_m, r.excursion_m);
-  if (have_peer && peer_age_s > info_.peer_timeout_s) ++s.stale_cycles;
+  if (have_peer && (since_arrival_s > info_.peer_timeout_s || peer_age_s > info_.max_delay_s)) {
+    ++s.stale_cycles;
+  }
   if (sup.started_ramp_in) {
     ++s.ramp_ins;
     ramp_step_N_ = 0.0;
-    events_.Push({NodeEvent::Kind::kStartedRampIn, SafeReason::kNone, t_s, peer_age_s, wake_s,
-                  cycle_start_ns, 0.0});
+    events_.Push(event(NodeEvent::Kind::kStartedRampIn, SafeReason::kNone));
   }
   if (sup.became_coupled) {
-    events_.Push({NodeEvent::Kind::kCoupled, SafeReason::kNone, t_s, peer_age_s, wake_s,
-                  cycle_start_ns, ramp_step_N_});
+    NodeEvent e = event(NodeEvent::Kind::kCoupled, SafeReason::kNone);
+    e.ramp_force_step_N = ramp_step_N_;
+    events_.Push(e);
   }
   if (sup.entered_safe) {
     ++s.safe_entries;
@@ -61,17 +74,17 @@ void Telemetry::OnCycle(const control::CycleResult& r, double t_s, double peer_a
       s.first_safe_monotonic_ns = cycle_start_ns;
       s.first_safe_reason = sup.reason;
     }
-    const double detection = peer_age_s - wake_s;
+    // Liveness is judged from the last arrival, so its detection is measured from there too.
+    const double detection = since_arrival_s - wake_s;
     if (sup.reason == SafeReason::kPeerTimeout && detection > s.max_safe_detection_s) {
       s.max_safe_detection_s = detection;
     }
-    events_.Push({NodeEvent::Kind::kEnteredSafe, sup.reason, t_s, peer_age_s, wake_s,
-                  cycle_start_ns, 0.0, r.limit_axis, r.limit_value});
+    NodeEvent e = event(NodeEvent::Kind::kEnteredSafe, sup.reason);
+    e.limit_axis = r.limit_axis;
+    e.limit_value = r.limit_value;
+    events_.Push(e);
   }
-  if (sup.reason_changed) {
-    events_.Push(
-        {NodeEvent::Kind::kWaiting, sup.reason, t_s, peer_age_s, wake_s, cycle_start_ns, 0.0});
-  }
+  if (sup.reason_changed) events_.Push(event(NodeEvent::Kind::kWaiting, sup.reason));
   if (r.control_status & control::kCurrentSaturated) ++s.saturated_cycles;
   if (sup.state == CouplingState::kRampingIn && !sup.started_ramp_in) {
     s.max_ramp_force_step_N = std::max(s.max_ramp_force_step_N, r.force_step_N);
@@ -115,6 +128,7 @@ std::string Telemetry::Json(CouplingState final_state, SafeReason final_reason,
                       {"t_s", e.t_s},
                       {"monotonic_ns", e.monotonic_ns},
                       {"peer_age_ms", e.peer_age_s * 1e3},
+                      {"since_arrival_ms", e.since_arrival_s * 1e3},
                       {"wake_latency_ms", e.wake_latency_s * 1e3},
                       {"ramp_force_step_N", e.ramp_force_step_N},
                       {"limit_axis", e.limit_axis},
@@ -142,6 +156,7 @@ std::string Telemetry::Json(CouplingState final_state, SafeReason final_reason,
                   {"ramp_ins", s.ramp_ins},
                   {"max_safe_detection_ms", s.max_safe_detection_s * 1e3},
                   {"peer_timeout_ms", info_.peer_timeout_s * 1e3},
+                  {"max_delay_ms", info_.max_delay_s * 1e3},
                   {"period_ms", 1e3 / info_.rate_hz},
                   {"max_ramp_force_step_N", s.max_ramp_force_step_N},
                   {"max_coupled_force_step_N", s.max_coupled_force_step_N},

@@ -25,10 +25,12 @@ std::vector<SweepPoint> RunSweep(const Scenario& scenario, const std::vector<dou
         link.delay_s = delay;
         link.jitter_s = jitter;
         link.loss_rate = loss;
-        // The sweep measures the coupling, not the watchdog: the timeout stays above the delay.
+        // The sweep measures the coupling, not the watchdog. Liveness goes by the gap between
+        // arrivals, whatever the delay; a live sample is at most delay + jitter + peer_timeout_s
+        // old, so only a delay near or beyond watchdog.max_delay_s needs a larger limit.
         Scenario swept = scenario;
-        swept.watchdog.peer_timeout_s =
-            std::max(scenario.watchdog.peer_timeout_s, 2.0 * (delay + jitter) + 0.05);
+        swept.watchdog.max_delay_s = std::max(scenario.watchdog.max_delay_s,
+                                              delay + jitter + scenario.watchdog.peer_timeout_s);
         LockstepSimulation s(swept, link);
         analysis::PairAnalyzer analyzer(transform, modal::IndexFloors{});
         analysis::PhaseSummary summary(analyzer.transform().mode_names());

@@ -14,7 +14,10 @@ drive:
 control: {}                   # overrides of the scenario's gains; delay_compensation: none | tdpa; peer_signals: integral | received
 
 watchdog:
-  peer_timeout_s: 0.05        # newest slave sample older than this: safe state
+  peer_timeout_s: 0.05        # no slave sample arrived for longer than this: safe state
+  max_delay_s: 0.3            # slave samples older than this (incl. their time on the way,
+                              # from the round trip) never couple, or make a coupled
+                              # side safe; keep it above one-way delay + peer_timeout_s
   ramp_in_s: 1.0              # soft coupling after the peer appears
   safe_ramp_s: 0.02           # from the last command to the safe command
   safe_action: hold           # hold: keep position locally; disable: ramp to zero, then off

@@ -57,7 +57,10 @@ limits:                       # each one trips the safe state within one cycle (
   velocity_max_m_per_s: 1.0   # |velocity| limit [m/s]
 
 watchdog:
-  peer_timeout_s: 0.05        # newest master sample older than this: safe state [s]
+  peer_timeout_s: 0.05        # no master sample arrived for longer than this: safe state [s]
+  max_delay_s: 0.3            # master samples older than this (incl. their time on the way,
+                              # from the round trip) never couple, or make a coupled
+                              # side safe; keep it above one-way delay + peer_timeout_s [s]
   ramp_in_s: 1.0              # soft coupling after the peer appears [s]
   safe_ramp_s: 0.02           # from the last command to the safe command [s]
   safe_action: hold           # hold: keep position locally; disable: ramp to zero, then off

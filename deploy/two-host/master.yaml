@@ -17,8 +17,10 @@ drive:
 control: {}                   # overrides of the scenario's gains (Table 1 of the paper)
 
 watchdog:
-  peer_timeout_s: 0.05        # newest slave sample older than this [s], incl. its time on the way:
-                              # safe state
+  peer_timeout_s: 0.05        # no slave sample arrived for longer than this: safe state [s]
+  max_delay_s: 0.3            # slave samples older than this (incl. their time on the way,
+                              # from the round trip) never couple, or make a coupled
+                              # side safe; keep it above one-way delay + peer_timeout_s [s]
   ramp_in_s: 1.0              # soft coupling when the slave appears or comes back [s]
   safe_ramp_s: 0.02           # from the last command to the safe command [s]
   safe_action: hold           # hold: keep position locally; disable: ramp to zero, then off

@@ -2,7 +2,8 @@
 """Integration test: time-domain passivity over real DDS at 100 ms one-way. Master, slave and
 the live analyzer on loopback at 1 kHz; each node's receive-path emulator delays the peer's
 samples by 100 ms (+ up to 10 ms jitter) and drops 10%; control.delay_compensation: tdpa on both,
-the watchdog's timeout above the delay. About 12 s of the paper scenario.
+the default watchdog (liveness by the 50 ms gap between arrivals, samples up to max_delay_s 0.3 s
+old accepted: nothing to raise for this delay). About 12 s of the paper scenario.
 
 Checks: no safe entry while both ran; the passivity observers never saw the channel release
 more energy than entered (min margin >= 0); the controllers acted; the positions stay bounded
@@ -40,7 +41,6 @@ def test_delay_compensation(options, exe, work, processes, check):
         configs[side] = f("%s.yaml" % side)
         with open(configs[side], "w") as out:
             out.write("base: %s\nrate_hz: 1000\ncontrol: {delay_compensation: tdpa}\n"
-                      "watchdog: {peer_timeout_s: 0.35}\n"
                       "link_emulator: {delay_s: %g, jitter_s: %g, loss_rate: %g, seed: %d}\n"
                       % (os.path.join(cfg, side + ".yaml"), DELAY_S, JITTER_S, LOSS,
                          1 if side == "master" else 2))

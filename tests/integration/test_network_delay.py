@@ -11,12 +11,14 @@ kernel has it; this one has not. Two runs:
   5 ms      coupled, no safe entry, the nodes' round trip p50 is 10 ms (2 x 5 ms) plus at
             most 2 ms (the namespaced hosts' own round trip is 0.1-0.3 ms), and the
             steady-grasp bounds of the loopback tests hold;
-  60 ms     longer than the 50 ms peer timeout: every peer sample is older than the timeout
-            on arrival, so neither node couples. Until the first round trip is known a sample's
-            age looks small, so a node may start its ramp-in; it must be safe (peer timeout)
-            within 2 x 60 ms + the timeout + 30 ms of that. Both measure a round trip of 120 ms
-            (the last one, within -1/+10 ms: the histogram resolves up to 20 ms) and end safe
-            or waiting.
+  60 ms     with watchdog.max_delay_s 0.055 (an overlay config; the default, 0.3 s, would
+            couple: liveness goes by the gap between arrivals): every peer sample is older
+            than the largest acceptable delay on arrival, so neither node couples, and each
+            says once why ("peer samples too old"). Until the first round trip is known a
+            sample's age looks small, so a node may start its ramp-in; it must be safe
+            (samples too old, or peer timeout) within 2 x 60 ms + the timeout + 30 ms of that.
+            Both measure a round trip of 120 ms (the last one, within -1/+10 ms: the histogram
+            resolves up to 20 ms) and end safe or waiting.
 
 The delayer's own release lateness (p50 below 0.2 ms) and packet counts are checked too.
 Needs root, network namespaces, iptables and hapnet-test-netdelay (libnetfilter-queue);
@@ -42,6 +44,8 @@ RATE_HZ = 1000
 COUPLE_TIMEOUT_S = 15.0
 DELAY_TOLERANCE_MS = (0.0, 2.0)       # measured round trip against 2 x delay
 LONG_RTT_TOLERANCE_MS = (-1.0, 10.0)
+# The 60 ms run's watchdog: samples older than 55 ms are too old (the default, 0.3 s, couples).
+LONG_WATCHDOG = "{max_delay_s: 0.055}"
 DELAYER_LATE_P50_US = 200.0
 
 
@@ -54,9 +58,10 @@ def iptables():
     return None
 
 
-def run_case(options, exe, work, tag, delay_ms, duration_s, processes, check):
+def run_case(options, exe, work, tag, delay_ms, duration_s, processes, check, watchdog=None):
     """One run of duration_s (the master's) with the slave host's packets delayed delay_ms
-    each way (0: no delayer).
+    each way (0: no delayer); @p watchdog, if given, is a YAML flow mapping over both configs'
+    watchdog section.
     Returns {"rc", "stats": {side: JSON or None}, "delayer": JSON or None, "tracking"}."""
     src = options.source
     script = os.path.join(src, "deploy", "two-host", "netns.sh")
@@ -98,8 +103,13 @@ def run_case(options, exe, work, tag, delay_ms, duration_s, processes, check):
             "--dds-config", xml % "analyzer", "--recording", f("rec.csv"), "--output",
             f("modes.csv")] + common)
         for side in ("slave", "master"):
+            config = os.path.join(cfg, "%s-grasp-short.yaml" % side)
+            if watchdog:
+                with open(f("%s.yaml" % side), "w") as out:
+                    out.write("base: %s\nwatchdog: %s\n" % (config, watchdog))
+                config = f("%s.yaml" % side)
             procs.start("%s-%s" % (side, tag), host(side) + [
-                exe[side], "-c", os.path.join(cfg, "%s-grasp-short.yaml" % side),
+                exe[side], "-c", config,
                 "--dds-config", xml % side, "--no-security", "--rate", str(RATE_HZ),
                 "--stats-file", f("%s-stats.json" % side)] + common +
                 (["--duration", str(duration_s)] if side == "master" else []))
@@ -140,7 +150,7 @@ def kinds(st, kind):
 
 def test_network_delay(options, exe, work, processes, check):
     """5 ms and 60 ms each way on the slave host (NFQUEUE): coupling, round trips against the
-    delay, safe entries, steady-grasp bounds; at 60 ms never coupled."""
+    delay, safe entries, steady-grasp bounds; at 60 ms, above max_delay_s, never coupled."""
     exe.require("master", "slave", "analyzer", "test-netdelay")
     if os.geteuid() != 0:
         pytest.skip("network namespaces and iptables need root")
@@ -151,10 +161,11 @@ def test_network_delay(options, exe, work, processes, check):
     print("domain", DOMAIN, "prefix", PREFIX, "namespaces", NAME + "-*")
     runs = {}
     # 7.5 s: 2 s of steady grasp after the coupling (tests/integration/config/grasp-short.yaml).
-    for tag, delay_ms, duration_s in (("delay5", 5.0, 7.5), ("delay60", 60.0, 4.0)):
+    for tag, delay_ms, duration_s, watchdog in (("delay5", 5.0, 7.5, None),
+                                                ("delay60", 60.0, 4.0, LONG_WATCHDOG)):
         print("== %s: %.0f ms each way" % (tag, delay_ms), flush=True)
         r = runs[tag] = run_case(options, exe, work, tag, delay_ms, duration_s, processes,
-                                 check)
+                                 check, watchdog)
         tr = r["tracking"]
         for side in ("master", "slave"):
             st = r["stats"][side] or {}
@@ -202,19 +213,23 @@ def test_network_delay(options, exe, work, processes, check):
         check(lo - 1.0 <= rtt_ms(st) <= hi, "delay60: %s round trip p50 %.1f ms in the "
               "histogram (%.0f-%.0f)" % (side, rtt_ms(st), lo - 1.0, hi))
         timeout_ms = st.get("peer_timeout_ms", 50.0)
+        max_delay_ms = st.get("max_delay_ms", 0.0)
+        check(max_delay_ms == 55.0, "delay60: %s ran with max_delay_ms %s (55)"
+              % (side, max_delay_ms))
         for ramp in kinds(st, "ramp_in"):
             after = [e for e in kinds(st, "safe") if e["monotonic_ns"] >= ramp["monotonic_ns"]]
             took_ms = (after[0]["monotonic_ns"] - ramp["monotonic_ns"]) * 1e-6 if after else None
             print("  delay60: %s ramp-in at t=%.3f s, safe (%s) %s ms later" % (
                 side, ramp.get("t_s", 0), after[0].get("reason") if after else "never",
                 "%.1f" % took_ms if took_ms is not None else "-"))
-            check(took_ms is not None and after[0].get("reason") == "peer timeout" and
+            check(took_ms is not None and
+                  after[0].get("reason") in ("peer samples too old", "peer timeout") and
                   took_ms <= 120.0 + timeout_ms + 30.0,
-                  "delay60: %s safe (peer timeout) within 2 x 60 + %g + 30 ms of a ramp-in on "
-                  "samples of unknown age (%s ms)" % (side, timeout_ms, took_ms))
+                  "delay60: %s safe (samples too old) within 2 x 60 + %g + 30 ms of a ramp-in "
+                  "on samples of unknown age (%s ms)" % (side, timeout_ms, took_ms))
         waiting = kinds(st, "waiting")
         check(len(waiting) == 1 and waiting[0].get("reason") == "peer samples too old" and
-              waiting[0].get("peer_age_ms", 0) > timeout_ms,
+              waiting[0].get("peer_age_ms", 0) > max_delay_ms,
               "delay60: %s said once why it waits (%s)" % (
                   side, ", ".join("%s at %.1f ms" % (e.get("reason"), e.get("peer_age_ms", 0))
                                   for e in waiting) or "no waiting event"))

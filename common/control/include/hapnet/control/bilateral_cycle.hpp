@@ -92,6 +92,10 @@ struct PeerView {
   /// Whether age_s includes the sample's time on the way (a round trip is known): a side never
   /// starts to couple on samples whose age is not known (PeerInbox::AgeKnown).
   bool age_known = true;
+  /// Time since that state arrived (PeerInbox: since its rx_monotonic_ns), the watchdog's
+  /// liveness check (watchdog.peer_timeout_s). 1e9 (the default): not live, never couples.
+  /// Unit: [s].
+  double since_arrival_s = 1e9;
 };
 
 /// What one cycle decided: the current to apply, and what to publish.

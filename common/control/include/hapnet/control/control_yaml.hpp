@@ -15,9 +15,11 @@ namespace hapnet::control {
 /// Reads the `control:` mapping (keys as in docs/scenarios.md) over the values in @p c.
 void ReadControlConfig(config::MapReader m, ControlConfig& c);
 
-/// Reads a `watchdog:` section (peer_timeout_s, ramp_in_s, safe_ramp_s, safe_action,
-/// recouple_after_samples, hold_kp_per_s2, hold_kv_per_s) over the given defaults, for a loop of
-/// period @p period_s ([s]). The caller finishes @p m. @throws config::ConfigError.
+/// Reads a `watchdog:` section (peer_timeout_s, max_delay_s, ramp_in_s, safe_ramp_s,
+/// safe_action, recouple_after_samples, hold_kp_per_s2, hold_kv_per_s) over the given defaults,
+/// for a loop of period @p period_s ([s]). peer_timeout_s must be at least two periods;
+/// max_delay_s in (0, 10] s and above peer_timeout_s. The caller finishes @p m.
+/// @throws config::ConfigError.
 void ReadWatchdog(config::MapReader& m, WatchdogConfig& watchdog, double& hold_kp_per_s2,
                   double& hold_kv_per_s, double period_s);
 

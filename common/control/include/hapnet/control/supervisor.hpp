@@ -4,12 +4,22 @@
 /// to the safe state. A pure state machine (inputs in, decision out), stepped once per cycle.
 /// No equation of Shimono, Hatta and Motoi (2013): the paper assumes an ideal link.
 ///
+/// Two checks on the peer, each cycle:
+///   live:  the newest accepted peer sample ARRIVED at most peer_timeout_s ago (the gap between
+///          arrivals; a cut or a stall is seen within the timeout plus one cycle, whatever the
+///          delay);
+///   young: its estimated age (time since arrival plus its time on the way, from the measured
+///          round trip where the clocks are not synchronised) is at most max_delay_s.
+/// A sample is fresh when both hold.
+///
 ///   kWaiting --first fresh peer sample of known age--> kRampingIn --ramp_in_s--> kCoupled
-///   kWaiting stays kWaiting with reason kPeerTooOld while samples of known age arrive too old
-///   kRampingIn/kCoupled --peer older than peer_timeout_s--> kSafe (reason kPeerTimeout)
+///   kWaiting stays kWaiting with reason kPeerTooOld while live samples of known age arrive
+///   older than max_delay_s
+///   kRampingIn/kCoupled --no arrival for more than peer_timeout_s--> kSafe (reason kPeerTimeout)
+///   kRampingIn/kCoupled --live, but older than max_delay_s--> kSafe (reason kPeerTooOld)
 ///   kRampingIn/kCoupled --peer session changed--> kSafe (reason kPeerSessionChanged)
-///   kSafe(peer timeout or session) --recouple_after_samples fresh samples, age known-->
-///   kRampingIn
+///   kSafe(peer timeout, too old or session) --recouple_after_samples fresh samples, age
+///   known--> kRampingIn
 ///   any --drive fault, non-finite command, travel or velocity limit--> kSafe, latched until
 ///   restart
 
@@ -32,8 +42,9 @@ enum class SafeReason : std::uint8_t {
   /// The peer's session changed while coupled (restart, or another publisher in its role):
   /// safe, then a new soft ramp-in once its samples are fresh.
   kPeerSessionChanged,
-  /// Waiting: the peer's samples arrive, of known age, but older than peer_timeout_s (a one-way
-  /// delay above the timeout, or a clock far off): no coupling until they are fresh.
+  /// The peer's samples arrive (live), of known age, but older than max_delay_s (a one-way
+  /// delay above it, or a clock far off). Waiting: no coupling until they are young enough.
+  /// Ramping in or coupled: safe, then a new soft ramp-in as after kPeerTimeout.
   kPeerTooOld,
 };
 
@@ -52,9 +63,14 @@ const char* SafeReasonName(SafeReason r) noexcept;
 
 /// Watchdog and coupling parameters.
 struct WatchdogConfig {
-  double peer_timeout_s = 0.05;  ///< Newest peer sample older than this: safe. Unit: [s].
-  double ramp_in_s = 1.0;        ///< Soft coupling ramp. Unit: [s].
-  double safe_ramp_s = 0.02;     ///< Ramp from the last command to the safe one. Unit: [s].
+  /// Liveness: no new peer sample arrived for longer than this: safe (kPeerTimeout). Unit: [s].
+  double peer_timeout_s = 0.05;
+  /// Largest acceptable age of the newest peer sample (time since its arrival plus its estimated
+  /// time on the way): older, no coupling, or safe (kPeerTooOld). Above peer_timeout_s, since
+  /// the age includes the gap since the arrival. Unit: [s].
+  double max_delay_s = 0.3;
+  double ramp_in_s = 1.0;     ///< Soft coupling ramp. Unit: [s].
+  double safe_ramp_s = 0.02;  ///< Ramp from the last command to the safe one. Unit: [s].
   SafeAction safe_action = SafeAction::kHold;  ///< What the drives do in the safe state.
   int recouple_after_samples = 20;             ///< Consecutive fresh samples needed to re-couple.
 };
@@ -64,6 +80,8 @@ struct SupervisorInput {
   double t_s = 0.0;         ///< Node time. Unit: [s].
   bool have_peer = false;   ///< A peer sample has ever been accepted.
   double peer_age_s = 1e9;  ///< Age of the newest accepted peer sample. Unit: [s].
+  /// Time since the newest accepted peer sample arrived (1e9: never, not live). Unit: [s].
+  double since_arrival_s = 1e9;
   /// Whether peer_age_s includes the time on the way; kWaiting and kSafe leave only when it does.
   bool peer_age_known = true;
   bool new_peer_sample = false;       ///< A new peer sample was accepted this cycle.

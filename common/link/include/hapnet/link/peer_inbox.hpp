@@ -82,7 +82,8 @@ class PeerInbox {
   /// longer than the peer timeout would look fresh. [ns]
   bool AgeKnown(std::int64_t now_ns) const noexcept;
   /// The peer as the cycle sees it at @p now_ns (CLOCK_MONOTONIC): the newest state, its age,
-  /// its stream epoch, and @p new_sample (what Update() returned). [ns]
+  /// the time since its arrival (after the emulated delay; 1e9 s before the first), its stream
+  /// epoch, and @p new_sample (what Update() returned). [ns]
   control::PeerView View(std::int64_t now_ns, bool new_sample) const noexcept;
   std::int64_t last_round_trip_ns() const noexcept { return last_rtt_ns_; }
   const InboxCounters& counters() const noexcept { return counters_; }

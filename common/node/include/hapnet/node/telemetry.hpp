@@ -33,8 +33,9 @@ struct NodeEvent {
   std::int64_t monotonic_ns = 0;  ///< CLOCK_MONOTONIC at the start of that cycle. Unit: [ns].
   /// Max per-cycle command change [N] of the ramp-in that ended here (kCoupled only).
   double ramp_force_step_N = 0.0;
-  int limit_axis = 0;        ///< 1-based axis that broke a limit (travel or velocity); 0: none.
-  double limit_value = 0.0;  ///< Its position [m] or velocity [m/s].
+  int limit_axis = 0;            ///< 1-based axis that broke a limit (travel or velocity); 0: none.
+  double limit_value = 0.0;      ///< Its position [m] or velocity [m/s].
+  double since_arrival_s = 0.0;  ///< Time since the newest peer sample arrived then. Unit: [s].
 };
 
 /// Name of an event kind as written in the statistics JSON ("ramp_in", "coupled", "safe",
@@ -59,11 +60,15 @@ struct NodeStats {
   LatencyHistogram peer_age;        ///< Age of the peer sample when the law used it.
   LatencyHistogram round_trip;      ///< NTP-style round trip (copied at the end of the run).
   std::uint64_t saturated_cycles = 0;
-  std::uint64_t stale_cycles = 0;  ///< Cycles whose newest peer sample was older than the timeout.
+  /// Cycles whose newest peer sample was not fresh: none arrived for longer than peer_timeout_s,
+  /// or it was older than max_delay_s.
+  std::uint64_t stale_cycles = 0;
   std::uint64_t safe_entries = 0;
   std::uint64_t ramp_ins = 0;
-  double max_safe_detection_s = 0.0;   ///< Max (peer age at safe entry - wake latency). Unit: [s].
-  double max_ramp_force_step_N = 0.0;  ///< Max per-cycle command change while ramping in.
+  /// Max over kPeerTimeout entries of (time since the last peer arrival at safe entry - wake
+  /// latency): how long after the last arrival a cut or stall was detected. Unit: [s].
+  double max_safe_detection_s = 0.0;
+  double max_ramp_force_step_N = 0.0;     ///< Max per-cycle command change while ramping in.
   double max_coupled_force_step_N = 0.0;  ///< The same while coupled, for comparison.
   std::uint64_t events_dropped = 0;
   std::int64_t first_safe_monotonic_ns = 0;  ///< CLOCK_MONOTONIC of the first safe entry.
@@ -81,7 +86,8 @@ struct RunInfo {
   std::string side;
   double rate_hz = 0.0;
   int axes = 0;
-  double peer_timeout_s = 0.0;
+  double peer_timeout_s = 0.0;  ///< watchdog.peer_timeout_s. Unit: [s].
+  double max_delay_s = 0.0;     ///< watchdog.max_delay_s. Unit: [s].
   bool security = false;
 };
 
@@ -89,9 +95,11 @@ class Telemetry {
  public:
   explicit Telemetry(RunInfo info) : info_(std::move(info)) {}
 
-  /// Loop thread: accounts one cycle's decision and queues its events.
-  void OnCycle(const control::CycleResult& r, double t_s, double peer_age_s, bool have_peer,
-               std::int64_t wake_latency_ns, std::int64_t cycle_start_ns) noexcept;
+  /// Loop thread: accounts one cycle's decision and queues its events. @p peer_age_s is the
+  /// newest peer sample's estimated age, @p since_arrival_s the time since it arrived (both
+  /// [s], as in control::PeerView).
+  void OnCycle(const control::CycleResult& r, double t_s, double peer_age_s, double since_arrival_s,
+               bool have_peer, std::int64_t wake_latency_ns, std::int64_t cycle_start_ns) noexcept;
   /// Loop thread: the cycle's timing after its publish: the whole cycle and the publish alone.
   /// Unit: [ns].
   void OnCycleEnd(std::int64_t cycle_ns, std::int64_t publish_ns, std::uint64_t overruns,
