@@ -207,6 +207,7 @@ PeerView View(const SideState& s, double age_s, double one_way_delay_s) {
   PeerView v;
   v.state = &s;
   v.age_s = age_s;
+  v.since_arrival_s = 0.0;
   v.new_sample = true;
   v.one_way_delay_s = one_way_delay_s;
   return v;

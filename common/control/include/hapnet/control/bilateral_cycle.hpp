@@ -96,6 +96,10 @@ struct PeerView {
   /// The measured one-way delay (half the windowed minimum round trip; 0 while none is known):
   /// what model mediation engages by. Unit: [s].
   double one_way_delay_s = 0.0;
+  /// Time since that state arrived (PeerInbox: since its rx_monotonic_ns), the watchdog's
+  /// liveness check (watchdog.peer_timeout_s). 1e9 (the default): not live, never couples.
+  /// Unit: [s].
+  double since_arrival_s = 1e9;
 };
 
 /// What one cycle decided: the current to apply, and what to publish.
