@@ -316,6 +316,9 @@ std::string BilateralNode::StatsJson() const {
   k.method = control::DelayCompensationName(c.delay_compensation());
   k.dissipated_J = c.passivity().dissipated_J();
   k.min_margin_J = impl_->tdpa_min_margin_J;
+  k.mediation = c.mediation();
+  k.mmt_dissipated_J = c.model_renderer().dissipated_J();
+  k.mmt_seeded_J = c.model_renderer().seeded_J();
   return impl_->telemetry.Json(c.state(), c.reason(), impl_->drive->StatsJson(),
                                dds::SecurityMessageCount(), k);
 }

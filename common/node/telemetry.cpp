@@ -189,7 +189,10 @@ std::string Telemetry::Json(CouplingState final_state, SafeReason final_reason,
                   {"delay_compensation",
                    {{"method", compensation.method},
                     {"dissipated_J", compensation.dissipated_J},
-                    {"min_margin_J", compensation.min_margin_J}}}};
+                    {"min_margin_J", compensation.min_margin_J},
+                    {"mediation", compensation.mediation},
+                    {"mmt_dissipated_J", compensation.mmt_dissipated_J},
+                    {"mmt_seeded_J", compensation.mmt_seeded_J}}}};
   return j.dump(2) + "\n";
 }
 

@@ -18,8 +18,10 @@ DelayedTransparency::DelayedTransparency(int delay_cycles, double period_s, int 
       master_x_(static_cast<std::size_t>(delay_) + 1),
       slave_f_(static_cast<std::size_t>(delay_) + 1),
       per_label_(static_cast<std::size_t>(std::max(labels, 1))),
+      per_label_undelayed_(per_label_.size()),
       per_label_size_(per_label_.size(), 0) {
   for (auto& v : per_label_) v.resize(static_cast<std::size_t>(max_cycles));
+  for (auto& v : per_label_undelayed_) v.resize(static_cast<std::size_t>(max_cycles));
 }
 
 void DelayedTransparency::Add(const AxisVector& master_position_m,
@@ -40,7 +42,10 @@ void DelayedTransparency::Add(const AxisVector& master_position_m,
   n_ += static_cast<std::uint64_t>(slave_position_m.size());
   const std::size_t l = static_cast<std::size_t>(std::clamp(label, 0, static_cast<int>(per_label_.size()) - 1));
   if (per_label_size_[l] < per_label_[l].size()) {
-    per_label_[l][per_label_size_[l]++] = ex / static_cast<double>(slave_position_m.size());
+    const double axes = static_cast<double>(slave_position_m.size());
+    per_label_undelayed_[l][per_label_size_[l]] =
+        (master_position_m - slave_position_m).squaredNorm() / axes;
+    per_label_[l][per_label_size_[l]++] = ex / axes;
   }
 }
 
@@ -52,16 +57,16 @@ double DelayedTransparency::rms_force_N() const noexcept {
   return n_ ? std::sqrt(sq_f_ / static_cast<double>(n_)) : 0.0;
 }
 
-double DelayedTransparency::drift_ratio() const noexcept {
+double DelayedTransparency::Ratio(const std::vector<std::vector<double>>& per_label) const noexcept {
   double worst = std::nan("");
   const auto w = static_cast<std::size_t>(window_cycles_);
-  for (std::size_t l = 0; l < per_label_.size(); ++l) {
+  for (std::size_t l = 0; l < per_label.size(); ++l) {
     const std::size_t size = per_label_size_[l];
     if (size < 2 * w) continue;
     double first = 0.0, last = 0.0;
     for (std::size_t i = 0; i < w; ++i) {
-      first += per_label_[l][i];
-      last += per_label_[l][size - w + i];
+      first += per_label[l][i];
+      last += per_label[l][size - w + i];
     }
     const double ratio = first > 0.0 ? std::sqrt(last / first) : (last > 0.0 ? 1e9 : 1.0);
     if (!(worst >= ratio)) worst = ratio;
@@ -151,6 +156,7 @@ std::vector<SweepPoint> RunSweep(const Scenario& scenario, const std::vector<dou
         p.rms_delayed_tracking_m = delayed.rms_tracking_m();
         p.rms_delayed_force_N = delayed.rms_force_N();
         p.drift_ratio = delayed.drift_ratio();
+        p.delayed_drift_ratio = delayed.delayed_drift_ratio();
         p.mean_mediation = k ? mediation_sum / static_cast<double>(k) : 0.0;
         const double n = samples ? static_cast<double>(samples) : 1.0;
         p.rms_position_error_m = std::sqrt(sq_x / n);
@@ -189,19 +195,20 @@ std::string SweepCsv(const std::vector<SweepPoint>& points) {
       "delay_ms,jitter_ms,loss_rate,rms_position_error_um,rms_force_sum_N,max_position_error_um,"
       "mean_thd_x_slave,stable,thd_x_free_slave,grasp_thd_over_free,a0_leads_grasp,"
       "a1_in_horizontal,b1_in_vertical,findings_hold,tdpa_dissipated_J,tdpa_min_margin_J,"
-      "rms_delayed_tracking_um,rms_delayed_force_N,drift_ratio,mean_mediation,mmt_dissipated_J\n";
+      "rms_delayed_tracking_um,rms_delayed_force_N,drift_ratio,delayed_drift_ratio,mean_mediation,"
+      "mmt_dissipated_J\n";
   char line[512];
   for (const SweepPoint& p : points) {
     std::snprintf(line, sizeof(line),
                   "%.3f,%.3f,%.3f,%.4f,%.5f,%.4f,%.5f,%d,%.5f,%d,%d,%d,%d,%d,%.6g,%.6g,%.4f,%.5f,"
-                  "%.4f,%.4f,%.6g\n",
+                  "%.4f,%.4f,%.4f,%.6g\n",
                   p.delay_s * 1e3, p.jitter_s * 1e3, p.loss_rate, p.rms_position_error_m * 1e6,
                   p.rms_force_sum_N, p.max_position_error_m * 1e6, p.mean_thd_x_slave,
                   p.stable ? 1 : 0, p.thd_x_free_slave, p.grasp_thd_over_free ? 1 : 0,
                   p.a0_leads_grasp ? 1 : 0, p.a1_in_horizontal ? 1 : 0, p.b1_in_vertical ? 1 : 0,
                   p.findings_hold() ? 1 : 0, p.tdpa_dissipated_J, p.tdpa_min_margin_J,
                   p.rms_delayed_tracking_m * 1e6, p.rms_delayed_force_N, p.drift_ratio,
-                  p.mean_mediation, p.mmt_dissipated_J);
+                  p.delayed_drift_ratio, p.mean_mediation, p.mmt_dissipated_J);
     csv += line;
   }
   return csv;

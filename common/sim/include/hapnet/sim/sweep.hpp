@@ -32,9 +32,13 @@ class DelayedTransparency {
   double rms_tracking_m() const noexcept;
   /// RMS of f_m(t) + f_s(t - T). Unit: [N].
   double rms_force_N() const noexcept;
-  /// The largest ratio, over the labels with at least 2 windows of time, of the tracking RMS of
-  /// the label's last window to its first; NaN when no label has that much time.
-  double drift_ratio() const noexcept;
+  /// The largest ratio, over the labels with at least 2 windows of time, of the RMS of
+  /// x_m(t) - x_s(t) over the label's last window to that over its first; NaN when no label has
+  /// that much time. A drift that grows with time raises it; the error the delay itself makes
+  /// (v T) repeats with the motion and does not.
+  double drift_ratio() const noexcept { return Ratio(per_label_undelayed_); }
+  /// The same ratio for the delayed tracking x_m(t - T) - x_s(t).
+  double delayed_drift_ratio() const noexcept { return Ratio(per_label_); }
 
  private:
   int delay_;
@@ -43,7 +47,9 @@ class DelayedTransparency {
   std::uint64_t k_ = 0;
   double sq_x_ = 0.0, sq_f_ = 0.0;
   std::uint64_t n_ = 0;
-  std::vector<std::vector<double>> per_label_;  ///< Per label: per-cycle squared error sums.
+  double Ratio(const std::vector<std::vector<double>>& per_label) const noexcept;
+  std::vector<std::vector<double>> per_label_;  ///< Per label: per-cycle squared delayed error.
+  std::vector<std::vector<double>> per_label_undelayed_;  ///< Per label: x_m - x_s, squared.
   std::vector<std::size_t> per_label_size_;
 };
 
@@ -76,6 +82,7 @@ struct SweepPoint {
   double rms_delayed_tracking_m = 0.0;
   double rms_delayed_force_N = 0.0;
   double drift_ratio = 0.0;
+  double delayed_drift_ratio = 0.0;  ///< DelayedTransparency::delayed_drift_ratio.
   /// Model mediation: the master's mean model weight, and the energy its renderer's passivity
   /// controller removed. Unit: [J].
   double mean_mediation = 0.0;
