@@ -330,8 +330,9 @@ TEST(LockstepRecorder, AWriteErrorOnTheWriterThreadReachesTheCaller) {
 
 // Transparency at 50 ms one-way (docs/control.md, "Transparency under delay"): with model
 // mediation the coupling is stable in all four link cases (0 and 10 ms jitter, 0 and 20% loss),
-// the slave tracks the master's delayed position to the goal of 50 um RMS, and the paper's
-// Section 5.2 findings hold. Passivity alone (tdpa) drifts a millimetre: this can fail.
+// the slave tracks the master's delayed position within 50 um RMS, the master feels the
+// slave's delayed force within 0.3 N RMS, and the paper's Section 5.2 findings hold. Passivity
+// alone (tdpa) drifts a millimetre and loses the findings: this can fail.
 TEST(DelayCompensation, ModelMediationTracksTheDelayedMasterAt50ms) {
   const sim::Scenario s = sim::LoadScenario(kPaper);
   auto run = [&](control::DelayCompensation m) {
@@ -348,12 +349,12 @@ TEST(DelayCompensation, ModelMediationTracksTheDelayedMasterAt50ms) {
     EXPECT_TRUE(p.stable);
     EXPECT_DOUBLE_EQ(p.mean_mediation, 1.0);
     EXPECT_LT(p.rms_delayed_tracking_m, 50e-6);
-    // The measured force level (0.37-0.4 N), not yet the 0.3 N goal.
-    EXPECT_LT(p.rms_delayed_force_N, 0.45);
+    EXPECT_LT(p.rms_delayed_force_N, 0.3);
     EXPECT_TRUE(p.findings_hold());
   }
   const sim::SweepPoint tdpa = run(control::DelayCompensation::kTdpa).front();
   EXPECT_GT(tdpa.rms_delayed_tracking_m, 50e-6);
+  EXPECT_GT(tdpa.rms_delayed_force_N, 0.3);
   EXPECT_FALSE(tdpa.findings_hold());
 }
 

@@ -138,10 +138,11 @@ TEST(ContactEstimator, NonFiniteInputForgetsTheModel) {
   EXPECT_DOUBLE_EQ(e.model().force_N, 0.0);
 }
 
-// A fixed spring rendered through a press and a release: the force is the model's, the
-// passivity controller never acts, and the account ends near zero (what went in came out).
+// A fixed spring rendered through a press and a release (no damper, no initial storage): the
+// force is the model's, the passivity controller never acts, and the account ends near zero
+// (what went in came out).
 TEST(ModelRenderer, RendersAFixedSpringUntouched) {
-  ModelRenderer r(1, kPeriod);
+  ModelRenderer r(1, kPeriod, 0.0, 0.0);
   const ContactModel spring{0.015, 0.0, 500.0};
   AxisVector x(1), v(1);
   double prev = 0.014;
@@ -151,58 +152,78 @@ TEST(ModelRenderer, RendersAFixedSpringUntouched) {
     prev = x(0);
     const AxisVector& f = r.Step(&spring, x, v);
     ASSERT_NEAR(f(0), Wall(x(0), 500.0, 0.015), 1e-12) << i;
-    ASSERT_GE(r.energy_J()(0), 0.0);
+    ASSERT_GE(r.energy_J(), 0.0);
   }
   EXPECT_DOUBLE_EQ(r.dissipated_J(), 0.0);
   // 0.5 k d^2 = 1 mJ went in; the rectangle rule keeps a little of it (less than 1%).
-  EXPECT_LT(r.energy_J()(0), 1e-5);
+  EXPECT_LT(r.energy_J(), 1e-5);
 }
+
+namespace {
+
+// Presses a 200 N/m spring 2 mm in and out; pressed, the model stiffens to 1000 N/m (an update
+// that adds 1.6 mJ). Returns the operator's work in and the work the model gave back. [J]
+std::pair<double, double> StiffenWhilePressed(ModelRenderer& r) {
+  AxisVector x = AxisVector::Constant(1, 0.015), v(1);
+  double work_in = 0.0, work_out = 0.0;
+  ContactModel m{0.015, 0.0, 200.0};
+  const int n = 10000;
+  for (int i = 0; i <= 2 * n; ++i) {
+    const double xi = 0.015 + 0.002 * std::sin(M_PI * i / (2.0 * n));
+    v(0) = i == 0 ? 0.0 : (xi - x(0)) / kPeriod;
+    x(0) = xi;
+    if (i == n) m.stiffness_N_per_m = 1000.0;
+    const double w = r.Step(&m, x, v)(0) * v(0) * kPeriod;
+    (w > 0 ? work_in : work_out) += std::abs(w);
+    EXPECT_GE(r.energy_J(), 0.0);
+  }
+  return {work_in, work_out};
+}
+
+}  // namespace
 
 // A model update that stiffens the spring while it is pressed would give back more than the
 // operator put in: the controller cuts the force so that the account never goes below zero,
 // and what it removes is exactly the excess.
 TEST(ModelRenderer, AStiffeningUpdateInjectsNoEnergy) {
-  ModelRenderer r(1, kPeriod);
-  AxisVector x(1), v(1);
-  double work_in = 0.0, work_out = 0.0;
-  ContactModel m{0.015, 0.0, 200.0};
-  const int n = 10000;
-  for (int i = 0; i <= 2 * n; ++i) {
-    const double xi = 0.015 + 0.002 * std::sin(M_PI * i / (2.0 * n));  // in 2 mm, out again
-    v(0) = i == 0 ? 0.0 : (xi - x(0)) / kPeriod;
-    x(0) = xi;
-    if (i == n) m.stiffness_N_per_m = 1000.0;  // pressed 2 mm: the update adds 1.6 mJ
-    const double f = r.Step(&m, x, v)(0);
-    const double w = f * v(0) * kPeriod;
-    (w > 0 ? work_in : work_out) += std::abs(w);
-    ASSERT_GE(r.energy_J()(0), 0.0);
-  }
+  ModelRenderer r(1, kPeriod, 0.0, 0.0);
+  const auto [work_in, work_out] = StiffenWhilePressed(r);
   EXPECT_LE(work_out, work_in + 1e-12);
-  EXPECT_NEAR(work_in, 0.5 * 200.0 * 4e-6, 2e-5);  // 0.4 mJ
+  EXPECT_NEAR(work_in, 0.5 * 200.0 * 4e-6, 2e-5);                      // 0.4 mJ
   EXPECT_NEAR(r.dissipated_J(), 0.5 * (1000.0 - 200.0) * 4e-6, 5e-5);  // 1.6 mJ
 }
 
-// Fading the model in while pressed (a coupling's ramp or the hand-over) credits the model's
-// own potential energy: the release that follows gives it back without a cut.
-TEST(ModelRenderer, ARisingScaleCreditsTheModelsPotential) {
-  ModelRenderer r(1, kPeriod);
-  const ContactModel m{0.015, 0.0, 500.0};
-  AxisVector x = AxisVector::Constant(1, 0.017), v = AxisVector::Zero(1);
-  for (int i = 0; i <= 1000; ++i) r.Step(&m, x, v, i / 1000.0);
-  EXPECT_NEAR(r.energy_J()(0), 0.5 * 500.0 * 4e-6, 1e-9);
-  for (int i = 1; i <= 1000; ++i) {
-    const double xi = 0.017 - 0.003 * i / 1000.0;
-    v(0) = (xi - x(0)) / kPeriod;
-    x(0) = xi;
-    r.Step(&m, x, v);
+// With an initial storage E_0 the models may give back at most E_0 more than they got: the
+// same update then costs the controller only the part beyond E_0.
+TEST(ModelRenderer, TheInitialStorageBoundsWhatUpdatesMayGiveBack) {
+  ModelRenderer r(1, kPeriod, 0.0, 1e-3);
+  const auto [work_in, work_out] = StiffenWhilePressed(r);
+  EXPECT_LE(work_out, work_in + 1e-3 + 1e-12);
+  EXPECT_NEAR(work_out, work_in + 1e-3, 5e-5);  // all of E_0 was used
+  EXPECT_NEAR(r.dissipated_J(), 1.6e-3 - 1e-3, 5e-5);
+}
+
+// The damper rendered in contact dissipates the operator's motion into the account: a press
+// at 10 mm/s into a spring and out again leaves b v^2 t in it.
+TEST(ModelRenderer, TheDamperRefillsTheAccount) {
+  const double b = 2.0, speed = 0.01;
+  ModelRenderer r(1, kPeriod, b, 0.0);
+  const ContactModel spring{0.015, 0.0, 500.0};
+  AxisVector x = AxisVector::Constant(1, 0.0151), v(1);
+  double in_contact_s = 0.0;
+  for (int i = 0; i < 4000; ++i) {  // 0.2 s in, 0.2 s out
+    v(0) = i < 2000 ? speed : -speed;
+    x(0) += v(0) * kPeriod;
+    const double f = r.Step(&spring, x, v)(0);
+    EXPECT_NEAR(f, std::max(0.0, Wall(x(0), 500.0, 0.015) + b * v(0)), 1e-12);
+    if (f > 0.0) in_contact_s += kPeriod;
   }
-  EXPECT_LT(r.dissipated_J(), 0.01 * 0.5 * 500.0 * 4e-6);
+  EXPECT_NEAR(r.energy_J(), b * speed * speed * in_contact_s, 2e-6);
+  EXPECT_DOUBLE_EQ(r.dissipated_J(), 0.0);
 }
 
 namespace {
 
-// One axis per side on an ideal plant M x'' = Kt I - f: the master pushed by a spring hand
-// towards 20-21 mm, the slave against a 600 N/m wall at 15 mm; samples cross a fixed delay.
 PeerView View(const SideState& s, double age_s, double one_way_delay_s) {
   PeerView v;
   v.state = &s;
@@ -213,6 +234,8 @@ PeerView View(const SideState& s, double age_s, double one_way_delay_s) {
   return v;
 }
 
+// One axis per side on an ideal plant M x'' = Kt I - f: the master pushed by a spring hand
+// towards 20-21 mm, the slave against a 600 N/m wall at 15 mm; samples cross a fixed delay.
 struct Pair {
   static constexpr int kAxes = 2;
   explicit Pair(double period_s) : dt(period_s) {

@@ -26,7 +26,8 @@ BilateralCycle::BilateralCycle(const CycleConfig& config)
       passivity_(config.axes, config.control.period_s),
       estimators_(static_cast<std::size_t>(std::max(config.axes, 0)),
                   ContactEstimator(config.control.mmt, config.control.period_s)),
-      renderer_(config.axes, config.control.period_s) {
+      renderer_(config.axes, config.control.period_s, config.control.mmt.damping_N_s_per_m,
+                config.control.mmt.initial_energy_J) {
   RequireNonNegative("hold_kp_per_s2", config.hold_kp_per_s2);
   RequireNonNegative("hold_kv_per_s", config.hold_kv_per_s);
   RequireNonNegative("watchdog.peer_timeout_s", config.watchdog.peer_timeout_s);

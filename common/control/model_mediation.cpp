@@ -36,6 +36,10 @@ void ValidateModelMediationConfig(const ModelMediationConfig& c) {
   Require(std::isfinite(c.engage_delay_s) && c.engage_delay_s >= 0.0, "engage_delay_s",
           c.engage_delay_s, ">= 0");
   Require(positive(c.handover_s), "handover_s", c.handover_s, "> 0");
+  Require(std::isfinite(c.damping_N_s_per_m) && c.damping_N_s_per_m >= 0.0, "damping_N_s_per_m",
+          c.damping_N_s_per_m, ">= 0");
+  Require(std::isfinite(c.initial_energy_J) && c.initial_energy_J >= 0.0, "initial_energy_J",
+          c.initial_energy_J, ">= 0");
 }
 
 ContactEstimator::ContactEstimator(const ModelMediationConfig& config, double period_s) noexcept
@@ -114,62 +118,51 @@ const ContactModel& ContactEstimator::Update(double x, double f) noexcept {
   return model_;
 }
 
-ModelRenderer::ModelRenderer(int axes, double period_s) noexcept : axes_(axes), dt_(period_s) {
+ModelRenderer::ModelRenderer(int axes, double period_s, double damping_N_s_per_m,
+                             double initial_energy_J) noexcept
+    : axes_(axes),
+      dt_(period_s),
+      damping_N_s_per_m_(damping_N_s_per_m),
+      initial_energy_J_(initial_energy_J) {
   Reset();
 }
 
+
 void ModelRenderer::Reset() noexcept {
-  energy_.setZero(axes_);
   raw_.setZero(axes_);
   force_.setZero(axes_);
   limited_.setZero(axes_);
-  energy_.setConstant(axes_, kSeedEnergy_J);
-  scale_ = 0.0;
+  energy_ = initial_energy_J_;
 }
 
 const AxisVector& ModelRenderer::Step(const ContactModel* model, const AxisVector& position_m,
                                       const AxisVector& velocity_m_per_s, double scale) noexcept {
   scale = std::isfinite(scale) ? std::clamp(scale, 0.0, 1.0) : 0.0;
-  const double rise = std::max(0.0, scale - scale_);
-  scale_ = scale;
   for (int i = 0; i < axes_; ++i) {
-    const double target = scale * ContactModelForce(model[i], position_m(i));
-    raw_(i) = target;
-    const double k = model[i].stiffness_N_per_m;
-    if (rise > 0.0 && k > 0.0 && scale > 0.0) {
-      energy_(i) += rise * target * target / (2.0 * k * scale * scale);
-    }
-    // The trickle that re-arms an emptied model (kSeedPower_W), up to kSeedEnergy_J.
-    if (energy_(i) < kSeedEnergy_J) {
-      const double add = std::min(kSeedEnergy_J - energy_(i), kSeedPower_W * dt_);
-      energy_(i) += add;
-      seeded_ += add;
-    }
-    double f = 0.0;
-    if (target > 0.0) {
-      // A spring of stiffness k_e holding E exerts at most sqrt(2 k_e E): a force never above
-      // that bound cannot drive E below zero, whatever the model does. A model that arrives
-      // late (the master already inside) is caught up by the operator's own push.
-      const double k_e = std::max(kEnergyStiffness_N_per_m, 2.0 * k);
-      f = std::min(target, std::sqrt(2.0 * k_e * energy_(i)));
-    }
-    // Reaction force convention: f v > 0 is the operator's work on the model.
-    const double work = f * velocity_m_per_s(i) * dt_;
-    if (!std::isfinite(work)) {
-      f = 0.0;
-    } else if (energy_(i) + work < 0.0) {
-      // Discrete time only: scale the force so that exactly what the model holds leaves (the
-      // TDPA controller's form, finite as v -> 0).
-      const double cut = energy_(i) / -work;
-      dissipated_ += -work - energy_(i);
-      f *= cut;
-      energy_(i) = 0.0;
-    } else {
-      energy_(i) += work;
-    }
-    limited_(i) = target - f;
-    force_(i) = f;
+    const double spring = ContactModelForce(model[i], position_m(i));
+    // In contact the model is a spring and a damper: the damper's work is what lets the account
+    // recover from what model updates took out of it. A finger cannot pull: no net pull.
+    const double damped =
+        spring > 0.0 ? std::max(0.0, spring + damping_N_s_per_m_ * velocity_m_per_s(i)) : 0.0;
+    raw_(i) = scale * damped;
   }
+  force_ = raw_;
+  // Reaction force convention: f . v > 0 is the operator's work on the model. One account for
+  // all axes: a grasped object passes energy from finger to finger, and so may the model.
+  const double work = force_.dot(velocity_m_per_s) * dt_;
+  if (!std::isfinite(work)) {
+    force_.setZero(axes_);
+  } else if (energy_ + work < 0.0) {
+    // The passivity controller: the models would give back more than the operator put in (and
+    // the initial storage): scale the forces so that exactly what is left leaves (the TDPA
+    // controller's form, finite as v -> 0).
+    dissipated_ += -work - energy_;
+    force_ *= energy_ / -work;
+    energy_ = 0.0;
+  } else {
+    energy_ += work;
+  }
+  limited_ = raw_ - force_;
   return force_;
 }
 

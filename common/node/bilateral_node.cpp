@@ -318,7 +318,7 @@ std::string BilateralNode::StatsJson() const {
   k.min_margin_J = impl_->tdpa_min_margin_J;
   k.mediation = c.mediation();
   k.mmt_dissipated_J = c.model_renderer().dissipated_J();
-  k.mmt_seeded_J = c.model_renderer().seeded_J();
+  k.mmt_energy_J = c.model_renderer().energy_J();
   return impl_->telemetry.Json(c.state(), c.reason(), impl_->drive->StatsJson(),
                                dds::SecurityMessageCount(), k);
 }

@@ -192,7 +192,7 @@ std::string Telemetry::Json(CouplingState final_state, SafeReason final_reason,
                     {"min_margin_J", compensation.min_margin_J},
                     {"mediation", compensation.mediation},
                     {"mmt_dissipated_J", compensation.mmt_dissipated_J},
-                    {"mmt_seeded_J", compensation.mmt_seeded_J}}}};
+                    {"mmt_energy_J", compensation.mmt_energy_J}}}};
   return j.dump(2) + "\n";
 }
 

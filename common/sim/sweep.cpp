@@ -35,6 +35,7 @@ void DelayedTransparency::Add(const AxisVector& master_position_m,
   if (k_ <= static_cast<std::uint64_t>(delay_)) return;
   // The oldest entry of the ring is T cycles old.
   const std::size_t then = static_cast<std::size_t>(k_ % ring);
+  last_max_ = (master_x_[then] - slave_position_m).cwiseAbs().maxCoeff();
   const double ex = (master_x_[then] - slave_position_m).squaredNorm();
   const double ef = (master_force_N + slave_f_[then]).squaredNorm();
   sq_x_ += ex;
@@ -126,13 +127,14 @@ std::vector<SweepPoint> RunSweep(const Scenario& scenario, const std::vector<dou
           sq_f += ef.squaredNorm();
           samples += ex.size();
           const double max_ex = ex.cwiseAbs().maxCoeff();
-          if (!std::isfinite(max_ex) || max_ex > 0.01 || m.position_m.cwiseAbs().maxCoeff() > 0.1) {
+          delayed.Add(m.position_m, sl.position_m, m.force_N, sl.force_N,
+                      label_of_phase[static_cast<std::size_t>(s.phase_index())]);
+          if (!std::isfinite(max_ex) || delayed.last_max_tracking_error_m() > 0.01 ||
+              m.position_m.cwiseAbs().maxCoeff() > 0.1) {
             p.stable = false;
             break;
           }
           p.max_position_error_m = std::max(p.max_position_error_m, max_ex);
-          delayed.Add(m.position_m, sl.position_m, m.force_N, sl.force_N,
-                      label_of_phase[static_cast<std::size_t>(s.phase_index())]);
           mediation_sum += s.master_cycle().mediation();
           for (const control::BilateralCycle* c : {&s.master_cycle(), &s.slave_cycle()}) {
             if (c->delay_compensation() != control::DelayCompensation::kTdpa) continue;

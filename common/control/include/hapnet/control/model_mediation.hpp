@@ -23,7 +23,7 @@ struct ModelMediationConfig {
   /// And leaves contact once the force falls below this (hysteresis). Unit: [N].
   double release_force_N = 0.05;
   /// Memory of the estimator: the forgetting factor is exp(-period / forgetting_s). Unit: [s].
-  double forgetting_s = 0.3;
+  double forgetting_s = 0.05;
   /// Largest stiffness the estimator reports. Unit: [N/m].
   double max_stiffness_N_per_m = 2e4;
   /// A remembered surface is forgotten once the slave is this far beyond it with no force (the
@@ -34,6 +34,11 @@ struct ModelMediationConfig {
   double engage_delay_s = 0.025;
   /// Duration of the hand-over between the law and the model, each way. Unit: [s].
   double handover_s = 0.5;
+  /// The damper the master renders with each model in contact. Unit: [N s/m].
+  double damping_N_s_per_m = 4.0;
+  /// The initial storage E_0 of the master's passivity observer: the most the models may ever
+  /// give back beyond what the operator put in (and the damper took). Unit: [J].
+  double initial_energy_J = 0.01;
 };
 
 /// One axis' contact model as sent: f(x) = max(0, force_N + stiffness_N_per_m (x - position_m)).
@@ -90,56 +95,45 @@ class ContactEstimator {
   ContactModel model_;
 };
 
-/// The master's rendering of the received models, per axis, as a passive port: the energy E the
-/// model holds (what the operator put in, the integral of f v dt) never goes below zero, so
-/// neither the model nor any update of it gives back more than the operator put in. The force
-/// rendered is the model's, but at most sqrt(2 k_e E), the force of a spring of stiffness k_e
-/// that holds E (k_e = max(kEnergyStiffness_N_per_m, 2 k)); a force under that bound cannot
-/// drive E below zero. A model that arrives while the master is already inside the object is so
-/// caught up by the operator's own push (0.2 mm of travel for 2 N), not injected. A passivity
-/// controller catches what discrete time leaves.
+/// The master's rendering of the received models as a passive N-port. In contact each axis
+/// renders its model's spring and a damper (ModelMediationConfig::damping_N_s_per_m). A
+/// passivity observer sums the operator's work on all axes, integral(f . v dt), from an initial
+/// storage E_0 (ModelMediationConfig::initial_energy_J); a passivity controller of the TDPA
+/// form keeps it at or above zero. So the models, and every update of them, can never give back
+/// more than the operator put in plus E_0: a late or stiffening model draws on that account,
+/// and the damper's dissipation refills it.
 class ModelRenderer {
  public:
-  /// A renderer for @p axes axes stepped every @p period_s ([s]).
-  ModelRenderer(int axes, double period_s) noexcept;
-  /// Starts the energy account afresh (at every start of a coupling).
+  /// A renderer for @p axes axes stepped every @p period_s ([s]), with the damper
+  /// @p damping_N_s_per_m ([N s/m]) and the initial storage @p initial_energy_J ([J]).
+  ModelRenderer(int axes, double period_s, double damping_N_s_per_m = 4.0,
+                double initial_energy_J = 0.01) noexcept;
+  /// Starts the energy account afresh at E_0 (at every start of a coupling).
   void Reset() noexcept;
   /// One period: renders @p model (one per axis) at the master's positions @p position_m ([m])
   /// and velocities @p velocity_m_per_s ([m/s]), scaled by @p scale (in [0, 1]: the coupling
-  /// ramp and the hand-over). A rising scale credits each axis with its share of the model's
-  /// own potential energy at the present position (f^2 / 2k), as if it had been rendered all
-  /// along; nothing else may add energy. @return the reaction force to render per axis ([N],
-  /// >= 0), limited so that the port stays passive. Never throws.
+  /// ramp and the hand-over). @return the reaction force to render per axis ([N], >= 0),
+  /// limited so that the port stays passive. Never throws.
   const AxisVector& Step(const ContactModel* model, const AxisVector& position_m,
                          const AxisVector& velocity_m_per_s, double scale = 1.0) noexcept;
-  /// The energy each axis' model holds from the operator (>= 0). Unit: [J].
-  const AxisVector& energy_J() const noexcept { return energy_; }
+  /// The observer's account: E_0 plus the operator's work on the models, all axes (>= 0).
+  /// Unit: [J].
+  double energy_J() const noexcept { return energy_; }
   /// The energy the passivity controller removed so far (all axes). Unit: [J].
   double dissipated_J() const noexcept { return dissipated_; }
-  /// The model's force of the last Step(), before the energy bound. Unit: [N].
+  /// The models' force of the last Step(), before the passivity controller. Unit: [N].
   const AxisVector& model_force_N() const noexcept { return raw_; }
-  /// How much the energy bound held back in the last Step() (model force - rendered). Unit: [N].
+  /// How much the controller held back in the last Step() (model force - rendered). Unit: [N].
   const AxisVector& limited_N() const noexcept { return limited_; }
-
-  /// The least k_e of the energy bound. Unit: [N/m].
-  static constexpr double kEnergyStiffness_N_per_m = 1e4;
-  /// The energy an axis holds at the start (the initial storage E_0 of the passivity inequality,
-  /// integral(f v) >= -E_0): it lets a contact start, sqrt(2 k_e E_0) = 0.14 N. Unit: [J].
-  static constexpr double kSeedEnergy_J = 1e-6;
-  /// An axis below kSeedEnergy_J is refilled at this power, at most: the one source of energy
-  /// besides the operator, 1 uJ in 0.1 s (a hand's 4 N s/m damping dissipates 40 times that at
-  /// 10 mm/s). Without it a model emptied while the finger is inside would stay limp. Unit: [W].
-  static constexpr double kSeedPower_W = 1e-5;
-  /// The energy the trickle has added so far (all axes). Unit: [J].
-  double seeded_J() const noexcept { return seeded_; }
 
  private:
   int axes_;
   double dt_;
-  AxisVector energy_, raw_, force_, limited_;
+  double damping_N_s_per_m_;
+  double initial_energy_J_;
+  double energy_ = 0.0;
+  AxisVector raw_, force_, limited_;
   double dissipated_ = 0.0;
-  double seeded_ = 0.0;
-  double scale_ = 0.0;
 };
 
 }  // namespace hapnet::control

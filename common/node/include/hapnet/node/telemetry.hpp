@@ -49,10 +49,10 @@ struct CompensationStats {
   double min_margin_J = 0.0;  ///< Lowest passivity-observer margin seen (>= 0: passive). [J]
   /// Model mediation: the weight of the model at the end of the run, in [0, 1].
   double mediation = 0.0;
-  /// Model mediation, master: energy the rendered port's passivity controller took out, and
-  /// what the trickle that re-arms an emptied model added (ModelRenderer). [J]
+  /// Model mediation, master: energy the rendered port's passivity controller took out, and the
+  /// observer's account at the end (E_0 plus the operator's work; ModelRenderer). [J]
   double mmt_dissipated_J = 0.0;
-  double mmt_seeded_J = 0.0;
+  double mmt_energy_J = 0.0;
 };
 
 /// Counters and histograms of a run.

@@ -28,6 +28,8 @@ class DelayedTransparency {
   /// label's index in [0, labels).
   void Add(const AxisVector& master_position_m, const AxisVector& slave_position_m,
            const AxisVector& master_force_N, const AxisVector& slave_force_N, int label) noexcept;
+  /// Largest |x_m(t - T) - x_s(t)| of any axis in the last Add() (0 before T). Unit: [m].
+  double last_max_tracking_error_m() const noexcept { return last_max_; }
   /// RMS of x_m(t - T) - x_s(t). Unit: [m].
   double rms_tracking_m() const noexcept;
   /// RMS of f_m(t) + f_s(t - T). Unit: [N].
@@ -45,7 +47,7 @@ class DelayedTransparency {
   int window_cycles_;
   std::vector<AxisVector> master_x_, slave_f_;  ///< Ring of the last delay_ + 1 cycles.
   std::uint64_t k_ = 0;
-  double sq_x_ = 0.0, sq_f_ = 0.0;
+  double sq_x_ = 0.0, sq_f_ = 0.0, last_max_ = 0.0;
   std::uint64_t n_ = 0;
   double Ratio(const std::vector<std::vector<double>>& per_label) const noexcept;
   std::vector<std::vector<double>> per_label_;  ///< Per label: per-cycle squared delayed error.
@@ -62,7 +64,9 @@ struct SweepPoint {
   double rms_force_sum_N = 0.0;       ///< Unit: [N].
   double max_position_error_m = 0.0;  ///< Unit: [m].
   double mean_thd_x_slave = 0.0;      ///< Mean slave position THD while grasping.
-  bool stable = true;  ///< Bounded: no non-finite command, |x| < 0.1 m, |x_m - x_s| < 10 mm.
+  /// Bounded: no non-finite command, no safe entry, |x| < 0.1 m, and |x_m(t - T) - x_s(t)| < 10 mm
+  /// (with T the one-way delay: a slave that follows the delayed master is v T behind it).
+  bool stable = true;
   // Section 5.2's findings on this run (the whole scenario; false when it was cut short).
   double thd_x_free_slave = 0.0;     ///< Mean slave position THD in free motion.
   bool grasp_thd_over_free = false;  ///< Slave position THD in grasp > 2x in free motion.
