@@ -100,5 +100,3 @@ set_tests_properties(doc_commands PROPERTIES LABELS cli TIMEOUT 120
 if(HAPNET_INTEROP)
   add_subdirectory(interop)
 endif()
-add_executable(scratch_dbg scratch/dbg.cpp)
-target_link_libraries(scratch_dbg PRIVATE hapnet::sim)
