@@ -286,3 +286,15 @@ TEST(ScenarioIntent, InternalGripLoadHasNoFundamentalModeAndFollowsTheDisplaceme
   without.Evaluate(13.5, x0, v0);
   EXPECT_LT((x - x0).norm(), 1e-12);
 }
+
+// Model mediation's keys (control.mmt): a bad value is refused naming the key and its position.
+TEST(Scenario, RefusesModelMediationSettingsThatCannotWork) {
+  ExpectRefused(kMinimal + "control:\n  delay_compensation: mmt\n  mmt: {release_force_N: 0.2}\n",
+                {":6:", "release_force_N", "not below contact_force_N"});
+  ExpectRefused(kMinimal + "control:\n  mmt: {forgetting_s: 0}\n", {":5:", "forgetting_s"});
+  ExpectRefused(kMinimal + "control:\n  mmt: {handover: 1}\n", {":5:", "handover"});
+  ExpectRefused(kMinimal + "control:\n  delay_compensation: model\n",
+                {":5:", "delay_compensation", "mmt"});
+  const auto s = hapnet::sim::LoadScenario(kPaper);
+  EXPECT_DOUBLE_EQ(s.control.mmt.engage_delay_s, 0.025);
+}

@@ -61,6 +61,10 @@ set_tests_properties(interop_fastdds PROPERTIES RUN_SERIAL TRUE LABELS "integrat
 hapnet_integration_test(network_delay test_network_delay.py)
 set_tests_properties(network_delay PROPERTIES RUN_SERIAL TRUE LABELS "integration;two-host;netdelay"
                      TIMEOUT 200 SKIP_RETURN_CODE 77)
+# A long but steady link: 50 ms each way, model mediation, the paper scenario at 1 and 10 kHz.
+hapnet_integration_test(long_steady_link test_long_link.py)
+set_tests_properties(long_steady_link PROPERTIES RUN_SERIAL TRUE
+                     LABELS "integration;two-host;netdelay" TIMEOUT 300 SKIP_RETURN_CODE 77)
 
 # The tests whose checks measure real time (detection and recovery times, loss and overruns at
 # 10 kHz, delays, rows recorded per second): only these are retried by deploy/test.sh, because
@@ -69,4 +73,5 @@ set_tests_properties(network_delay PROPERTIES RUN_SERIAL TRUE LABELS "integratio
 set_property(TEST loopback_three_processes watchdog_kill_and_restart can_system link_emulator
                   latency_run two_host_netns pair_10khz pair_under_load delay_compensation
                   recording_survives_kill faults_below_hapnet dashboard_browser network_delay
+                  long_steady_link
              APPEND PROPERTY LABELS timing)

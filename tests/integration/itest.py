@@ -432,6 +432,59 @@ def grasp_tracking(path, axes, steady_after_s=2.0):
     return out
 
 
+def paper_findings(analyzer, recording, summary_path):
+    """The Section 5.2 findings of Shimono, Hatta and Motoi (2013) on a recording of the paper
+    scenario, by the project's analyzer (hapnet-analyzer offline --summary): the slave's
+    position THD in the grasp more than twice that in free motion, a0 first in the grasp, a1
+    second in horizontal and b1 second in vertical manipulation (position content rates, master
+    and slave). Means over phases of one label are weighted by their durations.
+    Returns {"grasp_thd_over_free", "a0_leads_grasp", "a1_in_horizontal", "b1_in_vertical",
+    "hold", "thd_grasp", "thd_free", "second": {label: (master, slave)}}."""
+    modes = summary_path + ".modes.csv"
+    r = subprocess.run([analyzer, "offline", "-i", recording, "-o", modes, "--summary",
+                        "--summary-file", summary_path], stdout=subprocess.PIPE,
+                       stderr=subprocess.STDOUT, text=True)
+    out = {"grasp_thd_over_free": False, "a0_leads_grasp": False, "a1_in_horizontal": False,
+           "b1_in_vertical": False, "hold": False, "thd_grasp": float("nan"),
+           "thd_free": float("nan"), "second": {}, "analyzer_rc": r.returncode}
+    if r.returncode != 0:
+        print(r.stdout[-2000:])
+        return out
+    header, rows = None, []
+    with open(summary_path) as md:
+        for line in md:
+            cells = [c.strip() for c in line.strip().strip("|").split("|")]
+            if header is None and "THD x s" in cells:
+                header = cells
+            elif header is not None and len(cells) == len(header) and cells[0].isdigit():
+                rows.append(dict(zip(header, cells)))
+            elif header is not None and rows and not line.startswith("|"):
+                break
+    thd = {}
+    top = {}
+    for row in rows:
+        t0, t1 = (float(v) for v in row["t [s]"].split("-"))
+        label = row["phase"]
+        acc = thd.setdefault(label, [0.0, 0.0])
+        acc[0] += float(row["THD x s"]) * (t1 - t0)
+        acc[1] += t1 - t0
+        names = lambda cell: [part.split()[0] for part in cell.split(",")]
+        top.setdefault(label, []).append((names(row["top CR x m"]), names(row["top CR x s"])))
+    mean = lambda label: thd[label][0] / thd[label][1] if label in thd else float("nan")
+    out["thd_grasp"], out["thd_free"] = mean("grasp"), mean("free")
+    out["grasp_thd_over_free"] = out["thd_grasp"] > 2.0 * out["thd_free"]
+    every = lambda label, rank, mode: bool(top.get(label)) and all(
+        m[rank] == mode and s[rank] == mode for m, s in top[label])
+    out["a0_leads_grasp"] = every("grasp", 0, "a0")
+    out["a1_in_horizontal"] = every("horizontal", 1, "a1")
+    out["b1_in_vertical"] = every("vertical", 1, "b1")
+    out["second"] = {label: [(m[1], s[1]) for m, s in top.get(label, [])]
+                     for label in ("horizontal", "vertical")}
+    out["hold"] = all(out[k] for k in ("grasp_thd_over_free", "a0_leads_grasp",
+                                       "a1_in_horizontal", "b1_in_vertical"))
+    return out
+
+
 def run_fault_case(exe, source, work, tag, domain, prefix, rate_hz, duration_s, internal=""):
     """Master, slave and the live analyzer (grasp-short scenario, tests/integration/config) at
     rate_hz for duration_s, both nodes on a Cyclone XML with @p internal (cyclone_xml_with).

@@ -58,14 +58,19 @@ def iptables():
     return None
 
 
-def run_case(options, exe, work, tag, delay_ms, duration_s, processes, check, watchdog=None):
+def run_case(options, exe, work, tag, delay_ms, duration_s, processes, check, watchdog=None,
+             configs=None, overlay="", rate_hz=RATE_HZ):
     """One run of duration_s (the master's) with the slave host's packets delayed delay_ms
     each way (0: no delayer); @p watchdog, if given, is a YAML flow mapping over both configs'
-    watchdog section.
-    Returns {"rc", "stats": {side: JSON or None}, "delayer": JSON or None, "tracking"}."""
+    watchdog section, and @p overlay more YAML over both node configs. @p configs maps
+    "master", "slave" and "analyzer" to config files (default: the short grasp's).
+    Returns {"rc", "stats": {side: JSON or None}, "delayer": JSON or None, "tracking",
+    "recording": path}."""
     src = options.source
     script = os.path.join(src, "deploy", "two-host", "netns.sh")
     cfg = os.path.join(src, "tests", "integration", "config")
+    configs = configs or {k: os.path.join(cfg, "%s-grasp-short.yaml" % k)
+                          for k in ("master", "slave", "analyzer")}
     xml = os.path.join(src, "deploy", "two-host", "cyclonedds-%s-host.xml")
     f = lambda name: work("%s-%s" % (tag, name))
     up = itest.netns(script, NAME, "up")
@@ -99,18 +104,21 @@ def run_case(options, exe, work, tag, delay_ms, duration_s, processes, check, wa
                                 pytrace=False)
         common = ["--domain", str(DOMAIN), "--topic-prefix", PREFIX + tag + "_", "-q"]
         procs.start("analyzer-" + tag, host("analyzer") + [
-            exe["analyzer"], "live", "-c", os.path.join(cfg, "analyzer-grasp-short.yaml"),
+            exe["analyzer"], "live", "-c", configs["analyzer"],
             "--dds-config", xml % "analyzer", "--recording", f("rec.csv"), "--output",
             f("modes.csv")] + common)
         for side in ("slave", "master"):
-            config = os.path.join(cfg, "%s-grasp-short.yaml" % side)
-            if watchdog:
+            config = configs[side]
+            if watchdog or overlay:
                 with open(f("%s.yaml" % side), "w") as out:
-                    out.write("base: %s\nwatchdog: %s\n" % (config, watchdog))
+                    out.write("base: %s\n" % config)
+                    if watchdog:
+                        out.write("watchdog: %s\n" % watchdog)
+                    out.write(overlay)
                 config = f("%s.yaml" % side)
             procs.start("%s-%s" % (side, tag), host(side) + [
                 exe[side], "-c", config,
-                "--dds-config", xml % side, "--no-security", "--rate", str(RATE_HZ),
+                "--dds-config", xml % side, "--no-security", "--rate", str(rate_hz),
                 "--stats-file", f("%s-stats.json" % side)] + common +
                 (["--duration", str(duration_s)] if side == "master" else []))
             if side == "slave":
@@ -133,7 +141,7 @@ def run_case(options, exe, work, tag, delay_ms, duration_s, processes, check, wa
     for name, code in sorted(rc.items()):
         check(code == 0, "%s: %s exit code 0 (got %s)" % (tag, name, code))
     return {"rc": rc, "stats": stats, "delayer": delayer,
-            "tracking": itest.grasp_tracking(f("rec.csv"), 5)}
+            "tracking": itest.grasp_tracking(f("rec.csv"), 5), "recording": f("rec.csv")}
 
 
 def rtt_ms(st):
