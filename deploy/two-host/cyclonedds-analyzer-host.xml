@@ -15,6 +15,12 @@
       <!-- Cyclone's receive thread below the control loop (80) and above everything else. -->
       <Thread Name="recv"><Scheduling><Class>realtime</Class><Priority>78</Priority></Scheduling></Thread>
     </Threads>
+    <Internal>
+      <!-- Room for a long link's samples in flight: 10 kHz x 50 ms is 500 samples a reader.
+           A kernel that holds packets (the NFQUEUE delay of the tests) charges them to this
+           buffer, and a full one blocks the loop's write. Capped by net.core.wmem_max. -->
+      <SocketSendBufferSize max="4MB"/>
+    </Internal>
     <Discovery>
       <ParticipantIndex>auto</ParticipantIndex>   <!-- unicast discovery needs fixed ports -->
       <!-- Announce every second (default 30 s), so that a host that was cut off for longer than

@@ -133,6 +133,7 @@ class StallProbe:
     def __init__(self, priority=80, interval_us=10000):
         self.priority, self.interval_us = priority, interval_us
         self.max_us = None
+        self.noted_us = None
         self.proc = subprocess.Popen(
             ["cyclictest", "-q", "-m", "-t1", "-p%d" % priority, "-i%d" % interval_us],
             stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
@@ -149,7 +150,15 @@ class StallProbe:
                 out = proc.communicate()[0]
             found = re.findall(r"Max:\s*(\d+)", out or "")
             self.max_us = int(found[-1]) if found else None
+            if self.noted_us is not None:
+                self.max_us = max(self.max_us or 0, self.noted_us)
         return self.max_us
+
+    def note(self, late_us):
+        """Another real-time thread's worst lateness in the same window [us], such as the NFQUEUE
+        delayer's (a FIFO thread whose only work is to release packets on time): counted as the
+        machine's stall too."""
+        self.noted_us = max(self.noted_us or 0, int(late_us))
 
 
 @pytest.fixture

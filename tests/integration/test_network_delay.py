@@ -47,6 +47,7 @@ LONG_RTT_TOLERANCE_MS = (-1.0, 10.0)
 # The 60 ms run's watchdog: samples older than 55 ms are too old (the default, 0.3 s, couples).
 LONG_WATCHDOG = "{max_delay_s: 0.055}"
 DELAYER_LATE_P50_US = 200.0
+MASTER_HOST = "192.0.2.1"             # the master's address in deploy/two-host/netns.sh
 
 
 def iptables():
@@ -59,11 +60,13 @@ def iptables():
 
 
 def run_case(options, exe, work, tag, delay_ms, duration_s, processes, check, watchdog=None,
-             configs=None, overlay="", rate_hz=RATE_HZ):
+             configs=None, overlay="", rate_hz=RATE_HZ, peer_only=False):
     """One run of duration_s (the master's) with the slave host's packets delayed delay_ms
     each way (0: no delayer); @p watchdog, if given, is a YAML flow mapping over both configs'
     watchdog section, and @p overlay more YAML over both node configs. @p configs maps
-    "master", "slave" and "analyzer" to config files (default: the short grasp's).
+    "master", "slave" and "analyzer" to config files (default: the short grasp's). With
+    @p peer_only only the packets between the slave and the master host are delayed, not the
+    analyzer's (half the delayer's work at 10 kHz).
     Returns {"rc", "stats": {side: JSON or None}, "delayer": JSON or None, "tracking",
     "recording": path}."""
     src = options.source
@@ -93,10 +96,11 @@ def run_case(options, exe, work, tag, delay_ms, duration_s, processes, check, wa
             if procs["delayer-" + tag].poll() is not None:
                 print(itest.tail(procs.log("delayer-" + tag)))
                 pytest.fail("setup error: hapnet-test-netdelay did not start", pytrace=False)
-            for chain, direction in (("OUTPUT", "-o"), ("INPUT", "-i")):
+            for chain, direction, peer in (("OUTPUT", "-o", "-d"), ("INPUT", "-i", "-s")):
+                only = [peer, MASTER_HOST] if peer_only else []
                 r = subprocess.run(host("slave") + [iptables(), "-A", chain, direction, "eth0",
-                                                    "-p", "udp", "-j", "NFQUEUE", "--queue-num",
-                                                    str(QUEUE), "--queue-bypass"],
+                                                    "-p", "udp"] + only +
+                                   ["-j", "NFQUEUE", "--queue-num", str(QUEUE), "--queue-bypass"],
                                    stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
                 if r.returncode != 0:
                     print(r.stdout)
