@@ -342,10 +342,11 @@ TEST(DelayCompensation, ModelMediationTracksTheDelayedMasterAt50ms) {
   };
   for (const sim::SweepPoint& p : run(control::DelayCompensation::kMmt)) {
     SCOPED_TRACE(testing::Message() << "jitter " << p.jitter_s << " s, loss " << p.loss_rate);
-    std::printf("mmt 50 ms, jitter %.0f ms, loss %.0f%%: RMS x_m(t-T)-x_s %.1f um, "
-                "f_m(t)+f_s(t-T) %.3f N, findings %d\n",
-                p.jitter_s * 1e3, p.loss_rate * 100, p.rms_delayed_tracking_m * 1e6,
-                p.rms_delayed_force_N, p.findings_hold() ? 1 : 0);
+    std::printf(
+        "mmt 50 ms, jitter %.0f ms, loss %.0f%%: RMS x_m(t-T)-x_s %.1f um, "
+        "f_m(t)+f_s(t-T) %.3f N, findings %d\n",
+        p.jitter_s * 1e3, p.loss_rate * 100, p.rms_delayed_tracking_m * 1e6, p.rms_delayed_force_N,
+        p.findings_hold() ? 1 : 0);
     EXPECT_TRUE(p.stable);
     EXPECT_DOUBLE_EQ(p.mean_mediation, 1.0);
     EXPECT_LT(p.rms_delayed_tracking_m, 50e-6);
@@ -364,15 +365,16 @@ TEST(DelayCompensation, ModelMediationTracksTheDelayedMasterAt50ms) {
 // 50-120 um excursions of the slave's servo under a 5 N grasp make its 5 s RMS vary by 1.1-1.9
 // from window to window, with no growing bias.) Passivity alone drifts: this can fail.
 TEST(DelayCompensation, ModelMediationStaysBoundedAt200ms) {
-  sim::Scenario s = sim::LoadScenario(std::string(HAPNET_SCENARIO_DIR) +
-                                      "/paper-long-manipulation.yaml");
+  sim::Scenario s =
+      sim::LoadScenario(std::string(HAPNET_SCENARIO_DIR) + "/paper-long-manipulation.yaml");
   s.control.delay_compensation = static_cast<std::uint8_t>(control::DelayCompensation::kMmt);
   for (const sim::SweepPoint& p : sim::RunSweep(s, {0.2}, {0.0, 0.2}, 10, 0.0, {0.0, 0.01})) {
     SCOPED_TRACE(testing::Message() << "jitter " << p.jitter_s << " s, loss " << p.loss_rate);
-    std::printf("mmt 200 ms, jitter %.0f ms, loss %.0f%%: drift ratio %.3f (delayed tracking "
-                "%.3f), RMS x_m(t-T)-x_s %.1f um\n",
-                p.jitter_s * 1e3, p.loss_rate * 100, p.drift_ratio, p.delayed_drift_ratio,
-                p.rms_delayed_tracking_m * 1e6);
+    std::printf(
+        "mmt 200 ms, jitter %.0f ms, loss %.0f%%: drift ratio %.3f (delayed tracking "
+        "%.3f), RMS x_m(t-T)-x_s %.1f um\n",
+        p.jitter_s * 1e3, p.loss_rate * 100, p.drift_ratio, p.delayed_drift_ratio,
+        p.rms_delayed_tracking_m * 1e6);
     EXPECT_TRUE(p.stable);
     ASSERT_TRUE(std::isfinite(p.drift_ratio));
     EXPECT_LE(p.drift_ratio, 1.2);

@@ -27,7 +27,7 @@ TEST(ContactModel, ForceIsTheClippedLineThroughTheAnchor) {
   EXPECT_NEAR(ContactModelForce({0.02, 1.0, 500.0}, 0.022), 2.0, 1e-12);
   EXPECT_NEAR(ContactModelForce({0.02, 1.0, 500.0}, 0.019), 0.5, 1e-12);
   EXPECT_DOUBLE_EQ(ContactModelForce({0.02, 1.0, 500.0}, 0.017), 0.0);  // off the surface
-  EXPECT_DOUBLE_EQ(ContactModelForce({}, 0.05), 0.0);                  // free space
+  EXPECT_DOUBLE_EQ(ContactModelForce({}, 0.05), 0.0);                   // free space
   EXPECT_DOUBLE_EQ(ContactModelForce({0.0, NAN, 1.0}, 0.0), 0.0);
 }
 
@@ -122,9 +122,9 @@ TEST(ContactEstimator, ForgetsASurfaceTheFingerPassesFreely) {
   }
   ASSERT_FALSE(e.in_contact());
   ASSERT_GT(e.model().stiffness_N_per_m, 0.0);  // remembered
-  e.Update(0.0155, 0.0);                         // inside the remembered surface, no force
-  EXPECT_GT(e.model().stiffness_N_per_m, 0.0);   // within forget_distance_m: kept
-  e.Update(0.0165, 0.0);                         // beyond it: the object is gone
+  e.Update(0.0155, 0.0);                        // inside the remembered surface, no force
+  EXPECT_GT(e.model().stiffness_N_per_m, 0.0);  // within forget_distance_m: kept
+  e.Update(0.0165, 0.0);                        // beyond it: the object is gone
   EXPECT_DOUBLE_EQ(e.model().stiffness_N_per_m, 0.0);
   EXPECT_DOUBLE_EQ(ContactModelForce(e.model(), 0.02), 0.0);
 }
@@ -297,7 +297,7 @@ struct Pair {
 // the master's weight. Neither hand-over steps the command more than the steady grasp does.
 TEST(ModelMediation, HandsOverBetweenTheLawAndTheModelWithoutAJolt) {
   Pair p(1e-3);
-  const int d = 10;  // 10 ms on the wire
+  const int d = 10;                                 // 10 ms on the wire
   for (int i = 0; i < 3000; ++i) p.Step(d, 0.010);  // couple, close on the wall, settle
   ASSERT_EQ(p.master->state(), CouplingState::kCoupled);
   ASSERT_DOUBLE_EQ(p.master->mediation(), 0.0);

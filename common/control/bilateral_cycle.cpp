@@ -222,9 +222,10 @@ std::uint32_t BilateralCycle::MediatedCommand(const SideState& peer, double coup
                             peer.model_stiffness_N_per_m.size() == n;
     for (int i = 0; i < n; ++i) {
       seen_models_[i] =
-          has_models ? ContactModel{peer.model_position_m(i) + (1.0 - coupling) * alignment_offset_(i),
-                                    peer.model_force_N(i), peer.model_stiffness_N_per_m(i)}
-                     : ContactModel{};
+          has_models
+              ? ContactModel{peer.model_position_m(i) + (1.0 - coupling) * alignment_offset_(i),
+                             peer.model_force_N(i), peer.model_stiffness_N_per_m(i)}
+              : ContactModel{};
     }
     const AxisVector& f =
         renderer_.Step(seen_models_, st.position_m, st.velocity_m_per_s, beta * coupling);
@@ -236,9 +237,8 @@ std::uint32_t BilateralCycle::MediatedCommand(const SideState& peer, double coup
   } else {
     // The slave's own position loop on the master's delayed position (the paper's Kp, Kv).
     for (int i = 0; i < n; ++i) {
-      const double servo =
-          c.gains.kp_per_s2 * (peer.position_m(i) - st.position_m(i)) +
-          c.gains.kv_per_s * (peer.velocity_m_per_s(i) - st.velocity_m_per_s(i));
+      const double servo = c.gains.kp_per_s2 * (peer.position_m(i) - st.position_m(i)) +
+                           c.gains.kv_per_s * (peer.velocity_m_per_s(i) - st.velocity_m_per_s(i));
       a(i) = (1.0 - beta) * law(i) + beta * coupling * servo;
     }
   }
@@ -288,8 +288,8 @@ const CycleResult& BilateralCycle::Step(double t_s, const AxisVector& position_m
   const bool mediated = compensation_ == DelayCompensation::kMmt;
   if (mediated && config_.side == Side::kSlave) {
     for (int i = 0; i < n; ++i) {
-      controller_.SetContactModel(
-          i, estimators_[static_cast<std::size_t>(i)].Update(local.position_m(i), local.force_N(i)));
+      controller_.SetContactModel(i, estimators_[static_cast<std::size_t>(i)].Update(
+                                         local.position_m(i), local.force_N(i)));
     }
   }
 

@@ -64,8 +64,7 @@ void ReadControlConfig(MapReader m, ControlConfig& c) {
   x.forget_distance_m = mm.Number("forget_distance_m", x.forget_distance_m, Range{0.0, 1.0, false});
   x.engage_delay_s = mm.Number("engage_delay_s", x.engage_delay_s, Range{0.0, 10.0, false});
   x.handover_s = mm.Number("handover_s", x.handover_s, Range{0.0, 60.0, true});
-  x.damping_N_s_per_m =
-      mm.Number("damping_N_s_per_m", x.damping_N_s_per_m, Range{0.0, 1e4, false});
+  x.damping_N_s_per_m = mm.Number("damping_N_s_per_m", x.damping_N_s_per_m, Range{0.0, 1e4, false});
   x.initial_energy_J = mm.Number("initial_energy_J", x.initial_energy_J, Range{0.0, 100.0, false});
   mm.Finish();
   m.Finish();

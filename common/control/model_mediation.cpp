@@ -127,7 +127,6 @@ ModelRenderer::ModelRenderer(int axes, double period_s, double damping_N_s_per_m
   Reset();
 }
 
-
 void ModelRenderer::Reset() noexcept {
   raw_.setZero(axes_);
   force_.setZero(axes_);

@@ -35,9 +35,9 @@ void FromSideState(const control::SideState& st, PeerSample& s) noexcept {
   const int n = static_cast<int>(st.position_m.size());
   const int energies = std::min(n, static_cast<int>(st.energy_in_J.size()));
   const int impulses = std::min(n, static_cast<int>(st.force_impulse_N_s.size()));
-  const int models = std::min(n, static_cast<int>(std::min({st.model_position_m.size(),
-                                                             st.model_force_N.size(),
-                                                             st.model_stiffness_N_per_m.size()})));
+  const int models =
+      std::min(n, static_cast<int>(std::min({st.model_position_m.size(), st.model_force_N.size(),
+                                             st.model_stiffness_N_per_m.size()})));
   s.mediation = st.mediation;
   for (int i = 0; i < n; ++i) {
     s.position_m[i] = st.position_m(i);
@@ -84,7 +84,7 @@ PeerInbox::Rejection PeerInbox::Check(const PeerSample& s) const noexcept {
     }
   }
   return std::isfinite(s.coupling) && std::isfinite(s.mediation) ? Rejection::kNone
-                                                                  : Rejection::kNonFinite;
+                                                                 : Rejection::kNonFinite;
 }
 
 void PeerInbox::Offer(const Arrival& a) noexcept {

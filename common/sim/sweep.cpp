@@ -41,7 +41,8 @@ void DelayedTransparency::Add(const AxisVector& master_position_m,
   sq_x_ += ex;
   sq_f_ += ef;
   n_ += static_cast<std::uint64_t>(slave_position_m.size());
-  const std::size_t l = static_cast<std::size_t>(std::clamp(label, 0, static_cast<int>(per_label_.size()) - 1));
+  const std::size_t l =
+      static_cast<std::size_t>(std::clamp(label, 0, static_cast<int>(per_label_.size()) - 1));
   if (per_label_size_[l] < per_label_[l].size()) {
     const double axes = static_cast<double>(slave_position_m.size());
     per_label_undelayed_[l][per_label_size_[l]] =
@@ -58,7 +59,8 @@ double DelayedTransparency::rms_force_N() const noexcept {
   return n_ ? std::sqrt(sq_f_ / static_cast<double>(n_)) : 0.0;
 }
 
-double DelayedTransparency::Ratio(const std::vector<std::vector<double>>& per_label) const noexcept {
+double DelayedTransparency::Ratio(
+    const std::vector<std::vector<double>>& per_label) const noexcept {
   double worst = std::nan("");
   const auto w = static_cast<std::size_t>(window_cycles_);
   for (std::size_t l = 0; l < per_label.size(); ++l) {

@@ -182,9 +182,9 @@ class BilateralCycle {
   ModelRenderer renderer_;                    ///< Model mediation, master.
   ContactModel seen_models_[kMaxAxes];        ///< The peer's models in this side's frame.
   AxisVector mediated_acceleration_;          ///< Unit: [m/s^2].
-  double mediation_ = 0.0;         ///< Hand-over progress towards the model, in [0, 1].
-  double mediation_weight_ = 0.0;  ///< Its smoothstep: the weight used.
-  bool mediation_engaged_ = false;  ///< The master's decision (with hysteresis).
+  double mediation_ = 0.0;                    ///< Hand-over progress towards the model, in [0, 1].
+  double mediation_weight_ = 0.0;             ///< Its smoothstep: the weight used.
+  bool mediation_engaged_ = false;            ///< The master's decision (with hysteresis).
   AxisVector coupling_force_, local_acceleration_;
   SideState local_only_;
   CycleResult result_;

@@ -84,8 +84,8 @@ class ContactEstimator {
 
  private:
   ModelMediationConfig config_;
-  double lambda_;     ///< Forgetting factor per period.
-  double centre_a_;   ///< Low-pass coefficient of the regressor's centre.
+  double lambda_;    ///< Forgetting factor per period.
+  double centre_a_;  ///< Low-pass coefficient of the regressor's centre.
   bool in_contact_ = false;
   bool remembered_ = false;
   double x_ref_ = 0.0;  ///< Regressor centre. Unit: [m].
