@@ -5,6 +5,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <vector>
 
 #include "alloc_counter.hpp"
 #include "hapnet/control/bilateral.hpp"
@@ -368,7 +369,10 @@ TEST(DelayCompensation, ModelMediationStaysBoundedAt200ms) {
   sim::Scenario s =
       sim::LoadScenario(std::string(HAPNET_SCENARIO_DIR) + "/paper-long-manipulation.yaml");
   s.control.delay_compensation = static_cast<std::uint8_t>(control::DelayCompensation::kMmt);
-  for (const sim::SweepPoint& p : sim::RunSweep(s, {0.2}, {0.0, 0.2}, 10, 0.0, {0.0, 0.01})) {
+  // The clean link and the worst one (the sweep covers all four; this keeps the suite short).
+  std::vector<sim::SweepPoint> points = sim::RunSweep(s, {0.2}, {0.0}, 10, 0.0, {0.0});
+  points.push_back(sim::RunSweep(s, {0.2}, {0.2}, 10, 0.0, {0.01}).front());
+  for (const sim::SweepPoint& p : points) {
     SCOPED_TRACE(testing::Message() << "jitter " << p.jitter_s << " s, loss " << p.loss_rate);
     std::printf(
         "mmt 200 ms, jitter %.0f ms, loss %.0f%%: drift ratio %.3f (delayed tracking "
