@@ -32,6 +32,9 @@ from test_network_delay import iptables, kinds, last_rtt_ms, rtt_ms, run_case
 DELAY_MS = 50.0
 DURATION_S = 28.0  # discovery, the first round trip, 1 s of ramp-in, then 23 s of scenario
 RTT_TOLERANCE_MS = (-1.0, 10.0)
+# The delayer releases what is due together, at most 0.5 ms late (1% of the delay): a tenth of
+# the wake-ups and verdicts at 10 kHz, on a machine the run saturates.
+BATCH_US = 500
 SCENARIO_S = 24.0  # the master's run: 1 s of ramp-in and the 23 s scenario, then it stops
 
 
@@ -52,7 +55,8 @@ def test_long_steady_link(options, exe, work, processes, check, stall_probe):
         tag = "mmt%dhz" % rate_hz
         print("== %s: %.0f ms each way, %d Hz" % (tag, DELAY_MS, rate_hz), flush=True)
         r = run_case(options, exe, work, tag, DELAY_MS, DURATION_S, processes, check,
-                     configs=configs, overlay=overlay, rate_hz=rate_hz, peer_only=True)
+                     configs=configs, overlay=overlay, rate_hz=rate_hz, peer_only=True,
+                     batch_us=BATCH_US)
         late_us = (r["delayer"] or {}).get("late_max_us", 0.0)
         print("  delayer: %s packets, released late by at most %.1f ms" % (
             (r["delayer"] or {}).get("packets"), late_us / 1e3))

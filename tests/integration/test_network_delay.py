@@ -60,13 +60,13 @@ def iptables():
 
 
 def run_case(options, exe, work, tag, delay_ms, duration_s, processes, check, watchdog=None,
-             configs=None, overlay="", rate_hz=RATE_HZ, peer_only=False):
+             configs=None, overlay="", rate_hz=RATE_HZ, peer_only=False, batch_us=0):
     """One run of duration_s (the master's) with the slave host's packets delayed delay_ms
     each way (0: no delayer); @p watchdog, if given, is a YAML flow mapping over both configs'
     watchdog section, and @p overlay more YAML over both node configs. @p configs maps
     "master", "slave" and "analyzer" to config files (default: the short grasp's). With
     @p peer_only only the packets between the slave and the master host are delayed, not the
-    analyzer's (half the delayer's work at 10 kHz).
+    analyzer's (half the delayer's work at 10 kHz); @p batch_us is the delayer's --batch-us.
     Returns {"rc", "stats": {side: JSON or None}, "delayer": JSON or None, "tracking",
     "recording": path}."""
     src = options.source
@@ -91,7 +91,7 @@ def run_case(options, exe, work, tag, delay_ms, duration_s, processes, check, wa
         if delay_ms > 0:
             procs.start("delayer-" + tag, host("slave") + [
                 exe["test-netdelay"], "--queue", str(QUEUE), "--delay-ms", str(delay_ms),
-                "--priority", "85", "--stats", f("delayer.json")])
+                "--priority", "85", "--stats", f("delayer.json"), "--batch-us", str(batch_us)])
             time.sleep(0.3)
             if procs["delayer-" + tag].poll() is not None:
                 print(itest.tail(procs.log("delayer-" + tag)))

@@ -114,8 +114,14 @@ int main(int argc, char** argv) {
   app.add_option("--priority", priority, "SCHED_FIFO priority (0: normal scheduling)")
       ->check(CLI::Range(0, 99));
   app.add_option("--stats", stats, "JSON file for the statistics (default: stdout)");
+  double batch_us = 0.0;
+  app.add_option("--batch-us", batch_us,
+                 "release what is due together, waking at most this long after the first due "
+                 "time (0: one verdict per packet, on time) [us]")
+      ->check(CLI::Range(0.0, 10000.0));
   CLI11_PARSE(app, argc, argv);
 
+  const auto batch_ns = static_cast<std::int64_t>(batch_us * 1e3);
   State s;
   s.delay_ns = static_cast<std::int64_t>(delay_ms * 1e6);
   s.jitter_ns = static_cast<std::int64_t>(jitter_ms * 1e6);
@@ -158,14 +164,30 @@ int main(int argc, char** argv) {
   std::uint64_t overflows = 0;
   while (!g_stop) {
     const std::int64_t now = NowNs();
-    while (!s.held.empty() && s.held.front().due_ns <= now) {
-      nfq_set_verdict(qh, s.held.front().id, NF_ACCEPT, 0, nullptr);
-      s.late.Add(NowNs() - s.held.front().due_ns);
-      s.held.pop_front();
+    if (batch_ns == 0) {
+      while (!s.held.empty() && s.held.front().due_ns <= now) {
+        nfq_set_verdict(qh, s.held.front().id, NF_ACCEPT, 0, nullptr);
+        s.late.Add(NowNs() - s.held.front().due_ns);
+        s.held.pop_front();
+      }
+    } else if (!s.held.empty() && s.held.front().due_ns <= now) {
+      // Everything due goes in one verdict: the kernel accepts every queued packet up to that
+      // id, and the ids rise in the order the packets came (which the due times keep).
+      std::uint32_t last = 0;
+      const std::int64_t released = NowNs();
+      while (!s.held.empty() && s.held.front().due_ns <= now) {
+        last = s.held.front().id;
+        s.late.Add(released - s.held.front().due_ns);
+        s.held.pop_front();
+      }
+      nfq_set_verdict_batch(qh, last, NF_ACCEPT);
     }
     timespec wait{0, 100000000};  // at most 0.1 s, to see a signal
     if (!s.held.empty()) {
-      const std::int64_t left = std::max<std::int64_t>(0, s.held.front().due_ns - NowNs());
+      // With --batch-us, the wake-up waits that long past the first due time, so that the
+      // packets due meanwhile go with it: fewer wake-ups and verdicts at 10 kHz.
+      const std::int64_t left =
+          std::max<std::int64_t>(0, s.held.front().due_ns + batch_ns - NowNs());
       wait = {static_cast<time_t>(left / 1000000000), static_cast<long>(left % 1000000000)};
     }
     pollfd p{fd, POLLIN, 0};
