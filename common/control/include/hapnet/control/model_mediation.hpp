@@ -1,12 +1,13 @@
 #pragma once
 /// @file
-/// Model-mediated teleoperation (MMT, control.delay_compensation: mmt; docs/control.md, "Model
-/// mediation"): Mitra and Niemeyer (2008); Xu, Cizmeci, Schuwerk and Steinbach (IEEE Access
-/// 2016). The slave estimates, per axis, a contact model of what it touches, f = k (x - x0) in
+/// Model-mediated teleoperation (MMT, control.delay_compensation: mmt; docs/control.md,
+/// "Transparency under delay"): Mitra and Niemeyer (2008); Xu, Cizmeci, Schuwerk and Steinbach
+/// (IEEE Access 2016). The slave estimates, per axis, a contact model of what it touches, f = k (x - x0) in
 /// contact and 0 outside, by recursive least squares with forgetting on its own positions and
 /// RFOB forces, and sends the model with its state. The master renders the model at its own rate
 /// against its own position, so no delay lies inside its force loop, and a passivity observer
-/// on the rendered port keeps every model update from injecting energy. The slave tracks the
+/// and controller on the rendered port keep the models and their updates from giving back more
+/// than the operator put in (plus a finite initial storage). The slave tracks the
 /// master's delayed position with its own position loop. Pure and allocation-free, stepped once
 /// per control period. No equation of Shimono, Hatta and Motoi (2013), which assumes no delay.
 
