@@ -336,12 +336,13 @@ TEST(LockstepRecorder, AWriteErrorOnTheWriterThreadReachesTheCaller) {
 // alone (tdpa) drifts a millimetre and loses the findings: this can fail.
 TEST(DelayCompensation, ModelMediationTracksTheDelayedMasterAt50ms) {
   const sim::Scenario s = sim::LoadScenario(kPaper);
-  auto run = [&](control::DelayCompensation m) {
+  auto run = [&](control::DelayCompensation m, std::vector<double> losses,
+                 std::vector<double> jitters_s) {
     sim::Scenario x = s;
     x.control.delay_compensation = static_cast<std::uint8_t>(m);
-    return sim::RunSweep(x, {0.05}, {0.0, 0.2}, 10, 0.0, {0.0, 0.01});
+    return sim::RunSweep(x, {0.05}, losses, 10, 0.0, jitters_s);
   };
-  for (const sim::SweepPoint& p : run(control::DelayCompensation::kMmt)) {
+  for (const sim::SweepPoint& p : run(control::DelayCompensation::kMmt, {0.0, 0.2}, {0.0, 0.01})) {
     SCOPED_TRACE(testing::Message() << "jitter " << p.jitter_s << " s, loss " << p.loss_rate);
     std::printf(
         "mmt 50 ms, jitter %.0f ms, loss %.0f%%: RMS x_m(t-T)-x_s %.1f um, "
@@ -354,7 +355,7 @@ TEST(DelayCompensation, ModelMediationTracksTheDelayedMasterAt50ms) {
     EXPECT_LT(p.rms_delayed_force_N, 0.3);
     EXPECT_TRUE(p.findings_hold());
   }
-  const sim::SweepPoint tdpa = run(control::DelayCompensation::kTdpa).front();
+  const sim::SweepPoint tdpa = run(control::DelayCompensation::kTdpa, {0.0}, {0.0}).front();
   EXPECT_GT(tdpa.rms_delayed_tracking_m, 50e-6);
   EXPECT_GT(tdpa.rms_delayed_force_N, 0.3);
   EXPECT_FALSE(tdpa.findings_hold());

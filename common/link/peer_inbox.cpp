@@ -46,14 +46,15 @@ void FromSideState(const control::SideState& st, PeerSample& s) noexcept {
     s.current_A[i] = st.current_A(i);
     s.channel_energy_J[i] = i < energies ? st.energy_in_J(i) : 0.0;
     s.force_impulse_N_s[i] = i < impulses ? st.force_impulse_N_s(i) : 0.0;
-    s.model_position_m[i] = i < models ? st.model_position_m(i) : 0.0;
-    s.model_force_N[i] = i < models ? st.model_force_N(i) : 0.0;
-    s.model_stiffness_N_per_m[i] = i < models ? st.model_stiffness_N_per_m(i) : 0.0;
+    s.model_position_m[i] = i < models ? static_cast<float>(st.model_position_m(i)) : 0.0f;
+    s.model_force_N[i] = i < models ? static_cast<float>(st.model_force_N(i)) : 0.0f;
+    s.model_stiffness_N_per_m[i] =
+        i < models ? static_cast<float>(st.model_stiffness_N_per_m(i)) : 0.0f;
   }
   for (int i = n; i < kMaxAxes; ++i) {
     s.position_m[i] = s.velocity_m_per_s[i] = s.force_N[i] = s.current_A[i] = 0.0;
     s.channel_energy_J[i] = s.force_impulse_N_s[i] = 0.0;
-    s.model_position_m[i] = s.model_force_N[i] = s.model_stiffness_N_per_m[i] = 0.0;
+    s.model_position_m[i] = s.model_force_N[i] = s.model_stiffness_N_per_m[i] = 0.0f;
   }
 }
 

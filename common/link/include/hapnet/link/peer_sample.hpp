@@ -37,9 +37,10 @@ struct PeerSample {
   /// Integral of force_N over the sender's cycles since it started. Unit: [N s].
   double force_impulse_N_s[kMaxAxes]{};
   /// Model mediation: the sender's contact model per axis (control::ContactModel). Unit: [m].
-  double model_position_m[kMaxAxes]{};
-  double model_force_N[kMaxAxes]{};            ///< Unit: [N].
-  double model_stiffness_N_per_m[kMaxAxes]{};  ///< Unit: [N/m].
+  /// Single precision, as on the wire.
+  float model_position_m[kMaxAxes]{};
+  float model_force_N[kMaxAxes]{};            ///< Unit: [N].
+  float model_stiffness_N_per_m[kMaxAxes]{};  ///< Unit: [N/m].
   double mediation = 0.0;                      ///< Weight of the model in [0, 1].
 };
 
