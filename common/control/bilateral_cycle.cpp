@@ -91,18 +91,13 @@ void BilateralCycle::SafeCurrent(AxisVector& current) noexcept {
     current.setZero(n);
     return;
   }
-  const ControlConfig& c = config_.control;
   const SideState& st = controller_.state();
-  const double mass_over_kt = c.nominal_mass_kg / c.nominal_force_constant_N_per_A;
-  std::uint32_t status = 0;
-  current.resize(n);
+  AxisVector hold(n);
   for (int i = 0; i < n; ++i) {
-    const double a = -config_.hold_kp_per_s2 * (st.position_m(i) - hold_position_(i)) -
-                     config_.hold_kv_per_s * st.velocity_m_per_s(i);
-    current(i) = LimitCurrent(
-        mass_over_kt * a + controller_.disturbance_N()(i) / c.nominal_force_constant_N_per_A,
-        c.current_limit_A, status);
+    hold(i) = -config_.hold_kp_per_s2 * (st.position_m(i) - hold_position_(i)) -
+              config_.hold_kv_per_s * st.velocity_m_per_s(i);
   }
+  controller_.CurrentReference(hold, current);
 }
 
 void BilateralCycle::IntegratePeer(const PeerView& peer, bool restart) noexcept {
@@ -207,8 +202,8 @@ void BilateralCycle::UpdateMediation(const PeerView& peer, bool restart) noexcep
   mediation_weight_ = Smoothstep(mediation_);
 }
 
-std::uint32_t BilateralCycle::MediatedCommand(const SideState& peer, double coupling,
-                                              AxisVector& current) noexcept {
+std::uint32_t BilateralCycle::MediatedCommand(const SideState& seen, const SideState& peer,
+                                              double coupling, AxisVector& current) noexcept {
   const int n = config_.axes;
   const ControlConfig& c = config_.control;
   const SideState& st = controller_.state();
@@ -237,20 +232,12 @@ std::uint32_t BilateralCycle::MediatedCommand(const SideState& peer, double coup
   } else {
     // The slave's own position loop on the master's delayed position (the paper's Kp, Kv).
     for (int i = 0; i < n; ++i) {
-      const double servo = c.gains.kp_per_s2 * (peer.position_m(i) - st.position_m(i)) +
-                           c.gains.kv_per_s * (peer.velocity_m_per_s(i) - st.velocity_m_per_s(i));
+      const double servo = c.gains.kp_per_s2 * (seen.position_m(i) - st.position_m(i)) +
+                           c.gains.kv_per_s * (seen.velocity_m_per_s(i) - st.velocity_m_per_s(i));
       a(i) = (1.0 - beta) * law(i) + beta * coupling * servo;
     }
   }
-  const double mass_over_kt = c.nominal_mass_kg / c.nominal_force_constant_N_per_A;
-  std::uint32_t status = kControlOk;
-  current.resize(n);
-  for (int i = 0; i < n; ++i) {
-    current(i) = LimitCurrent(
-        mass_over_kt * a(i) + controller_.disturbance_N()(i) / c.nominal_force_constant_N_per_A,
-        c.current_limit_A, status);
-  }
-  return status;
+  return controller_.CurrentReference(a, current);
 }
 
 SafeReason BilateralCycle::CheckLimits(const SideState& local) noexcept {
@@ -355,14 +342,10 @@ const CycleResult& BilateralCycle::Step(double t_s, const AxisVector& position_m
       const SideState& seen = (blend_safe || integral) ? aligned_peer_ : *peer.state;
       status = controller_.Command(seen, w, bilateral_current_);
       if (mediated) {
-        // The law's aligned view of the peer, with the peer's models and weight as received.
+        // The law's aligned view of the peer for the servo; the models as received.
         UpdateMediation(peer, sup.started_ramp_in);
         if (mediation_weight_ > 0.0) {
-          aligned_peer_.model_position_m = peer.state->model_position_m;
-          aligned_peer_.model_force_N = peer.state->model_force_N;
-          aligned_peer_.model_stiffness_N_per_m = peer.state->model_stiffness_N_per_m;
-          const SideState& mp = (blend_safe || integral) ? aligned_peer_ : *peer.state;
-          status = MediatedCommand(mp, w, bilateral_current_);
+          status = MediatedCommand(seen, *peer.state, w, bilateral_current_);
         }
       }
       if (compensation_ == DelayCompensation::kTdpa) {

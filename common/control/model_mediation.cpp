@@ -130,7 +130,6 @@ ModelRenderer::ModelRenderer(int axes, double period_s, double damping_N_s_per_m
 void ModelRenderer::Reset() noexcept {
   raw_.setZero(axes_);
   force_.setZero(axes_);
-  limited_.setZero(axes_);
   energy_ = initial_energy_J_;
 }
 
@@ -161,7 +160,6 @@ const AxisVector& ModelRenderer::Step(const ContactModel* model, const AxisVecto
   } else {
     energy_ += work;
   }
-  limited_ = raw_ - force_;
   return force_;
 }
 

@@ -116,20 +116,23 @@ void SideController::LawAcceleration(const SideState& peer, double coupling,
   }
 }
 
-std::uint32_t SideController::Command(const SideState& peer, double coupling,
-                                      AxisVector& current_A) noexcept {
+std::uint32_t SideController::CurrentReference(const AxisVector& acceleration_m_per_s2,
+                                               AxisVector& current_A) const noexcept {
   std::uint32_t status = kControlOk;
   current_A.resize(axes_);
   const double mass_over_kt = config_.nominal_mass_kg / config_.nominal_force_constant_N_per_A;
   for (int i = 0; i < axes_; ++i) {
-    const AxisSample local{state_.position_m(i), state_.velocity_m_per_s(i), state_.force_N(i)};
-    const AxisSample remote{peer.position_m(i), peer.velocity_m_per_s(i), peer.force_N(i)};
-    const double a_ref = SideAccelerationReference(side_, local, remote, config_.gains, coupling);
-    acceleration_ref_(i) = a_ref;
-    const double raw =
-        mass_over_kt * a_ref + disturbance_(i) / config_.nominal_force_constant_N_per_A;
+    const double raw = mass_over_kt * acceleration_m_per_s2(i) +
+                       disturbance_(i) / config_.nominal_force_constant_N_per_A;
     current_A(i) = LimitCurrent(raw, config_.current_limit_A, status);
   }
+  return status;
+}
+
+std::uint32_t SideController::Command(const SideState& peer, double coupling,
+                                      AxisVector& current_A) noexcept {
+  LawAcceleration(peer, coupling, acceleration_ref_);
+  const std::uint32_t status = CurrentReference(acceleration_ref_, current_A);
   state_.current_A = current_A;
   return status;
 }

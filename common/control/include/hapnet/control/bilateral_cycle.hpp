@@ -170,7 +170,7 @@ class BilateralCycle {
   SafeReason CheckLimits(const SideState& local) noexcept;
   void IntegratePeer(const PeerView& peer, bool restart) noexcept;
   void UpdateMediation(const PeerView& peer, bool restart) noexcept;
-  std::uint32_t MediatedCommand(const SideState& seen, double coupling,
+  std::uint32_t MediatedCommand(const SideState& seen, const SideState& peer, double coupling,
                                 AxisVector& current) noexcept;
 
   CycleConfig config_;

@@ -2,10 +2,10 @@
 /// @file
 /// Model-mediated teleoperation (MMT, control.delay_compensation: mmt; docs/control.md,
 /// "Transparency under delay"): Mitra and Niemeyer (2008); Xu, Cizmeci, Schuwerk and Steinbach
-/// (IEEE Access 2016). The slave estimates, per axis, a contact model of what it touches, f = k (x - x0) in
-/// contact and 0 outside, by recursive least squares with forgetting on its own positions and
-/// RFOB forces, and sends the model with its state. The master renders the model at its own rate
-/// against its own position, so no delay lies inside its force loop, and a passivity observer
+/// (IEEE Access 2016). The slave estimates, per axis, a contact model of what it touches, f = k (x
+/// - x0) in contact and 0 outside, by recursive least squares with forgetting on its own positions
+/// and RFOB forces, and sends the model with its state. The master renders the model at its own
+/// rate against its own position, so no delay lies inside its force loop, and a passivity observer
 /// and controller on the rendered port keep the models and their updates from giving back more
 /// than the operator put in (plus a finite initial storage). The slave tracks the
 /// master's delayed position with its own position loop. Pure and allocation-free, stepped once
@@ -124,8 +124,6 @@ class ModelRenderer {
   double dissipated_J() const noexcept { return dissipated_; }
   /// The models' force of the last Step(), before the passivity controller. Unit: [N].
   const AxisVector& model_force_N() const noexcept { return raw_; }
-  /// How much the controller held back in the last Step() (model force - rendered). Unit: [N].
-  const AxisVector& limited_N() const noexcept { return limited_; }
 
  private:
   int axes_;
@@ -133,7 +131,7 @@ class ModelRenderer {
   double damping_N_s_per_m_;
   double initial_energy_J_;
   double energy_ = 0.0;
-  AxisVector raw_, force_, limited_;
+  AxisVector raw_, force_;
   double dissipated_ = 0.0;
 };
 

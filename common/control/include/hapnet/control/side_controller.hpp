@@ -133,6 +133,13 @@ class SideController {
   void LawAcceleration(const SideState& peer, double coupling,
                        AxisVector& acceleration_m_per_s2) const noexcept;
 
+  /// The current reference I_ref = (M_n / Kt_n) x''_ref + f_dis_hat / Kt_n for the acceleration
+  /// references @p acceleration_m_per_s2 ([m/s^2]) with the DOB estimates of the last Observe(),
+  /// checked and limited (LimitCurrent) into @p current_A ([A]). Changes nothing else. No
+  /// equation of the paper. Never throws. @return ControlStatus bits.
+  std::uint32_t CurrentReference(const AxisVector& acceleration_m_per_s2,
+                                 AxisVector& current_A) const noexcept;
+
   /// Tells the observers which current was actually applied this period, when the caller
   /// blended or replaced the Command() output (safe state, soft coupling). Unit: [A].
   void SetAppliedCurrent(const AxisVector& current_A) noexcept { state_.current_A = current_A; }
