@@ -11,6 +11,7 @@
 #include <csignal>
 
 #include "hapnet/analysis/live.hpp"
+#include "hapnet/app/analyzer_config.hpp"
 #include "hapnet/config/files.hpp"
 #include "hapnet/analysis/offline.hpp"
 #include "hapnet/dds/dds_config.hpp"
@@ -163,7 +164,7 @@ int main(int argc, char** argv) {
       return 0;
     }
     if (live->parsed()) {
-      hapnet::analysis::LiveOptions o = hapnet::analysis::LoadLiveConfig(live_config);
+      hapnet::analysis::LiveOptions o = hapnet::app::LoadAnalyzerConfig(live_config);
       if (live_domain >= 0) o.dds.domain = live_domain;
       if (!live_prefix.empty()) o.dds.topic_prefix = live_prefix;
       if (!live_dds.empty()) o.dds.config_file = live_dds;
@@ -195,7 +196,9 @@ int main(int argc, char** argv) {
       std::cerr << "hapnet-analyzer: live run " << st.seconds << " s: " << st.rows
                 << " paired rows; master samples " << st.master_samples << " (lost "
                 << st.master_lost << "), slave samples " << st.slave_samples << " (lost "
-                << st.slave_lost << "), invalid " << st.invalid << ", unpaired " << st.unpaired
+                << st.slave_lost << "), telemetry batches " << st.master_batches << " / "
+                << st.slave_batches << ", dropped by the nodes " << st.master_dropped << " / "
+                << st.slave_dropped << ", invalid " << st.invalid << ", unpaired " << st.unpaired
                 << ", mean pairing skew " << st.mean_pair_skew_ms << " ms";
       if (o.dashboard.enabled()) std::cerr << ", dashboard frames " << st.dashboard_frames;
       if (o.dds.security.enabled) {

@@ -45,22 +45,31 @@ target_link_libraries(hapnet-sim PRIVATE hapnet::sim hapnet::analysis CLI11::CLI
 install(TARGETS hapnet-sim RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
 
 hapnet_library(dds SOURCES dds/dds.cpp dds/dds_config.cpp dds/security.cpp dds/peer_watch.cpp
-               dds/peer_link.cpp
+               dds/peer_link.cpp dds/telemetry.cpp
                DEPS hapnet::msg hapnet::config hapnet::link OpenSSL::Crypto spdlog::spdlog)
-hapnet_library(node SOURCES node/realtime.cpp node/telemetry.cpp node/loop_runner.cpp
+# Real-time primitives: absolute-deadline loop timing, SCHED_FIFO and memory locking.
+hapnet_library(rt SOURCES rt/realtime.cpp DEPS Threads::Threads)
+hapnet_library(node SOURCES node/telemetry.cpp node/loop_runner.cpp
                node/node_config.cpp node/bilateral_node.cpp
-               DEPS hapnet::control hapnet::control_yaml hapnet::link hapnet::latency hapnet::drive
-                    hapnet::dds hapnet::can hapnet::config
+               DEPS hapnet::rt hapnet::control hapnet::control_yaml hapnet::link hapnet::latency
+                    hapnet::drive hapnet::dds hapnet::can hapnet::config
                     nlohmann_json::nlohmann_json spdlog::spdlog Threads::Threads)
 # The nodes' main(): command line and the choice of drive backend (CAN or simulated).
 hapnet_library(app SOURCES app/node_main.cpp
                DEPS hapnet::node hapnet::drive hapnet::sim CLI11::CLI11 spdlog::spdlog)
-# Live analysis over DDS (its header sits with the analysis headers).
+# Live analysis over DDS (its header sits with the analysis headers): the analysis, the DDS
+# telemetry path and the dashboard; neither the nodes nor the simulation.
 add_library(hapnet_live STATIC analysis/live.cpp)
 add_library(hapnet::live ALIAS hapnet_live)
-target_link_libraries(hapnet_live PUBLIC hapnet::analysis hapnet::dds hapnet::node hapnet::sim
-                      hapnet::dashboard
+target_link_libraries(hapnet_live PUBLIC hapnet::analysis hapnet::dds hapnet::rt hapnet::dashboard
                       PRIVATE hapnet_warnings)
+# The analyzer's YAML (it reads scenario files for the angles and phase labels).
+add_library(hapnet_analyzer_app STATIC app/analyzer_config.cpp)
+add_library(hapnet::analyzer_app ALIAS hapnet_analyzer_app)
+target_include_directories(hapnet_analyzer_app PUBLIC
+  $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/app/include>)
+target_link_libraries(hapnet_analyzer_app PUBLIC hapnet::live hapnet::sim hapnet::dds
+                      hapnet::config PRIVATE hapnet_warnings)
 hapnet_library(vdrives SOURCES vdrives/virtual_drives.cpp DEPS hapnet::can hapnet::sim hapnet::config)
 add_executable(hapnet-drives vdrives/tool/hapnet_drives_main.cpp)
 target_link_libraries(hapnet-drives PRIVATE hapnet::vdrives CLI11::CLI11 hapnet_warnings)

@@ -506,7 +506,7 @@ void Dashboard::FeedNode(int side, const NodeView& view) {
   if (event) m.AddEvent(k, view, t_s);
   old = view;
   old.seen = true;
-  ++m.rate_count[k];
+  m.rate_count[k] += view.samples;
   const double window_s = std::chrono::duration<double>(now - m.rate_since[k]).count();
   if (window_s >= 1.0) {
     m.rate_hz[k] = m.rate_since[k] == Clock::time_point{}

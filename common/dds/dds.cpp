@@ -105,13 +105,25 @@ const dds_topic_descriptor_t* Ros2Descriptor(const dds_topic_descriptor_t* d,
 }  // namespace
 
 Entity CreateTopic(const Participant& p, const dds_topic_descriptor_t* descriptor,
-                   const std::string& name) {
+                   const std::string& name, const dds_qos_t* qos) {
   const std::string full = WireTopicName(p.settings(), name);
   if (p.settings().ros2_naming) descriptor = Ros2Descriptor(descriptor, p.settings());
-  dds_qos_t* qos = CreateRealtimeQos(Endpoint::kTopic);
   const dds_entity_t t = dds_create_topic(p.get(), descriptor, full.c_str(), qos, nullptr);
-  dds_delete_qos(qos);
   return Entity(Check(t, "creating DDS topic " + full));
+}
+
+Entity CreateTopic(const Participant& p, const dds_topic_descriptor_t* descriptor,
+                   const std::string& name) {
+  dds_qos_t* qos = CreateRealtimeQos(Endpoint::kTopic);
+  Entity t;
+  try {
+    t = CreateTopic(p, descriptor, name, qos);
+  } catch (...) {
+    dds_delete_qos(qos);
+    throw;
+  }
+  dds_delete_qos(qos);
+  return t;
 }
 
 template <class T>

@@ -6,12 +6,14 @@
 
 #include <chrono>
 #include <cmath>
+#include <cstring>
 #include <random>
 #include <thread>
 
 #include "hapnet/dds/dds.hpp"
 #include "hapnet/dds/peer_link.hpp"
 #include "hapnet/dds/peer_watch.hpp"
+#include "hapnet/dds/telemetry.hpp"
 #include "hapnet/latency/record.hpp"
 #include "hapnet/link/peer_inbox.hpp"
 #include "hapnet/node/loop_runner.hpp"
@@ -41,18 +43,29 @@ control::CycleConfig CycleConfigOf(const NodeConfig& c) {
   return k;
 }
 
-// The DDS link with what it needs alive: participant and, with DDS Security, the peer watch.
+// The DDS link with what it needs alive: participant, the telemetry path and, with DDS
+// Security, the peer watch.
 class NodeDdsLink final : public link::PeerLink {
  public:
   explicit NodeDdsLink(const NodeConfig& c)
       : participant_(c.dds),
         link_(participant_, c.side, c.axes(), c.payload_bytes, c.dds.publish_from_thread) {
+    std::vector<dds_entity_t> writers{link_.writer()};
+    if (c.telemetry.enabled && !c.standalone) {
+      telemetry_ = std::make_unique<dds::TelemetryPublisher>(participant_, c.side, c.axes(),
+                                                             c.rate_hz, c.telemetry);
+      writers.push_back(telemetry_->writer());
+    }
     if (c.dds.security.enabled) {
       watch_ = std::make_unique<dds::PeerWatchThread>(
-          participant_, std::vector<dds_entity_t>{link_.reader()},
-          std::vector<dds_entity_t>{link_.writer()}, control::SideName(c.side));
+          participant_, std::vector<dds_entity_t>{link_.reader()}, writers,
+          control::SideName(c.side));
     }
   }
+  ~NodeDdsLink() override {
+    telemetry_.reset();  // its writer thread before the participant
+  }
+  link::TelemetrySink* telemetry() noexcept override { return telemetry_.get(); }
   bool Publish(const link::PeerSample& s, std::int64_t mono, std::int64_t real) noexcept override {
     return link_.Publish(s, mono, real);
   }
@@ -66,6 +79,7 @@ class NodeDdsLink final : public link::PeerLink {
  private:
   dds::Participant participant_;
   dds::DdsPeerLink link_;
+  std::unique_ptr<dds::TelemetryPublisher> telemetry_;
   std::unique_ptr<dds::PeerWatchThread> watch_;
 };
 
@@ -100,6 +114,8 @@ struct BilateralNode::Impl {
       throw std::runtime_error("--payload-bytes needs --standalone (probe samples carry no state)");
     }
     position.setZero(c.axes());
+    telemetry_sink = peer->telemetry();
+    if (telemetry_sink != nullptr) telemetry_sink->SetSession(session_id);
     out.side = c.side == Side::kMaster ? 0 : 1;
     out.axes = static_cast<std::uint8_t>(c.axes());
     out.session_id = session_id;
@@ -122,6 +138,8 @@ struct BilateralNode::Impl {
   std::uint32_t session_id;
   AxisVector position;
   link::PeerSample out;
+  link::TelemetrySink* telemetry_sink = nullptr;  // owned by peer; nullptr: no telemetry path
+  link::CycleRecord record_out;
   // Per cycle, so that a backlog after a stall drains in a few cycles; the rest waits.
   static constexpr int kMaxArrivals = 256;
   link::Arrival arrivals[kMaxArrivals];
@@ -167,6 +185,25 @@ bool BilateralNode::Impl::Cycle(double t_s, std::int64_t wake_latency_ns,
   out.echo_hold_ns = echo ? now - inbox.newest().rx_monotonic_ns : 0;
   inbox.NoteSent(out.sequence, now, now_realtime);
   peer->Publish(out, now, now_realtime);
+  if (telemetry_sink != nullptr) {
+    link::CycleRecord& c = record_out;
+    c.sequence = out.sequence;
+    c.sample_time_ns = out.sample_time_ns;
+    c.monotonic_time_ns = out.monotonic_time_ns;
+    c.status = out.status;
+    c.phase = out.phase;
+    c.coupling_state = out.coupling_state;
+    c.coupling = out.coupling;
+    c.mediation = out.mediation;
+    c.last_round_trip_ns = out.last_round_trip_ns;
+    c.peer_age_s = inbox.have_peer() ? static_cast<float>(view.age_s) : -1.0F;
+    const std::size_t bytes = static_cast<std::size_t>(config.axes()) * sizeof(double);
+    std::memcpy(c.position_m, out.position_m, bytes);
+    std::memcpy(c.velocity_m_per_s, out.velocity_m_per_s, bytes);
+    std::memcpy(c.force_N, out.force_N, bytes);
+    std::memcpy(c.current_A, out.current_A, bytes);
+    telemetry_sink->Offer(c);
+  }
   const std::int64_t end = MonotonicNs();
   telemetry.OnCycleEnd(end - start, end - now, overruns, inbox);
 
@@ -299,11 +336,19 @@ void BilateralNode::Run(const std::atomic<bool>& stop) {
   m.telemetry.DrainEvents([&m](const NodeEvent& e) { m.LogEvent(e); });
   // Leave the drives safe: ramp nothing more, just disable.
   m.drive->Deactivate();
+  if (m.telemetry_sink != nullptr && !m.telemetry_sink->Flush(2.0)) {
+    spdlog::warn("{}: telemetry: not every batch was acknowledged within 2 s of the end (no "
+                 "analyzer, or a slow one)", side);
+  }
   Finish();
 }
 
 void BilateralNode::Finish() {
   impl_->telemetry.Finish(impl_->inbox, impl_->peer->counters());
+  if (impl_->telemetry_sink != nullptr) {
+    impl_->telemetry.stats().has_telemetry = true;
+    impl_->telemetry.stats().telemetry = impl_->telemetry_sink->counters();
+  }
   impl_->telemetry.stats().refused_participants = impl_->peer->counters().refused_participants;
 }
 

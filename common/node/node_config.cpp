@@ -168,6 +168,22 @@ NodeConfig Parse(MapReader& root, const std::string& path, control::Side side,
 
   MapReader d = root.Map("dds");
   c.dds = dds::ReadDdsSettings(d, path, control::SideName(side));
+
+  MapReader tm = root.Map("telemetry");
+  c.telemetry.enabled = tm.Boolean("enabled", c.telemetry.enabled);
+  c.telemetry.batch_s = tm.Number("batch_s", c.telemetry.batch_s, Range{1e-4, 0.1, true});
+  c.telemetry.queue_s = tm.Number("queue_s", c.telemetry.queue_s, Range{0.05, 60.0, true});
+  c.telemetry.history_s = tm.Number("history_s", c.telemetry.history_s, Range{0.0, 60.0, true});
+  if (c.telemetry.queue_s < 2.0 * c.telemetry.batch_s) {
+    tm.Fail("queue_s", "the telemetry queue must hold at least two batches (2 * batch_s = " +
+                           std::to_string(2.0 * c.telemetry.batch_s) + " s)");
+  }
+  try {
+    (void)dds::RecordsPerBatch(c.telemetry, c.rate_hz);
+  } catch (const std::invalid_argument& e) {
+    tm.Fail("batch_s", e.what());
+  }
+  tm.Finish();
   root.Finish();
   try {
     control::ValidateControlConfig(c.control);

@@ -185,6 +185,16 @@ std::string Telemetry::Json(CouplingState final_state, SafeReason final_reason,
                   {"first_safe_reason", control::SafeReasonName(s.first_safe_reason)},
                   {"events_not_listed", events_not_listed_},
                   {"events", events},
+                  {"telemetry",
+                   {{"enabled", s.has_telemetry},
+                    {"offered", s.telemetry.offered},
+                    {"dropped", s.telemetry.dropped},
+                    {"written", s.telemetry.written},
+                    {"batches", s.telemetry.batches},
+                    {"blocked", s.telemetry.blocked},
+                    {"errors", s.telemetry.errors},
+                    {"queue_capacity", s.telemetry.queue_capacity},
+                    {"queue_high_water", s.telemetry.queue_high_water}}},
                   {"drive", drive},
                   {"delay_compensation",
                    {{"method", compensation.method},
@@ -223,8 +233,15 @@ std::string Telemetry::Text(CouplingState final_state, SafeReason final_reason) 
     << ", session " << s.peer.invalid_session << "), sessions " << s.peer.sessions << "\n"
     << "  sent " << s.link.sent << " (errors " << s.link.send_errors << "), safe entries "
     << s.safe_entries << ", ramp-ins " << s.ramp_ins << ", stale cycles " << s.stale_cycles
-    << ", saturated cycles " << s.saturated_cycles << "\n"
-    << "  final state " << control::CouplingStateName(final_state) << " ("
+    << ", saturated cycles " << s.saturated_cycles << "\n";
+  if (s.has_telemetry) {
+    t << "  telemetry: offered " << s.telemetry.offered << ", written " << s.telemetry.written
+      << " in " << s.telemetry.batches << " batches, dropped " << s.telemetry.dropped
+      << ", writes held up " << s.telemetry.blocked << ", errors " << s.telemetry.errors
+      << ", queue high water " << s.telemetry.queue_high_water << " of "
+      << s.telemetry.queue_capacity << "\n";
+  }
+  t << "  final state " << control::CouplingStateName(final_state) << " ("
     << control::SafeReasonName(final_reason) << ")\n";
   return t.str();
 }

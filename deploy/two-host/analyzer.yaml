@@ -19,5 +19,5 @@ output:
 duration_s: 0                 # 0: run until SIGINT/SIGTERM
 idle_stop_s: 0                # stop this long after the master goes quiet [s] (0: never)
 status_interval_s: 1.0        # status line period [s] (0: none)
-pairing_wait_s: 0.02          # wait this long for a later slave sample before pairing [s]
+pairing_wait_s: 2.0           # a master cycle with no later slave cycle waits until the master's stream is this far past it [s]
 max_pair_skew_s: 0.1          # no pair when the nearest slave sample is further off [s] (outage)

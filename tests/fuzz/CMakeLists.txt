@@ -11,7 +11,7 @@ function(hapnet_fuzzer name)
 endfunction()
 
 hapnet_fuzzer(fuzz_recording_csv DEPS hapnet::record)
-hapnet_fuzzer(fuzz_yaml_configs DEPS hapnet::app hapnet::live hapnet::vdrives)
+hapnet_fuzzer(fuzz_yaml_configs DEPS hapnet::app hapnet::analyzer_app hapnet::vdrives)
 hapnet_fuzzer(fuzz_can DEPS hapnet::drive hapnet::vdrives)
 hapnet_fuzzer(fuzz_cannelloni DEPS hapnet::can)
 hapnet_fuzzer(fuzz_state_sample DEPS hapnet::link hapnet::control)

@@ -5,7 +5,7 @@
 #include <cstdlib>
 
 #include "fuzz_support.hpp"
-#include "hapnet/analysis/live.hpp"
+#include "hapnet/app/analyzer_config.hpp"
 #include "hapnet/app/node_main.hpp"
 #include "hapnet/config/yaml_reader.hpp"
 #include "hapnet/sim/scenario.hpp"
@@ -32,6 +32,6 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
   Expect([&] { hapnet::app::LoadNodeConfig(path, hapnet::control::Side::kSlave); });
   Expect([&] { hapnet::sim::LoadScenario(path); });
   Expect([&] { hapnet::vdrives::LoadVirtualDrivesConfig(path); });
-  Expect([&] { hapnet::analysis::LoadLiveConfig(path); });
+  Expect([&] { hapnet::app::LoadAnalyzerConfig(path); });
   return 0;
 }

@@ -14,5 +14,5 @@ output:
 duration_s: 0
 idle_stop_s: 0
 status_interval_s: 1.0
-pairing_wait_s: 0.02
+pairing_wait_s: 2.0
 max_pair_skew_s: 0.1

@@ -65,6 +65,9 @@ struct NodeView {
   std::uint64_t sequence = 0;  ///< Newest sequence number.
   double rate_hz = 0.0;        ///< Samples per second over the last second. Unit: [Hz].
   bool seen = false;
+  /// Samples of the node this update stands for (a telemetry batch feeds its newest record once,
+  /// for all of them): counted in rate_hz.
+  std::uint64_t samples = 1;
 };
 
 class Dashboard {

@@ -79,6 +79,10 @@ class Participant {
 /// Creates (or finds) the topic "<prefix><name>" of type @p descriptor.
 Entity CreateTopic(const Participant& p, const dds_topic_descriptor_t* descriptor,
                    const std::string& name);
+/// As above, with the topic QoS @p qos (the telemetry topics: reliable) instead of the real-time
+/// one.
+Entity CreateTopic(const Participant& p, const dds_topic_descriptor_t* descriptor,
+                   const std::string& name, const dds_qos_t* qos);
 
 /// A best-effort, KEEP_LAST 1 writer of samples of type T.
 template <class T>

@@ -8,6 +8,7 @@
 #include <cstdint>
 
 #include "hapnet/link/peer_sample.hpp"
+#include "hapnet/link/telemetry_sink.hpp"
 
 namespace hapnet::link {
 
@@ -32,6 +33,8 @@ class PeerLink {
   /// @return how many.
   virtual int Receive(Arrival* out, int max) noexcept = 0;
   virtual LinkCounters counters() const noexcept = 0;
+  /// The link's telemetry path for the recording (batched, reliable), or nullptr if it has none.
+  virtual TelemetrySink* telemetry() noexcept { return nullptr; }
 };
 
 }  // namespace hapnet::link

@@ -12,6 +12,7 @@
 #include "hapnet/control/side_controller.hpp"
 #include "hapnet/control/supervisor.hpp"
 #include "hapnet/dds/dds.hpp"
+#include "hapnet/dds/telemetry.hpp"
 #include "hapnet/drive/can_drive.hpp"
 #include "hapnet/link/delay_line.hpp"
 #include "hapnet/node/realtime.hpp"
@@ -38,6 +39,8 @@ struct NodeConfig {
   WatchdogConfig watchdog;
   RealtimeConfig realtime;
   dds::DdsSettings dds;
+  /// The telemetry path for the analyzer and recorders (DDS links only; not in standalone runs).
+  dds::TelemetryOptions telemetry;
   /// Travel and velocity limits of the device (and the current limit in control).
   control::AxisLimits limits;
   /// "sim": the in-process plant of a scenario; "can": CiA 402 drives on CAN.

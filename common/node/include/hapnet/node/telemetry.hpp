@@ -85,6 +85,9 @@ struct NodeStats {
   SafeReason first_safe_reason = SafeReason::kNone;
   link::InboxCounters peer;  ///< The peer stream (copied at the end of the run).
   link::LinkCounters link;   ///< The transport (copied at the end of the run).
+  /// The telemetry path (copied at the end of the run; all 0 without one).
+  link::TelemetryCounters telemetry;
+  bool has_telemetry = false;  ///< The node published telemetry.
 };
 
 /// Fixed facts of a run for the statistics.

@@ -1,4 +1,4 @@
-#include "hapnet/node/realtime.hpp"
+#include "hapnet/rt/realtime.hpp"
 
 #include <sys/resource.h>
 
@@ -14,7 +14,7 @@
 #include <filesystem>
 #include <fstream>
 
-namespace hapnet::node {
+namespace hapnet::rt {
 
 std::int64_t MonotonicNs() noexcept {
   timespec ts{};
@@ -161,4 +161,4 @@ std::int64_t LoopTimer::WaitNext() noexcept {
   return latency;
 }
 
-}  // namespace hapnet::node
+}  // namespace hapnet::rt

@@ -1,0 +1,132 @@
+#pragma once
+/// @file
+/// The telemetry path over Cyclone DDS, apart from the best-effort control exchange: each node
+/// publishes its cycles in batches (TelemetryBatch, `batch_s` of cycles each) on the reliable
+/// topic "<prefix>master_telemetry" or "<prefix>slave_telemetry", and the analyzer takes every
+/// one of them.
+///
+/// The loop only copies its CycleRecord into a wait-free ring (TelemetryPublisher::Offer). A
+/// writer thread of normal priority wakes once per batch period, packs what is queued and writes
+/// it. A reader that is slow or stopped makes that write wait (reliable, bounded history), never
+/// the loop: the ring fills instead, and only a ring that is full drops records, counted.
+
+#include <atomic>
+#include <cstdint>
+#include <functional>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include "hapnet.h"
+#include "hapnet/control/bilateral.hpp"
+#include "hapnet/dds/dds.hpp"
+#include "hapnet/link/telemetry_sink.hpp"
+
+namespace hapnet::dds {
+
+/// Settings of a node's telemetry path (YAML `telemetry:`).
+struct TelemetryOptions {
+  bool enabled = true;   ///< Publish the telemetry topic.
+  double batch_s = 0.01;  ///< Cycles per batch, as time: one write per period. Unit: [s].
+  /// The ring between the loop and the writer: how long the readers may hold the writer up before
+  /// records are dropped. Unit: [s].
+  double queue_s = 2.0;
+  /// The writer's history (reliable, KEEP_LAST, TRANSIENT_LOCAL): what a late analyzer still gets,
+  /// and what the writer keeps for retransmission. Unit: [s].
+  double history_s = 1.0;
+};
+
+/// Cycles per batch at @p rate_hz ([Hz]): round(batch_s * rate_hz), at least 1, at most 1000
+/// (the IDL bound). Throws std::invalid_argument if it would exceed 1000 cycles.
+int RecordsPerBatch(const TelemetryOptions& options, double rate_hz);
+
+/// The QoS of the telemetry topics: reliable, TRANSIENT_LOCAL, KEEP_LAST @p depth batches with
+/// resource limits of @p depth; writers wait at most @p max_blocking_s ([s]) for room. Readers
+/// keep everything (KEEP_ALL) up to @p depth batches, so that a full reader pushes back on the
+/// writer instead of dropping. The caller deletes the QoS.
+dds_qos_t* CreateTelemetryQos(Endpoint endpoint, int depth, double max_blocking_s);
+
+/// The topic name (before the prefix) of @p side's telemetry: "master_telemetry".
+std::string TelemetryTopic(control::Side side);
+
+/// A node's telemetry publisher (link::TelemetrySink).
+class TelemetryPublisher final : public link::TelemetrySink {
+ public:
+  /// @param rate_hz the loop rate ([Hz]), to size the batches, ring and history.
+  /// @throws DdsError or std::invalid_argument during set-up.
+  TelemetryPublisher(const Participant& participant, control::Side side, int axes, double rate_hz,
+                     const TelemetryOptions& options);
+  ~TelemetryPublisher() override;
+  TelemetryPublisher(const TelemetryPublisher&) = delete;
+  TelemetryPublisher& operator=(const TelemetryPublisher&) = delete;
+
+  bool Offer(const link::CycleRecord& record) noexcept override;
+  link::TelemetryCounters counters() const noexcept override;
+  void SetSession(std::uint32_t session_id) noexcept override;
+  bool Flush(double timeout_s) noexcept override;
+
+  dds_entity_t writer() const noexcept { return writer_.get(); }
+  int records_per_batch() const noexcept { return per_batch_; }
+
+ private:
+  void Run() noexcept;
+  // Packs queued records into the batch (if none is pending) and writes it. @return true if a
+  // batch went out; false if the queue was empty or the write must be retried.
+  bool WriteOne(std::int64_t max_blocking_ns) noexcept;
+
+  int axes_;
+  int per_batch_;
+  std::int64_t period_ns_;
+  Entity topic_, writer_;
+  link::SpscRing<link::CycleRecord> ring_;
+  std::vector<hapnet_msg_TelemetryRecord> records_;
+  std::vector<double> values_;
+  hapnet_msg_TelemetryBatch batch_{};  // its sequences point into records_ and values_
+  bool pending_ = false;  // writer thread: batch_ holds records not yet written
+  std::uint64_t batch_sequence_ = 0;
+  std::atomic<std::uint32_t> session_{0};
+  std::atomic<bool> closing_{false};
+  // Loop thread.
+  std::atomic<std::uint64_t> offered_{0}, dropped_{0};
+  std::atomic<std::size_t> high_water_{0};
+  // Writer thread.
+  std::atomic<std::uint64_t> written_{0}, batches_{0}, blocked_{0}, errors_{0};
+  std::thread thread_;
+};
+
+/// The header of a received batch.
+struct TelemetryBatchInfo {
+  std::uint8_t side = 0;
+  int axes = 0;
+  std::uint32_t session_id = 0;
+  std::uint64_t batch_sequence = 0;
+  std::uint64_t dropped_records = 0;  ///< Cycles the sender's queue had dropped so far.
+  int records = 0;
+};
+
+/// The analyzer's reader of one side's telemetry: reliable, KEEP_ALL up to @p depth batches.
+class TelemetrySubscriber {
+ public:
+  /// @throws DdsError during set-up.
+  TelemetrySubscriber(const Participant& participant, control::Side side, int axes, int depth);
+  /// Takes every batch received so far. Valid batches (this side, N axes, sizes that agree,
+  /// finite positions and forces) are passed to @p on_record record by record, in order; the
+  /// others are counted in invalid(). @return the batches taken, or a negative return code.
+  int Take(const std::function<void(const TelemetryBatchInfo&, const link::CycleRecord&)>&
+               on_record);
+  std::uint64_t invalid() const noexcept { return invalid_; }
+  dds_entity_t reader() const noexcept { return reader_.get(); }
+
+ private:
+  std::uint8_t side_;
+  int axes_;
+  Entity topic_, reader_;
+  std::uint64_t invalid_ = 0;
+};
+
+/// Checks a received batch against @p side and @p axes. @return "" if it is valid, else what is
+/// wrong with it (for the analyzer's count and tests).
+std::string ValidateTelemetryBatch(const hapnet_msg_TelemetryBatch& batch, std::uint8_t side,
+                                   int axes);
+
+}  // namespace hapnet::dds

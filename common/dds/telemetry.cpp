@@ -1,0 +1,292 @@
+#include "hapnet/dds/telemetry.hpp"
+
+#include <time.h>
+
+#include <algorithm>
+#include <cmath>
+#include <cstring>
+#include <memory>
+#include <stdexcept>
+
+namespace hapnet::dds {
+namespace {
+
+std::int64_t MonotonicNow() noexcept {
+  timespec ts{};
+  clock_gettime(CLOCK_MONOTONIC, &ts);
+  return static_cast<std::int64_t>(ts.tv_sec) * 1'000'000'000 + ts.tv_nsec;
+}
+
+using QosPtr = std::unique_ptr<dds_qos_t, decltype(&dds_delete_qos)>;
+
+constexpr int kMaxRecords = 1000;  // the IDL's bound on TelemetryBatch::records
+
+int Batches(double seconds, double batch_s) {
+  return std::max(1, static_cast<int>(std::ceil(seconds / batch_s - 1e-9)));
+}
+
+}  // namespace
+
+int RecordsPerBatch(const TelemetryOptions& o, double rate_hz) {
+  if (!(o.batch_s > 0.0) || !(rate_hz > 0.0)) {
+    throw std::invalid_argument("telemetry.batch_s and the rate must be positive");
+  }
+  const double n = std::round(o.batch_s * rate_hz);
+  if (n > kMaxRecords) {
+    throw std::invalid_argument("telemetry.batch_s " + std::to_string(o.batch_s) + " s at " +
+                                std::to_string(rate_hz) + " Hz is " + std::to_string(n) +
+                                " cycles a batch, above the 1000 a batch holds");
+  }
+  return std::max(1, static_cast<int>(n));
+}
+
+dds_qos_t* CreateTelemetryQos(Endpoint endpoint, int depth, double max_blocking_s) {
+  dds_qos_t* qos = dds_create_qos();
+  dds_qset_reliability(qos, DDS_RELIABILITY_RELIABLE,
+                       static_cast<dds_duration_t>(max_blocking_s * 1e9));
+  dds_qset_durability(qos, DDS_DURABILITY_TRANSIENT_LOCAL);
+  if (endpoint == Endpoint::kReader) {
+    dds_qset_history(qos, DDS_HISTORY_KEEP_ALL, 0);
+  } else {
+    dds_qset_history(qos, DDS_HISTORY_KEEP_LAST, depth);
+  }
+  dds_qset_resource_limits(qos, depth, 1, depth);
+  return qos;
+}
+
+std::string TelemetryTopic(control::Side side) {
+  return std::string(control::SideName(side)) + "_telemetry";
+}
+
+TelemetryPublisher::TelemetryPublisher(const Participant& participant, control::Side side,
+                                       int axes, double rate_hz, const TelemetryOptions& o)
+    : axes_(axes),
+      per_batch_(RecordsPerBatch(o, rate_hz)),
+      period_ns_(static_cast<std::int64_t>(static_cast<double>(per_batch_) / rate_hz * 1e9)),
+      ring_(static_cast<std::size_t>(std::max(1.0, std::ceil(o.queue_s * rate_hz)))),
+      records_(static_cast<std::size_t>(kMaxRecords)),
+      values_(static_cast<std::size_t>(kMaxRecords) * 4 * static_cast<std::size_t>(axes)) {
+  if (axes < 1 || axes > kMaxAxes) throw std::invalid_argument("telemetry: axes out of range");
+  const std::string name = TelemetryTopic(side);
+  const QosPtr qos(CreateTelemetryQos(Endpoint::kWriter, Batches(o.history_s, o.batch_s),
+                                      std::min(0.01, o.batch_s)),
+                   &dds_delete_qos);
+  topic_ = CreateTopic(participant, &hapnet_msg_TelemetryBatch_desc, name, qos.get());
+  writer_ = Entity(dds_create_writer(participant.get(), topic_.get(), qos.get(), nullptr));
+  Check(writer_.get(), "dds_create_writer " + WireTopicName(participant.settings(), name));
+  batch_.side = side == control::Side::kMaster ? 0 : 1;
+  batch_.axes = static_cast<std::uint8_t>(axes);
+  batch_.records._maximum = static_cast<std::uint32_t>(records_.size());
+  batch_.records._buffer = records_.data();
+  batch_.records._release = false;
+  batch_.axis_values._maximum = static_cast<std::uint32_t>(values_.size());
+  batch_.axis_values._buffer = values_.data();
+  batch_.axis_values._release = false;
+  thread_ = std::thread([this] { Run(); });
+}
+
+TelemetryPublisher::~TelemetryPublisher() {
+  closing_.store(true);
+  if (thread_.joinable()) thread_.join();
+}
+
+void TelemetryPublisher::SetSession(std::uint32_t session_id) noexcept {
+  session_.store(session_id, std::memory_order_release);
+}
+
+bool TelemetryPublisher::Offer(const link::CycleRecord& record) noexcept {
+  offered_.fetch_add(1, std::memory_order_relaxed);
+  if (!ring_.Push(record)) {
+    dropped_.fetch_add(1, std::memory_order_relaxed);
+    return false;
+  }
+  const std::size_t n = ring_.size();
+  if (n > high_water_.load(std::memory_order_relaxed)) {
+    high_water_.store(n, std::memory_order_relaxed);
+  }
+  return true;
+}
+
+bool TelemetryPublisher::WriteOne(std::int64_t /*max_blocking_ns*/) noexcept {
+  if (!pending_) {
+    std::uint32_t k = 0;
+    const std::size_t stride = 4 * static_cast<std::size_t>(axes_);
+    const std::size_t n = static_cast<std::size_t>(axes_);
+    for (const link::CycleRecord* r = ring_.Front(); r != nullptr && k < records_.size();
+         r = ring_.Front()) {
+      hapnet_msg_TelemetryRecord& w = records_[k];
+      w.sequence_number = r->sequence;
+      w.sample_time_ns = r->sample_time_ns;
+      w.monotonic_time_ns = r->monotonic_time_ns;
+      w.status = r->status;
+      w.phase = r->phase;
+      w.coupling_state = r->coupling_state;
+      w.coupling = r->coupling;
+      w.mediation = r->mediation;
+      w.last_round_trip_ns = r->last_round_trip_ns;
+      w.peer_age_s = r->peer_age_s;
+      double* v = values_.data() + k * stride;
+      std::memcpy(v, r->position_m, n * sizeof(double));
+      std::memcpy(v + n, r->velocity_m_per_s, n * sizeof(double));
+      std::memcpy(v + 2 * n, r->force_N, n * sizeof(double));
+      std::memcpy(v + 3 * n, r->current_A, n * sizeof(double));
+      ring_.Pop();
+      ++k;
+    }
+    if (k == 0) return false;
+    batch_.session_id = session_.load(std::memory_order_acquire);
+    batch_.batch_sequence = ++batch_sequence_;
+    batch_.dropped_records = dropped_.load(std::memory_order_relaxed);
+    batch_.records._length = k;
+    batch_.axis_values._length = static_cast<std::uint32_t>(k * stride);
+    pending_ = true;
+  }
+  const dds_return_t rc = dds_write(writer_.get(), &batch_);
+  if (rc == DDS_RETCODE_TIMEOUT) {
+    blocked_.fetch_add(1, std::memory_order_relaxed);
+    return false;  // kept: written again on the next try
+  }
+  if (rc < 0) {
+    errors_.fetch_add(1, std::memory_order_relaxed);
+  } else {
+    written_.fetch_add(batch_.records._length, std::memory_order_relaxed);
+    batches_.fetch_add(1, std::memory_order_relaxed);
+  }
+  pending_ = false;
+  return rc >= 0;
+}
+
+void TelemetryPublisher::Run() noexcept {
+  std::int64_t next = MonotonicNow();
+  while (!closing_.load(std::memory_order_relaxed)) {
+    next += period_ns_;
+    const std::int64_t now = MonotonicNow();
+    if (next < now - period_ns_) next = now;  // after a long stall: no burst of empty wakeups
+    timespec ts{static_cast<time_t>(next / 1'000'000'000), static_cast<long>(next % 1'000'000'000)};
+    clock_nanosleep(CLOCK_MONOTONIC, TIMER_ABSTIME, &ts, nullptr);
+    // A backlog (after the readers held the writer up) goes out in full batches.
+    while (!closing_.load(std::memory_order_relaxed) && WriteOne(0) &&
+           ring_.size() >= static_cast<std::size_t>(per_batch_)) {
+    }
+  }
+}
+
+bool TelemetryPublisher::Flush(double timeout_s) noexcept {
+  closing_.store(true);
+  if (thread_.joinable()) thread_.join();
+  const std::int64_t deadline = MonotonicNow() + static_cast<std::int64_t>(timeout_s * 1e9);
+  while ((pending_ || ring_.Front() != nullptr) && MonotonicNow() < deadline) {
+    (void)WriteOne(0);
+  }
+  const bool all_out = !pending_ && ring_.Front() == nullptr;
+  const std::int64_t left = deadline - MonotonicNow();
+  return all_out && left > 0 && dds_wait_for_acks(writer_.get(), left) == DDS_RETCODE_OK;
+}
+
+link::TelemetryCounters TelemetryPublisher::counters() const noexcept {
+  link::TelemetryCounters c;
+  c.offered = offered_.load(std::memory_order_relaxed);
+  c.dropped = dropped_.load(std::memory_order_relaxed);
+  c.written = written_.load(std::memory_order_relaxed);
+  c.batches = batches_.load(std::memory_order_relaxed);
+  c.blocked = blocked_.load(std::memory_order_relaxed);
+  c.errors = errors_.load(std::memory_order_relaxed);
+  c.queue_capacity = ring_.capacity();
+  c.queue_high_water = high_water_.load(std::memory_order_relaxed);
+  return c;
+}
+
+std::string ValidateTelemetryBatch(const hapnet_msg_TelemetryBatch& b, std::uint8_t side,
+                                   int axes) {
+  if (b.side != side) return "side " + std::to_string(b.side) + ", expected " + std::to_string(side);
+  if (b.axes != axes) return std::to_string(b.axes) + " axes, expected " + std::to_string(axes);
+  if (b.records._length == 0) return "no records";
+  if (b.records._length > kMaxRecords) return "more than 1000 records";
+  const std::size_t stride = 4 * static_cast<std::size_t>(axes);
+  if (b.axis_values._length != b.records._length * stride) {
+    return std::to_string(b.axis_values._length) + " axis values for " +
+           std::to_string(b.records._length) + " records of " + std::to_string(axes) +
+           " axes (expected " + std::to_string(b.records._length * stride) + ")";
+  }
+  const std::size_t n = static_cast<std::size_t>(axes);
+  for (std::uint32_t k = 0; k < b.records._length; ++k) {
+    const double* v = b.axis_values._buffer + k * stride;
+    for (std::size_t i = 0; i < stride; ++i) {
+      if (!std::isfinite(v[i])) {
+        static const char* kinds[4] = {"position", "velocity", "force", "current"};
+        return std::string("non-finite ") + kinds[i / n] + " of axis " +
+               std::to_string(i % n + 1) + " in record " + std::to_string(k + 1);
+      }
+    }
+    if (k > 0 && b.records._buffer[k].sequence_number <= b.records._buffer[k - 1].sequence_number) {
+      return "record sequence numbers not increasing at record " + std::to_string(k + 1);
+    }
+  }
+  return "";
+}
+
+TelemetrySubscriber::TelemetrySubscriber(const Participant& participant, control::Side side,
+                                         int axes, int depth)
+    : side_(side == control::Side::kMaster ? 0 : 1), axes_(axes) {
+  const std::string name = TelemetryTopic(side);
+  const QosPtr qos(CreateTelemetryQos(Endpoint::kReader, depth, 0.01), &dds_delete_qos);
+  topic_ = CreateTopic(participant, &hapnet_msg_TelemetryBatch_desc, name, qos.get());
+  reader_ = Entity(dds_create_reader(participant.get(), topic_.get(), qos.get(), nullptr));
+  Check(reader_.get(), "dds_create_reader " + WireTopicName(participant.settings(), name));
+}
+
+int TelemetrySubscriber::Take(
+    const std::function<void(const TelemetryBatchInfo&, const link::CycleRecord&)>& on_record) {
+  constexpr int kMax = 16;
+  void* loans[kMax];
+  dds_sample_info_t infos[kMax];
+  int total = 0;
+  for (;;) {
+    for (void*& l : loans) l = nullptr;
+    const dds_return_t k = dds_take(reader_.get(), loans, infos, kMax, kMax);
+    if (k < 0) return k;
+    if (k == 0) break;
+    for (int i = 0; i < k; ++i) {
+      if (!infos[i].valid_data) continue;
+      const auto& b = *static_cast<const hapnet_msg_TelemetryBatch*>(loans[i]);
+      if (!ValidateTelemetryBatch(b, side_, axes_).empty()) {
+        ++invalid_;
+        continue;
+      }
+      TelemetryBatchInfo info;
+      info.side = b.side;
+      info.axes = b.axes;
+      info.session_id = b.session_id;
+      info.batch_sequence = b.batch_sequence;
+      info.dropped_records = b.dropped_records;
+      info.records = static_cast<int>(b.records._length);
+      const std::size_t n = static_cast<std::size_t>(axes_);
+      link::CycleRecord r;
+      for (std::uint32_t j = 0; j < b.records._length; ++j) {
+        const hapnet_msg_TelemetryRecord& w = b.records._buffer[j];
+        r.sequence = w.sequence_number;
+        r.sample_time_ns = w.sample_time_ns;
+        r.monotonic_time_ns = w.monotonic_time_ns;
+        r.status = w.status;
+        r.phase = w.phase;
+        r.coupling_state = w.coupling_state;
+        r.coupling = w.coupling;
+        r.mediation = w.mediation;
+        r.last_round_trip_ns = w.last_round_trip_ns;
+        r.peer_age_s = w.peer_age_s;
+        const double* v = b.axis_values._buffer + j * 4 * n;
+        std::memcpy(r.position_m, v, n * sizeof(double));
+        std::memcpy(r.velocity_m_per_s, v + n, n * sizeof(double));
+        std::memcpy(r.force_N, v + 2 * n, n * sizeof(double));
+        std::memcpy(r.current_A, v + 3 * n, n * sizeof(double));
+        on_record(info, r);
+      }
+      ++total;
+    }
+    dds_return_loan(reader_.get(), loans, k);
+    if (k < kMax) break;
+  }
+  return total;
+}
+
+}  // namespace hapnet::dds
