@@ -243,13 +243,18 @@ write_permissions() {
   # A day early, so that a host whose clock is behind this machine's accepts the permissions.
   not_before="$(date -u -d "-1 day" +%Y-%m-%dT%H:%M:%SZ)"
   not_after="$(date -u -d "+$days days" +%Y-%m-%dT%H:%M:%SZ)"
+  # Each node writes its control topics (state, probe) and its telemetry and reads the peer's
+  # control topics. The analyzer reads only the two telemetry topics and writes the modes: it
+  # may neither write nor read a control topic.
   case "$name" in
     master)
-      rules="$(criteria publish master_state master_probe; criteria subscribe slave_state slave_probe)" ;;
+      rules="$(criteria publish master_state master_probe master_telemetry
+        criteria subscribe slave_state slave_probe)" ;;
     slave)
-      rules="$(criteria publish slave_state slave_probe; criteria subscribe master_state master_probe)" ;;
+      rules="$(criteria publish slave_state slave_probe slave_telemetry
+        criteria subscribe master_state master_probe)" ;;
     analyzer)
-      rules="$(criteria publish modes; criteria subscribe master_state slave_state)" ;;
+      rules="$(criteria publish modes; criteria subscribe master_telemetry slave_telemetry)" ;;
   esac
   cat >"$work/$name-permissions.xml" <<XML
 <?xml version="1.0" encoding="UTF-8"?>

@@ -7,7 +7,8 @@ to publish master samples at it (valid samples, 5 mm of motion at 1 Hz):
 
   no credentials             (no DDS Security at all)
   another CA                 (master credentials of the second set)
-  analyzer permissions       (right CA, but the analyzer may not publish master state)
+  analyzer permissions       (right CA, but the analyzer may not publish master state: it
+                              may only read the telemetry topics and write the modes)
   rogue grant                (the analyzer's stolen certificate and key, with a grant to publish
                               master state signed by the thief's own permissions CA: its own
                               participant lets it write, only the slave's access control is left)
@@ -15,7 +16,13 @@ to publish master samples at it (valid samples, 5 mm of motion at 1 Hz):
 
 The slave's statistics must show no sample received and no motion except in the control case,
 and each attempt must be reported: by the slave's log (failed handshakes), or by the intruder
-(its writer refused, or no reader ever matched). Then the slave is started with a tampered
+(its writer refused, or no reader ever matched).
+
+The grants of make-credentials.sh are checked as written (each node publishes its state, probe
+and telemetry topics and subscribes to the peer's state and probe; the analyzer publishes only
+the modes and subscribes only to the two telemetry topics), and with the analyzer's credentials
+the intruder's own participant must refuse a writer on every other topic (slave state, the
+probes, both telemetry topics) and let it write the modes. Then the slave is started with a tampered
 governance and a tampered permissions document: it must refuse to start (exit code 2) with a
 message naming the file.
 
@@ -34,6 +41,8 @@ import shutil
 import subprocess
 import sys
 import time
+
+import xml.etree.ElementTree as ET
 
 import pytest
 
@@ -67,6 +76,52 @@ def forge_grant(f, prefix):
     return r.returncode == 0 and prefix + "master_state" in grant
 
 
+# What each identity's permissions grant (topic names after the prefix), default deny.
+GRANTS = {
+    "master": ({"master_state", "master_probe", "master_telemetry"},
+               {"slave_state", "slave_probe"}),
+    "slave": ({"slave_state", "slave_probe", "slave_telemetry"},
+              {"master_state", "master_probe"}),
+    "analyzer": ({"modes"}, {"master_telemetry", "slave_telemetry"}),
+}
+# Writers that the analyzer's own participant must refuse (master_state: the slave case below).
+ANALYZER_REFUSED = ("slave_state", "master_probe", "slave_probe", "master_telemetry",
+                    "slave_telemetry")
+
+
+def read_grant(path, prefix):
+    """(publish topics, subscribe topics, deny rules, default) of a permissions XML, topic names
+    without @p prefix (None for a name without it)."""
+    root = ET.parse(path).getroot()
+    topics = {"publish": set(), "subscribe": set()}
+    for kind in topics:
+        for t in root.iter(kind):
+            for name in t.iter("topic"):
+                text = (name.text or "").strip()
+                topics[kind].add(text[len(prefix):] if text.startswith(prefix) else None)
+    default = [(d.text or "").strip() for d in root.iter("default")]
+    return topics["publish"], topics["subscribe"], len(list(root.iter("deny_rule"))), default
+
+
+def check_grants(check, creds, prefix):
+    """The permissions of make-credentials.sh grant what GRANTS says and nothing else."""
+    for who, (pub, sub) in GRANTS.items():
+        got_pub, got_sub, denies, default = read_grant(
+            os.path.join(creds, who + "-permissions.xml"), prefix)
+        check(got_pub == pub and got_sub == sub and denies == 0 and default == ["DENY"],
+              "%s permissions: publish %s, subscribe %s, default DENY (got %s, %s, %d deny "
+              "rules, default %s)" % (who, sorted(pub), sorted(sub), sorted(got_pub, key=str),
+                                      sorted(got_sub, key=str), denies, default))
+    pub, sub, _, _ = read_grant(os.path.join(creds, "analyzer-permissions.xml"), prefix)
+    check({"master_telemetry", "slave_telemetry"} <= sub,
+          "analyzer permissions: subscribe on master_telemetry and slave_telemetry")
+    state = [t for t in pub | sub if t is None or t.endswith("_state") or t.endswith("_probe")]
+    check(not state, "analyzer permissions: no publish or subscribe on a state or probe topic "
+          "(%s)" % state)
+    check(not [t for t in pub if t != "modes"], "analyzer permissions: publish on the modes only "
+          "(%s)" % sorted(pub, key=str))
+
+
 def test_dds_security(options, exe, work, processes, check):
     """A secured slave against intruders (no credentials, another CA, the analyzer's
     permissions, a rogue grant): no sample received, no motion, each attempt reported; the
@@ -92,12 +147,31 @@ def test_dds_security(options, exe, work, processes, check):
     xml = os.path.join(src, "deploy", "dds", "cyclonedds-loopback.xml")
     slave_cfg = os.path.join(src, "deploy", "config", "slave.yaml")
     common = ["--domain", str(DOMAIN), "--topic-prefix", PREFIX]
+
+    print("== grants")
+    check_grants(check, f("creds"), PREFIX)
+    print("== analyzer identity: writers on other topics than the modes")
+    for topic in ANALYZER_REFUSED + ("modes",):
+        r = subprocess.run([intruder_exe, "--dds-config", xml, "--duration", "0.2", "--topic",
+                            topic, "--security-dir", f("creds"), "--identity", "analyzer"] +
+                           common, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
+                           env=env, timeout=60)
+        said = [line for line in r.stdout.splitlines() if line.startswith(("writer", "published"))]
+        print("  %s: exit %d, %s" % (topic, r.returncode, said[0] if said else r.stdout[-200:]))
+        if topic == "modes":
+            check(r.returncode == 0 and "writer created" in r.stdout,
+                  "analyzer identity: its own participant lets it write the modes (control)")
+        else:
+            check(r.returncode == 4 and "writer refused" in r.stdout and
+                  "Not Allowed By Security" in r.stdout,
+                  "analyzer identity: a writer on %s is refused by access control" % topic)
     slave_cmd = [slave_exe, "-c", slave_cfg, "--no-realtime", "-q"] + common
 
     cases = [
         ("no-credentials", [], False),
         ("another-ca", ["--security-dir", f("foreign"), "--identity", "master"], False),
-        ("analyzer-permissions", ["--security-dir", f("creds"), "--identity", "analyzer"], False),
+        ("analyzer-permissions", ["--security-dir", f("creds"), "--identity", "analyzer",
+                                  "--topic", "master_state"], False),
         ("rogue-grant", ["--security-dir", f("rogue-grant"), "--identity", "analyzer"], False),
         ("control-master", ["--security-dir", f("creds"), "--identity", "master"], True),
     ]
@@ -166,7 +240,8 @@ def test_dds_security(options, exe, work, processes, check):
             elif name == "analyzer-permissions":
                 check(intr.returncode == 4 and "writer refused" in out and
                       "Not Allowed By Security" in out,
-                      "analyzer-permissions: the intruder's writer was refused by access control")
+                      "analyzer-permissions: the intruder's writer on master_state was refused "
+                      "by access control")
             else:
                 check(intr.returncode == 0 and "matched readers at most 0" in out,
                       "no-credentials: the intruder published, and no reader ever matched")
