@@ -94,7 +94,7 @@ std::int64_t RealtimeNow() {
   return static_cast<std::int64_t>(t.tv_sec) * 1000000000LL + t.tv_nsec;
 }
 
-// Master cycles waiting for their slave partner: at most 10 s of them at 10 kHz.
+// Cycles of one side waiting for their partner: at most 10 s of them at 10 kHz.
 constexpr std::size_t kMaxPendingMaster = 100000;
 
 }  // namespace
@@ -293,18 +293,18 @@ LiveStats RunLive(const LiveOptions& o, const std::atomic<bool>& stop, PhaseSumm
     }
     // The batches come every few milliseconds; a wakeup per batch period is enough.
     std::this_thread::sleep_for(std::chrono::milliseconds(5));
-    // Both readers in turn, so that pairs are made as both streams come in, also in a backlog.
-    for (bool more = true; more;) {
-      const int km = take(master_reader, true);
-      const int ks = take(slave_reader, false);
-      pair_ready(false);
-      // Slave cycles older than every master cycle still to pair are no longer needed.
-      if (pending_master.empty()) {
-        while (recent_slave.size() > 2) recent_slave.pop_front();
+    // Each take drains what has arrived (a backlog after a stall too); pairs follow at once.
+    take(master_reader, true);
+    take(slave_reader, false);
+    pair_ready(false);
+    // Slave cycles before the newest master cycle are no longer needed (the master's stream is
+    // in order), but for the one that brackets it; the slave stream may run ahead.
+    if (pending_master.empty()) {
+      while (recent_slave.size() >= 2 && recent_slave[1].t_ns <= mtrack.newest_t_ns) {
+        recent_slave.pop_front();
       }
-      more = km > 0 || ks > 0;
-      if (stop.load()) break;
     }
+    while (recent_slave.size() > kMaxPendingMaster) recent_slave.pop_front();
     if (rec) rec->FlushIfDue();
     if (dash) dash->FlushPending();
     if (o.status_interval_s > 0 && now >= next_status) {

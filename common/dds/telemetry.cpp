@@ -51,6 +51,11 @@ dds_qos_t* CreateTelemetryQos(Endpoint endpoint, int depth, double max_blocking_
     dds_qset_history(qos, DDS_HISTORY_KEEP_LAST, depth);
   }
   dds_qset_resource_limits(qos, depth, 1, depth);
+  // Cyclone keeps the historical data of a TRANSIENT_LOCAL writer by its durability-service
+  // history (the writer history alone retains one sample for late joiners).
+  if (endpoint == Endpoint::kWriter) {
+    dds_qset_durability_service(qos, 0, DDS_HISTORY_KEEP_LAST, depth, depth, 1, depth);
+  }
   return qos;
 }
 

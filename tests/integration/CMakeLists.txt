@@ -44,6 +44,10 @@ set_tests_properties(delay_compensation PROPERTIES RUN_SERIAL TRUE LABELS integr
 hapnet_integration_test(recording_survives_kill test_recording_kill.py)
 set_tests_properties(recording_survives_kill PROPERTIES RUN_SERIAL TRUE LABELS integration
                      TIMEOUT 120)
+# The telemetry path: a late analyzer, stopped for 1 s, still records every cycle.
+hapnet_integration_test(telemetry_lossless test_telemetry.py)
+set_tests_properties(telemetry_lossless PROPERTIES RUN_SERIAL TRUE LABELS integration TIMEOUT 120
+                     SKIP_RETURN_CODE 77)
 # Loss injected by Cyclone DDS itself (Internal/Test/XmitLossiness), not by hapnet's emulator.
 hapnet_integration_test(faults_below_hapnet test_faults.py)
 set_tests_properties(faults_below_hapnet PROPERTIES RUN_SERIAL TRUE LABELS integration TIMEOUT 120)
@@ -73,5 +77,5 @@ set_tests_properties(long_steady_link PROPERTIES RUN_SERIAL TRUE
 set_property(TEST loopback_three_processes watchdog_kill_and_restart can_system link_emulator
                   latency_run two_host_netns pair_10khz pair_under_load delay_compensation
                   recording_survives_kill faults_below_hapnet dashboard_browser network_delay
-                  long_steady_link
+                  long_steady_link telemetry_lossless
              APPEND PROPERTY LABELS timing)

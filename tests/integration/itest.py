@@ -145,6 +145,59 @@ def read_pair_recording(path, axes):
     return meta, col, rows if not missing else []
 
 
+_ANALYZER_END = re.compile(
+    r"live run [0-9.e+-]+ s: (?P<rows>\d+) paired rows; master samples (?P<m>\d+) \(lost "
+    r"(?P<m_lost>\d+)\), slave samples (?P<s>\d+) \(lost (?P<s_lost>\d+)\), telemetry batches "
+    r"(?P<m_batches>\d+) / (?P<s_batches>\d+), dropped by the nodes (?P<m_dropped>\d+) / "
+    r"(?P<s_dropped>\d+), invalid (?P<invalid>\d+), unpaired (?P<unpaired>\d+)")
+
+
+def analyzer_counts(log_path):
+    """The counters of the live analyzer's closing line (rows, m, m_lost, s, s_lost, m_batches,
+    s_batches, m_dropped, s_dropped, invalid, unpaired) as ints, or None without one."""
+    m = None
+    for m in _ANALYZER_END.finditer(read_text(log_path)):
+        pass
+    return {k: int(v) for k, v in m.groupdict().items()} if m else None
+
+
+def check_lossless(rows, col, analyzer_log, stats, what=""):
+    """The telemetry path lost nothing: the analyzer's closing line says lost 0, dropped 0,
+    invalid 0 and unpaired 0 for both sides; each node's statistics (stats: {side: JSON}) say
+    its telemetry queue dropped 0 and wrote every record offered; the recording has one row per
+    master cycle (rows == the master's records offered) and its m_seq column steps by 1.
+    Returns the analyzer's counters."""
+    tag = (" (%s)" % what) if what else ""
+    c = analyzer_counts(analyzer_log)
+    if not check(c is not None, "analyzer's closing line with its telemetry counters" + tag):
+        return None
+    print("  analyzer%s: rows %d, master %d (lost %d, dropped %d, %d batches), slave %d (lost %d,"
+          " dropped %d, %d batches), invalid %d, unpaired %d"
+          % (tag, c["rows"], c["m"], c["m_lost"], c["m_dropped"], c["m_batches"], c["s"],
+             c["s_lost"], c["s_dropped"], c["s_batches"], c["invalid"], c["unpaired"]))
+    for k in ("m_lost", "s_lost", "m_dropped", "s_dropped", "invalid", "unpaired"):
+        check(c[k] == 0, "analyzer%s: %s %d == 0" % (tag, k, c[k]))
+    for side, st in stats.items():
+        t = (st or {}).get("telemetry") or {}
+        print("  %s telemetry%s: %s" % (side, tag, t))
+        check(t.get("enabled") is True, "%s%s: telemetry published" % (side, tag))
+        check(t.get("dropped") == 0, "%s%s: telemetry dropped %s == 0" % (side, tag,
+                                                                        t.get("dropped")))
+        check(t.get("errors") == 0, "%s%s: telemetry write errors %s == 0"
+              % (side, tag, t.get("errors")))
+        check(t.get("written") == t.get("offered"), "%s%s: telemetry written %s == offered %s"
+              % (side, tag, t.get("written"), t.get("offered")))
+    offered = ((stats.get("master") or {}).get("telemetry") or {}).get("offered")
+    check(len(rows) == offered, "recording%s: one row per master cycle (%d rows, %s cycles)"
+          % (tag, len(rows), offered))
+    if rows and "m_seq" in col:
+        seq = [int(float(r[col["m_seq"]])) for r in rows]
+        steps = sum(1 for a, b in zip(seq, seq[1:]) if b != a + 1)
+        check(steps == 0, "recording%s: m_seq steps by 1 from %d to %d (%d other steps)"
+              % (tag, seq[0], seq[-1], steps))
+    return c
+
+
 # Steady-grasp bounds of the paper scenario by loop rate [Hz]: (max |m_x - s_x| [m], max
 # |m_f + s_f| [N]), more than 2 s into a grasp. 10 kHz: the stated bounds of docs/control.md
 # (tests/test_bilateral.cpp). 1 kHz: 3.5-4x the worst of 18 loopback runs (0.12 um, 0.007 N).

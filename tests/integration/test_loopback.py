@@ -42,7 +42,7 @@ def test_loopback_three_processes(options, exe, work, processes, check, stall_pr
     """12 s of the paper scenario at 10 kHz with the live analyzer: all three exit 0; each
     node's rate, loss <= 1%, overruns <= 5%, cycle and round-trip counts; steady-grasp and
     free-motion tracking from the recording; the modes CSV's columns and rows; the offline
-    analyzer reads the recording."""
+    analyzer reads the recording; the recording is lossless (itest.check_lossless)."""
     t_begin = time.monotonic()
     cfg = os.path.join(options.source, "deploy", "config")
     f = work
@@ -122,6 +122,10 @@ def test_loopback_three_processes(options, exe, work, processes, check, stall_pr
     print("  metadata:", meta)
     print("  rows: %d (need >= %d)" % (len(rows), MIN_ROWS))
     check(len(rows) >= MIN_ROWS, "recording rows %d >= %d" % (len(rows), MIN_ROWS))
+    print("== the telemetry path lost nothing")
+    itest.check_lossless(rows, col, procs.log("analyzer"),
+                         {side: itest.load_json(f(side + "-stats.json")) for side in
+                          ("master", "slave")})
     if rows:
         num = lambda r, c: float(r[col[c]])
         times = [num(r, "t") for r in rows]

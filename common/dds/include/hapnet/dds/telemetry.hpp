@@ -33,7 +33,7 @@ struct TelemetryOptions {
   double queue_s = 2.0;
   /// The writer's history (reliable, KEEP_LAST, TRANSIENT_LOCAL): what a late analyzer still gets,
   /// and what the writer keeps for retransmission. Unit: [s].
-  double history_s = 1.0;
+  double history_s = 3.0;
 };
 
 /// Cycles per batch at @p rate_hz ([Hz]): round(batch_s * rate_hz), at least 1, at most 1000
