@@ -156,6 +156,12 @@ void DdsPeerLink::TakeAll(dds_entity_t reader) noexcept {
     if (k <= 0) return;
     const std::int64_t rx = Now(CLOCK_MONOTONIC);
     const std::int64_t rx_realtime = Now(CLOCK_REALTIME);
+    if (!receiving_.load(std::memory_order_acquire)) {
+      before_start_.fetch_add(static_cast<std::uint64_t>(k), std::memory_order_relaxed);
+      dds_return_loan(reader, loans, k);
+      if (k < kMax) return;
+      continue;
+    }
     for (int i = 0; i < k; ++i) {
       if (!infos[i].valid_data) continue;
       link::Arrival a;
@@ -223,6 +229,7 @@ bool DdsPeerLink::Write(const link::PeerSample& sample, std::int64_t now_realtim
 }
 
 int DdsPeerLink::Receive(link::Arrival* out, int max) noexcept {
+  if (!receiving_.load(std::memory_order_relaxed)) receiving_.store(true, std::memory_order_release);
   int k = 0;
   while (k < max && inbound_.Pop(out[k])) ++k;
   return k;
@@ -234,6 +241,7 @@ link::LinkCounters DdsPeerLink::counters() const noexcept {
   c.send_errors = send_errors_ + thread_errors_.load(std::memory_order_relaxed) +
                   outbound_full_.load(std::memory_order_relaxed);
   c.receive_overflow = overflow_.load(std::memory_order_relaxed);
+  c.before_start = before_start_.load(std::memory_order_relaxed);
   return c;
 }
 

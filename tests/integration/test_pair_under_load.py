@@ -1,8 +1,10 @@
 #!/usr/bin/python3
 """Integration test: the loopback master/slave pair (shipped configs, simulated drives) while
-every core is kept busy by normal-priority C++ compiles (deploy/compile-load.sh), first at
-1 kHz for 8 s, then at 10 kHz for 6 s. Checks on both sides of both runs: no safe entry and
-loss <= 1%. The nodes' real-time scheduling (SCHED_FIFO, from their config) is what should keep
+every core is kept busy by normal-priority C++ compiles (deploy/compile-load.sh, two loops of
+compiles per core, as a parallel build), first at 1 kHz for 8 s, then at 10 kHz for 6 s with the
+live analyzer recording (at normal priority, like the compiles). Checks on both sides of both
+runs: no safe entry and loss <= 1%; at 10 kHz the recording holds every master cycle
+(itest.check_lossless: the telemetry path lost and dropped nothing). The nodes' real-time scheduling (SCHED_FIFO, from their config) is what should keep
 them unaffected, so without the privilege to set it the test is skipped (exit status 77: CTest
 reports it as skipped).
 
@@ -30,6 +32,8 @@ WARM_UP_S = 3.0                   # the compiles are past their start-up before 
 # (1 kHz) and 48% (10 kHz) for the pair alone. Below 100% because a compile preempted by the
 # nodes' real-time threads is not always moved at once to the other core.
 MIN_BUSY_PCT = 75.0
+LOOPS_PER_CORE = 2                # compile loops per core: a parallel build (make -j2N)
+ANALYZER_RUN = "10k"              # the run with the live analyzer and its recording
 MAX_LOSS_PCT = 1.0
 DEADLINE_S = 100.0                # whole test, below the CTest TIMEOUT of 150 s
 
@@ -58,7 +62,8 @@ class CompileLoad:
         self.log = open(log, "wb")
         # --while-pid: the load ends with this test even if the test is SIGKILLed.
         self.proc = subprocess.Popen(["bash", os.path.join(source, "deploy", "compile-load.sh"),
-                                      "--while-pid", str(os.getpid())],
+                                      "--while-pid", str(os.getpid()),
+                                      str(LOOPS_PER_CORE * (os.cpu_count() or 1))],
                                      stdout=self.log, stderr=subprocess.STDOUT,
                                      stdin=subprocess.DEVNULL, start_new_session=True)
 
@@ -114,11 +119,17 @@ def test_pair_under_load(options, exe, work, processes, check, stall_probe, sigt
         for tag, rate, duration in RUNS:
             procs = processes(env, deadline=t_begin + DEADLINE_S)
             b0 = cpu_times()
+            dds_args = ["--domain", str(DOMAIN), "--topic-prefix", PREFIX + tag + "_"]
+            also = ()
             try:
+                if tag == ANALYZER_RUN:
+                    procs.start("analyzer", [exe["analyzer"], "live", "-c",
+                                             os.path.join(cfg, "analyzer.yaml")] + dds_args +
+                                ["--recording", f("rec.csv"), "--output", f("modes.csv"), "-q"])
+                    also = ("analyzer",)
                 rc.update(itest.run_pair(
-                    procs, exe, configs, tag,
-                    ["--domain", str(DOMAIN), "--topic-prefix", PREFIX + tag + "_", "--rate",
-                     str(rate), "-q"], duration, lambda side, t=tag: f("%s-%s.json" % (side, t))))
+                    procs, exe, configs, tag, dds_args + ["--rate", str(rate), "-q"], duration,
+                    lambda side, t=tag: f("%s-%s.json" % (side, t)), also_stop=also))
             finally:
                 procs.close()
             b1 = cpu_times()
@@ -143,6 +154,11 @@ def test_pair_under_load(options, exe, work, processes, check, stall_probe, sigt
             log = itest.read_text(f("%s-%s.log" % (side, tag)))
             check(not re.search(r"SCHED_FIFO.*refused", log), "%s (%s): SCHED_FIFO granted "
                   "(no refusal in its log)" % (side, tag))
+    print("== %s: the recording under load holds every master cycle" % ANALYZER_RUN)
+    _, col, rows = itest.read_pair_recording(f("rec.csv"), 5)
+    itest.check_lossless(rows, col, f("analyzer.log"),
+                         {side: itest.load_json(f("%s-%s.json" % (side, ANALYZER_RUN)))
+                          for side in ("master", "slave")}, "under load")
     print("== summary: " + "; ".join(
         "%s %s loss %.2f%% safe %d" % (tag, side, r["loss_pct"] or 0.0, r["safe_entries"])
         for tag, res in results.items() for side, r in res.items()))

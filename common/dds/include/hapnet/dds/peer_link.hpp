@@ -69,6 +69,11 @@ class DdsPeerLink final : public link::PeerLink {
   link::SpscQueue<link::Arrival, 1024> inbound_;
   std::uint64_t sent_ = 0, send_errors_ = 0;  // loop thread
   std::atomic<std::uint64_t> overflow_{0};
+  // Set by the loop's first Receive(): until then arrivals are taken and discarded, so that a
+  // node slow to start (a loaded host) neither fills the queue with stale samples nor counts
+  // the newer ones it then had to refuse as lost.
+  std::atomic<bool> receiving_{false};
+  std::atomic<std::uint64_t> before_start_{0};
   std::atomic<bool> closing_{false};
   struct Outgoing {
     link::PeerSample sample;

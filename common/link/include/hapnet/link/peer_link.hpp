@@ -18,6 +18,8 @@ struct LinkCounters {
   std::uint64_t send_errors = 0;  ///< Publishes the transport refused.
   /// Arrivals dropped because the receive queue was full (the loop did not keep up).
   std::uint64_t receive_overflow = 0;
+  /// Arrivals discarded because the loop had not started yet (stale by the time it runs).
+  std::uint64_t before_start = 0;
   /// Participants seen that never matched this side's topics (DDS Security on; else 0).
   std::uint64_t refused_participants = 0;
 };
