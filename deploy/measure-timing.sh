@@ -134,6 +134,55 @@ if [ "$with_load" != 0 ]; then
   stop_load
 fi
 
+# --- (d) CPU per process and per thread at 10 kHz, beside ddsperf at the same rate -----------
+# User plus system time from /proc/PID/task/*/stat over the middle of each run (deploy/cpu-threads.py):
+# the pair alone, the pair with the live analyzer writing its recording and modes CSV, and
+# ddsperf ping/pong at 10 kHz with 600-byte samples.
+rm -f "$out"/cpu-pair.json "$out"/cpu-analyzer.json "$out"/cpu-ddsperf.json
+cpu_win=$((dur > 6 ? dur - 4 : 2))
+echo "== CPU at 10 kHz: the pair alone ($cpu_win s window)"
+"$py" deploy/cpu-threads.py --out "$out/cpu-pair.json" --wait 3 --window "$cpu_win" \
+  master=@hapnet-master slave=@hapnet-slave &
+sampler=$!
+run_pair cpu-pair "$dur" --domain "$domain" --topic-prefix "${prefix}cpu_pair_" --rate 10000 \
+  --duration "$dur" -q
+wait "$sampler" || true
+echo "== CPU at 10 kHz: the pair and the live analyzer (recording and modes CSV)"
+"$bin/hapnet-analyzer" live -c deploy/config/analyzer.yaml --domain "$domain" \
+  --topic-prefix "${prefix}cpu_an_" --recording "$out/cpu-rec.csv" -o "$out/cpu-modes.csv" -q \
+  >"$out/analyzer-cpu.log" 2>&1 &
+analyzer=$!
+pids+=("$analyzer")
+sleep 0.5
+"$py" deploy/cpu-threads.py --out "$out/cpu-analyzer.json" --wait 3 --window "$cpu_win" \
+  analyzer="$analyzer" master=@hapnet-master slave=@hapnet-slave &
+sampler=$!
+run_pair cpu-analyzer "$dur" --domain "$domain" --topic-prefix "${prefix}cpu_an_" --rate 10000 \
+  --duration "$dur" -q
+wait "$sampler" || true
+kill -INT "$analyzer" 2>/dev/null || true
+wait "$analyzer" 2>/dev/null || true
+pids=()
+rm -f "$out/cpu-rec.csv" "$out/cpu-modes.csv"
+if command -v ddsperf >/dev/null 2>&1; then
+  echo "== CPU at 10 kHz: ddsperf -u -T KS ping 10000Hz size 600 / pong"
+  d=$((domain + 2))
+  CYCLONEDDS_URI="file://$root/deploy/dds/cyclonedds-loopback.xml" \
+    ddsperf -i "$d" -u -T KS -D $((dur + 2)) pong >"$out/ddsperf-pong-cpu.txt" 2>&1 &
+  pong=$!
+  sleep 1
+  CYCLONEDDS_URI="file://$root/deploy/dds/cyclonedds-loopback.xml" \
+    ddsperf -i "$d" -u -T KS -D "$dur" ping 10000Hz size 600 >"$out/ddsperf-ping-cpu.txt" 2>&1 &
+  ping=$!
+  pids+=("$pong" "$ping")
+  "$py" deploy/cpu-threads.py --out "$out/cpu-ddsperf.json" --wait 3 --window "$cpu_win" \
+    ping="$ping" pong="$pong" || true
+  wait "$ping" 2>/dev/null || true
+  kill -INT "$pong" 2>/dev/null || true
+  wait "$pong" 2>/dev/null || true
+  pids=()
+fi
+
 # --- the table ---------------------------------------------------------------------------------
 "$py" - "$out" "$dur" "$cyclic_note" "$ddsperf_note" "$with_load" <<'PY'
 import json, math, os, re, statistics, sys
@@ -425,4 +474,73 @@ with open(os.path.join(out, "timing.json"), "w") as f:
 print()
 print(text)
 print("written to %s/timing.md and timing.json (raw outputs beside them)" % out)
+PY
+
+# --- the CPU table -------------------------------------------------------------------------------
+"$py" - "$out" <<'PY'
+import json, os, re, sys
+out = sys.argv[1]
+
+def load(name):
+    try:
+        with open(os.path.join(out, name)) as f:
+            return json.load(f)
+    except (OSError, ValueError):
+        return {}
+
+pair, an, dp = load("cpu-pair.json"), load("cpu-analyzer.json"), load("cpu-ddsperf.json")
+# ddsperf's achieved round trips a second (it does not always keep its nominal rate).
+rates = []
+try:
+    for line in open(os.path.join(out, "ddsperf-ping-cpu.txt"), errors="replace"):
+        m = re.search(r" cnt (\d+)", line)
+        if m:
+            rates.append(int(m.group(1)))
+except OSError:
+    pass
+dp_rate = sorted(rates)[len(rates) // 2] if rates else None
+ref = None
+if "ping" in dp and "pong" in dp:
+    ref = (dp["ping"]["cpu_pct"] + dp["pong"]["cpu_pct"]) / 2.0
+
+def busiest(entry):
+    return ", ".join("%s %.1f" % (t["name"], t["cpu_pct"]) for t in entry["threads"][:3]
+                     if t["cpu_pct"] >= 0.05)
+
+lines = ["| run | process | CPU [% of one CPU] | busiest threads [%] | / ddsperf | goal | pass |",
+         "|---|---|---|---|---|---|---|"]
+verdicts = {}
+for run, d in (("pair alone", pair), ("pair + analyzer", an)):
+    for name in ("master", "slave", "analyzer"):
+        if name not in d:
+            continue
+        e = d[name]
+        ratio = e["cpu_pct"] / ref if ref and name != "analyzer" else None
+        if name == "analyzer":
+            goal, ok = "<= 10% of a CPU", e["cpu_pct"] <= 10.0
+        else:
+            goal, ok = "<= 1.5 x ddsperf", (ratio is not None and ratio <= 1.5)
+        verdicts["%s: %s" % (run, name)] = ok
+        lines.append("| %s | %s | %.1f | %s | %s | %s | %s |" % (
+            run, name, e["cpu_pct"], busiest(e), "-" if ratio is None else "%.2f" % ratio, goal,
+            "pass" if ok else "FAIL"))
+for name in ("ping", "pong"):
+    if name in dp:
+        lines.append("| ddsperf 10 kHz | %s | %.1f | %s | | | |" % (
+            name, dp[name]["cpu_pct"], busiest(dp[name])))
+window = pair.get("master", {}).get("window_s")
+notes = ["CPU: user plus system time per thread from /proc over %s s in the middle of each 10 kHz "
+         "run (deploy/cpu-threads.py); 100%% is one CPU of this %d-CPU machine."
+         % ("%.0f" % window if window else "n/a", os.cpu_count()),
+         "ddsperf reference: the mean of its ping and pong processes (%s), at %s round trips a "
+         "second measured (nominal 10 000)." % ("%.1f%%" % ref if ref else "n/a",
+                                                dp_rate if dp_rate else "n/a")]
+text = "\n## CPU at 10 kHz\n\n" + "\n".join(lines) + "\n\n" + \
+    "\n".join("- " + n for n in notes) + "\n"
+print(text)
+with open(os.path.join(out, "timing.md"), "a") as f:
+    f.write(text)
+with open(os.path.join(out, "cpu.json"), "w") as f:
+    json.dump(dict(pair=pair, analyzer_run=an, ddsperf=dp, ddsperf_mean_pct=ref,
+                   ddsperf_round_trips_per_s=dp_rate, verdicts=verdicts), f, indent=1)
 PY

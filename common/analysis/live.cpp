@@ -173,6 +173,7 @@ LiveStats RunLive(const LiveOptions& o, const std::atomic<bool>& stop, PhaseSumm
   static const std::string kNoPhase;
   static const std::string kCoupling = "coupling";
   const auto wait_ns = static_cast<std::int64_t>(o.pairing_wait_s * 1e9);
+  int modes_subscribers = 0;  // matched readers of the modes topic, checked once per wakeup
   const auto max_skew_ns = static_cast<std::int64_t>(o.max_pair_skew_s * 1e9);
 
   auto emit = [&](const Cycle& m, const Cycle& s) {
@@ -197,8 +198,11 @@ LiveStats RunLive(const LiveOptions& o, const std::atomic<bool>& stop, PhaseSumm
     if (modes) modes->Write(row.t_s, label, pm);
     if (summary) summary->Add(row, label, pm);
     if (dash) dash->FeedPair(row, label, pm, extras);
-    Fill(pm, n, m, s, out);
-    modes_writer.Write(out, m.t_ns);
+    // Serialising 10 000 samples a second for nobody cost the analyzer a tenth of its time.
+    if (modes_subscribers > 0) {
+      Fill(pm, n, m, s, out);
+      modes_writer.Write(out, m.t_ns);
+    }
     st.last_round_trip_us = static_cast<double>(m.last_round_trip_ns) / 1000.0;
     ++st.rows;
   };
@@ -293,6 +297,7 @@ LiveStats RunLive(const LiveOptions& o, const std::atomic<bool>& stop, PhaseSumm
     }
     // The batches come every few milliseconds; a wakeup per batch period is enough.
     std::this_thread::sleep_for(std::chrono::milliseconds(5));
+    modes_subscribers = modes_writer.MatchedReaders();
     // Each take drains what has arrived (a backlog after a stall too); pairs follow at once.
     take(master_reader, true);
     take(slave_reader, false);

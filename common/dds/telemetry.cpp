@@ -1,5 +1,6 @@
 #include "hapnet/dds/telemetry.hpp"
 
+#include <pthread.h>
 #include <time.h>
 
 #include <algorithm>
@@ -162,6 +163,7 @@ bool TelemetryPublisher::WriteOne(std::int64_t /*max_blocking_ns*/) noexcept {
 }
 
 void TelemetryPublisher::Run() noexcept {
+  pthread_setname_np(pthread_self(), "telemetry");
   std::int64_t next = MonotonicNow();
   while (!closing_.load(std::memory_order_relaxed)) {
     next += period_ns_;

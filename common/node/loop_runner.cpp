@@ -1,5 +1,7 @@
 #include "hapnet/node/loop_runner.hpp"
 
+#include <pthread.h>
+
 #include <cmath>
 
 namespace hapnet::node {
@@ -11,6 +13,7 @@ void LoopRunner::Start(double rate_hz, const RealtimeConfig& realtime, CycleFn c
   started_ = false;
   const std::string pm_qos_warning = cpu_latency_.Request(realtime.cpu_dma_latency_us);
   thread_ = std::thread([this, rate_hz, realtime, pm_qos_warning, cycle = std::move(cycle)] {
+    pthread_setname_np(pthread_self(), "hapnet-loop");  // for ps, top and perf
     {
       std::vector<std::string> w = ApplyRealtime(realtime);
       if (!pm_qos_warning.empty()) w.push_back(pm_qos_warning);
