@@ -735,6 +735,14 @@ TEST(NodeConfig, RefusesBadFilesNamingFileKeyAndValue) {
   refuse("control: {current_limit_A: abc}\n", control::Side::kMaster,
          {"control.current_limit_A", "expected a number, got 'abc'"});
   refuse("realtime: {priority: 200}\n", control::Side::kMaster, {"realtime.priority", "200"});
+  refuse("telemetry: {batch_s: 0}\n", control::Side::kMaster,
+         {":2:22", "key 'telemetry.batch_s'", "out of range"});
+  refuse("telemetry: {batch_s: 0.05, queue_s: 0.08}\n", control::Side::kSlave,
+         {"key 'telemetry.queue_s'", "at least two batches"});
+  refuse("rate_hz: 20000\ntelemetry: {batch_s: 0.1}\n", control::Side::kMaster,
+         {"key 'telemetry.batch_s'", "above the 1000 a batch holds"});
+  refuse("telemetry: {enabled: maybe}\n", control::Side::kMaster, {"telemetry.enabled"});
+  refuse("telemetry: {depth: 3}\n", control::Side::kMaster, {"unknown key 'telemetry.depth'"});
   const std::string f = dir.Write("m.yaml", "drive: {scenario: missing.yaml}\n");
   EXPECT_THROW(app::LoadNodeConfig(f, control::Side::kMaster), config::ConfigError);
 }

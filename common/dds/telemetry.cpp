@@ -46,6 +46,7 @@ dds_qos_t* CreateTelemetryQos(Endpoint endpoint, int depth, double max_blocking_
   dds_qset_reliability(qos, DDS_RELIABILITY_RELIABLE,
                        static_cast<dds_duration_t>(max_blocking_s * 1e9));
   dds_qset_durability(qos, DDS_DURABILITY_TRANSIENT_LOCAL);
+  if (endpoint == Endpoint::kTopic) return qos;  // one topic QoS for writers and readers
   if (endpoint == Endpoint::kReader) {
     dds_qset_history(qos, DDS_HISTORY_KEEP_ALL, 0);
   } else {
@@ -77,7 +78,8 @@ TelemetryPublisher::TelemetryPublisher(const Participant& participant, control::
   const QosPtr qos(CreateTelemetryQos(Endpoint::kWriter, Batches(o.history_s, o.batch_s),
                                       std::min(0.01, o.batch_s)),
                    &dds_delete_qos);
-  topic_ = CreateTopic(participant, &hapnet_msg_TelemetryBatch_desc, name, qos.get());
+  const QosPtr topic_qos(CreateTelemetryQos(Endpoint::kTopic, 1, 0.01), &dds_delete_qos);
+  topic_ = CreateTopic(participant, &hapnet_msg_TelemetryBatch_desc, name, topic_qos.get());
   writer_ = Entity(dds_create_writer(participant.get(), topic_.get(), qos.get(), nullptr));
   Check(writer_.get(), "dds_create_writer " + WireTopicName(participant.settings(), name));
   batch_.side = side == control::Side::kMaster ? 0 : 1;
@@ -237,7 +239,8 @@ TelemetrySubscriber::TelemetrySubscriber(const Participant& participant, control
     : side_(side == control::Side::kMaster ? 0 : 1), axes_(axes) {
   const std::string name = TelemetryTopic(side);
   const QosPtr qos(CreateTelemetryQos(Endpoint::kReader, depth, 0.01), &dds_delete_qos);
-  topic_ = CreateTopic(participant, &hapnet_msg_TelemetryBatch_desc, name, qos.get());
+  const QosPtr topic_qos(CreateTelemetryQos(Endpoint::kTopic, 1, 0.01), &dds_delete_qos);
+  topic_ = CreateTopic(participant, &hapnet_msg_TelemetryBatch_desc, name, topic_qos.get());
   reader_ = Entity(dds_create_reader(participant.get(), topic_.get(), qos.get(), nullptr));
   Check(reader_.get(), "dds_create_reader " + WireTopicName(participant.settings(), name));
 }

@@ -8,15 +8,21 @@ there with the two-host configs of deploy/two-host/ as shipped: the per-host Cyc
 credentials made by deploy/security/make-credentials.sh for this run's topic prefix. Then:
 
   1. the paper scenario starts once the pair is coupled;
-  2. at scenario time CUT_AT_S the slave host's cable is pulled (its switch port down):
-     both nodes must enter their safe state within peer timeout + one cycle of the cut;
+  2. at scenario time CUT_AT_S the slave host's cable is pulled (its switch port down): both
+     nodes must enter their safe state within peer timeout + one cycle of the cut;
   3. after CUT_S the cable is plugged back in: both must ramp in again (soft re-coupling) and
-     couple, once, without a further safe entry;
-  4. the scenario runs to its end; then the cable is pulled for LONG_CUT_S, longer than the DDS
-     lease, so that the participants forget each other and have to rediscover (and, secured,
-     re-authenticate) each other: the same checks once more;
+     couple, once, without a further safe entry. The analyzer host was cut off from the slave
+     too: the slave's reliable telemetry (3 s of history) must catch up;
+  4. the scenario runs to its end; then the link between the master and the slave host fails
+     for LONG_CUT_S, longer than the DDS lease (their switch ports isolated from each other,
+     `netns.sh partition`; both still reach the analyzer host), so that master and slave forget
+     each other and have to rediscover (and, secured, re-authenticate) each other: the same
+     checks once more;
   5. tracking (steady grasp), the analyzer's recording and modes (THD in grasp against free
-     motion) and the node statistics are checked.
+     motion) and the node statistics are checked. The recording must be lossless: lost 0,
+     dropped 0, invalid 0, unpaired 0 in the analyzer's closing line, each node's telemetry
+     written as offered (dropped 0), and one row per master cycle, the outages included (both
+     nodes run on in their safe state; the analyzer pairs them by their sample times).
 
 Needs root (network namespaces); skipped (exit status 77: CTest reports it as skipped) where
 namespaces cannot be made. The namespaces are removed on every exit.
@@ -60,7 +66,7 @@ THD_GRASP_OVER_FREE = 2.0
 # The main thread logs the loop's events every 20 ms; nothing it does may hold them back longer
 # (the clock steps of a wall-clock stamp across midnight aside: the test runs for a minute).
 MAX_LOG_DELAY_S = 0.25
-MAX_PAIR_SKEW_S = 0.15            # the analyzer's max_pair_skew_s (0.1 s of arrival times) + slack         # lockstep simulation: 0.062 against 0.0039
+MAX_PAIR_SKEW_S = 0.15            # the analyzer's max_pair_skew_s (0.1 s) + slack
 AXES = 5
 
 
@@ -125,6 +131,16 @@ def test_two_host_netns(options, exe, work, processes, check, sigterm_interrupts
     stopping = None
 
     try:
+        # The master's switch port is isolated for the whole run, which alone changes nothing
+        # (an isolated port still forwards to the ports that are not); isolating the slave's
+        # port too cuts the two off from each other, as `netns.sh partition` does.
+        def isolate(port, on):
+            return subprocess.run(["bridge", "-n", NAME + "-switch", "link", "set", "dev", port,
+                                   "isolated", "on" if on else "off"]).returncode
+
+        if not check(isolate("p-master", True) == 0, "master host's switch port isolated"):
+            raise RuntimeError("no bridge port isolation")
+
         common = ["--domain", str(DOMAIN), "--topic-prefix", PREFIX, "-q"]
         if options.insecure:
             common.append("--no-security")
@@ -158,22 +174,27 @@ def test_two_host_netns(options, exe, work, processes, check, sigterm_interrupts
         if not ok:
             raise RuntimeError("no coupling")
 
-        def outage(n, seconds):
-            """Pulls the slave host's cable for this long; returns (cut, restore) as
-            (before, after) pairs of the `ip link set` command, CLOCK_MONOTONIC [ns]."""
+        def outage(n, seconds, cable):
+            """Pulls the slave host's cable (@p cable) or cuts the master and the slave host
+            off from each other (both still reach the analyzer host) for this long; returns
+            (cut, restore) as (before, after) pairs of the command, CLOCK_MONOTONIC [ns]."""
+            # What `netns.sh cut slave` / `partition` do, without the shell in between: the
+            # cut's time is then known to within the `ip` or `bridge` command's own run time.
+            down = lambda: subprocess.run(["ip", "-n", NAME + "-switch", "link", "set",
+                                           "p-slave", "down"]).returncode
+            what = "slave host's cable pulled" if cable else "master and slave host cut off"
             c0 = time.monotonic_ns()
-            # What `netns.sh cut slave` does, without the shell in between: the cut's time is
-            # then known to within the `ip` command's own run time.
-            r = subprocess.run(["ip", "-n", NAME + "-switch", "link", "set", "p-slave", "down"])
+            r = down() if cable else isolate("p-slave", True)
             c1 = time.monotonic_ns()
-            check(r.returncode == 0, "outage %d: slave host's cable pulled" % n)
+            check(r == 0, "outage %d: %s" % (n, what))
             time.sleep(seconds)
             check(safe_count(mlog) >= n and safe_count(slog) >= n,
                   "outage %d: both logs show 'SAFE STATE (peer timeout)'" % n)
             r0 = time.monotonic_ns()
-            r = netns(script, "restore", "slave")
+            r = netns(script, "restore", "slave").returncode if cable else isolate("p-slave", False)
             r1 = time.monotonic_ns()
-            check(r.returncode == 0, "outage %d: cable plugged back in" % n)
+            check(r == 0, "outage %d: %s" % (n, "cable plugged back in" if cable else
+                                             "link between them back"))
             ok = itest.wait_for(lambda: itest.coupled_count(mlog, "master") >= n + 1 and
                                 itest.coupled_count(slog, "slave") >= n + 1, RECOUPLE_TIMEOUT_S,
                                 (master, slave))
@@ -182,12 +203,14 @@ def test_two_host_netns(options, exe, work, processes, check, sigterm_interrupts
             outages.append(((c0, c1), (r0, r1)))
 
         time.sleep(max(0.0, CUT_AT_S - (time.monotonic() - t_coupled)))
-        outage(1, CUT_S)
+        outage(1, CUT_S, cable=True)
         time.sleep(max(0.0, SCENARIO_S + 0.5 - (time.monotonic() - t_coupled)))
         check(master.poll() is None and slave.poll() is None, "both nodes ran the whole scenario")
-        # After the scenario: an outage longer than the DDS lease, so that the participants
-        # forget each other and must rediscover (and, secured, re-authenticate) each other.
-        outage(2, LONG_CUT_S)
+        # After the scenario: an outage longer than the DDS lease, so that master and slave
+        # forget each other and must rediscover (and, secured, re-authenticate) each other. Not
+        # a cable pull: the slave's telemetry queue and history hold 2-3 s, and the analyzer
+        # host keeps reaching both nodes, so that its recording stays complete.
+        outage(2, LONG_CUT_S, cable=False)
         time.sleep(1.0)
         stopping = time.monotonic_ns()
         rc["master"] = procs.stop("master")
@@ -232,7 +255,7 @@ def test_two_host_netns(options, exe, work, processes, check, sigterm_interrupts
                   st.get("safe_entries"), st.get("ramp_ins"),
                   st.get("round_trip", {}).get("p50_us"), st.get("round_trip", {}).get("p99_us")))
 
-    check_recording(check, f)
+    check_recording(check, f, procs.log("analyzer"))
 
 
 EVENT_LINE = re.compile(r"^\[(\d\d):(\d\d):(\d\d\.\d{3})\] \[\w+\] \w+: t=([0-9.]+) s: ")
@@ -297,7 +320,7 @@ def check_outage(check, st, side, n, cut, restore, until_ns):
                                                 st.get("max_coupled_force_step_N", 0.0)))
 
 
-def check_recording(check, f):
+def check_recording(check, f, analyzer_log):
     print("== tracking and analyzer output (analyzer host)")
     try:
         _, header, rows = itest.read_recording(f("rec.csv"))
@@ -315,20 +338,16 @@ def check_recording(check, f):
         return
     check(len(rows) > 15000, "recording rows %d > 15000" % len(rows))
     if "pair_skew_s" in col:
-        # One clock here: the skew is what the analyzer paired across, never an outage.
+        # One clock here: the skew is how far apart the paired cycles ran, never an outage.
         worst = max(abs(float(r[col["pair_skew_s"]])) for r in rows)
-        check(worst <= MAX_PAIR_SKEW_S, "no pair across an outage: max |pair skew| %.3f s <= %.2f s"
-              % (worst, MAX_PAIR_SKEW_S))
-    m = re.search(r"(\d+) paired rows; master samples (\d+).*unpaired (\d+)",
-                  itest.read_text(f("analyzer.log")))
-    if check(m is not None, "the analyzer reports paired and unpaired samples"):
-        rows_n, master_n, unpaired = (int(x) for x in m.groups())
-        cut_samples = (CUT_S + LONG_CUT_S) * 1000
-        print("  analyzer: %d paired rows, %d master samples, %d unpaired (the outages: about "
-              "%d)" % (rows_n, master_n, unpaired, cut_samples))
-        # Not all of them reach the analyzer (its own lost samples), hence only a lower bound.
-        check(0.5 * cut_samples <= unpaired <= master_n - rows_n,
-              "master samples of the outages are left unpaired (%d)" % unpaired)
+        check(worst <= MAX_PAIR_SKEW_S, "no pair across an outage: max |pair skew| %.3f s <= "
+              "%.2f s" % (worst, MAX_PAIR_SKEW_S))
+    # Lossless: every master cycle, the outages included (both nodes run on in their safe
+    # state), is in the recording, paired; the slave's cycles from the cable pull came late,
+    # by the reliable telemetry's retransmissions once the cable was back.
+    stats = {side: itest.load_json(f(side + "-stats.json"), side + " stats JSON")
+             for side in ("master", "slave")}
+    itest.check_lossless(rows, col, analyzer_log, stats, "two hosts, two outages")
     check(len(mrows) == len(rows), "modes rows %d == recording rows %d" % (len(mrows), len(rows)))
     num = lambda r, c: float(r[col[c]])
     times = [num(r, "t") for r in rows]

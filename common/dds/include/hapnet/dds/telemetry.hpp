@@ -43,7 +43,8 @@ int RecordsPerBatch(const TelemetryOptions& options, double rate_hz);
 /// The QoS of the telemetry topics: reliable, TRANSIENT_LOCAL, KEEP_LAST @p depth batches with
 /// resource limits of @p depth; writers wait at most @p max_blocking_s ([s]) for room. Readers
 /// keep everything (KEEP_ALL) up to @p depth batches, so that a full reader pushes back on the
-/// writer instead of dropping. The caller deletes the QoS.
+/// writer instead of dropping. Topics get the reliability and durability alone. The caller
+/// deletes the QoS.
 dds_qos_t* CreateTelemetryQos(Endpoint endpoint, int depth, double max_blocking_s);
 
 /// The topic name (before the prefix) of @p side's telemetry: "master_telemetry".
