@@ -57,7 +57,7 @@ pids+=("$analyzer")
 slave=$!; pids+=("$slave")
 echo "== loopback: analyzer (pid $analyzer) and slave (pid $slave) started; running the master"
 "$bin/hapnet-master" -c deploy/config/master.yaml "${common[@]}" \
-  --stats-file "$out/master-stats.json" "$@" 2>&1 | tee "$out/master.log" | grep -E "coupled|SAFE|statistics|wakeup|compute|round trip|peer:|error" || true
+  --stats-file "$out/master-stats.json" "$@" 2>&1 | tee "$out/master.log" | grep -E "coupled|SAFE|statistics|wakeup|compute|round trip|peer:|telemetry|error" || true
 linger="${HAPNET_DASHBOARD_LINGER_S:-0}"
 if [ "$http" != off ] && [ "$linger" != 0 ]; then
   echo "== master finished; the dashboard stays up for $linger s"
@@ -68,8 +68,17 @@ kill -TERM "$slave" "$analyzer"
 wait "$slave" || { echo "slave exited with $?"; exit 1; }
 wait "$analyzer" || { echo "analyzer exited with $?"; exit 1; }
 pids=()
-grep -E "statistics|wakeup|round trip|peer:|final" "$out/slave.log" || true
+grep -E "statistics|wakeup|round trip|peer:|telemetry|final" "$out/slave.log" || true
 tail -n 3 "$out/analyzer.log"
+# The telemetry path is lossless: every cycle of both nodes reached the recording (issue 25).
+counts=$(grep -o "master samples [0-9]* (lost [0-9]*), slave samples [0-9]* (lost [0-9]*), telemetry batches [0-9]* / [0-9]*, dropped by the nodes [0-9]* / [0-9]*" "$out/analyzer.log" | tail -n 1)
+read -r m_lost s_lost m_drop s_drop < <(echo "$counts" |
+  sed -E 's/.*\(lost ([0-9]+)\).*\(lost ([0-9]+)\).*dropped by the nodes ([0-9]+) \/ ([0-9]+).*/\1 \2 \3 \4/')
+if [ -z "$counts" ] || [ "$m_lost$s_lost$m_drop$s_drop" != 0000 ]; then
+  echo "== the recording is NOT complete: ${counts:-no analyzer counters} (see $out/analyzer.log)"
+  exit 1
+fi
+echo "== recording complete: every cycle of both nodes (lost 0 / 0, dropped by the nodes 0 / 0)"
 echo "== offline analysis of the live recording"
 "$bin/hapnet-analyzer" offline -i "$out/recording.csv" -o "$out/modes-offline.csv" --summary \
   --summary-file "$out/summary.md" --plot "$out/figures"

@@ -47,11 +47,10 @@ dds_qos_t* CreateTelemetryQos(Endpoint endpoint, int depth, double max_blocking_
                        static_cast<dds_duration_t>(max_blocking_s * 1e9));
   dds_qset_durability(qos, DDS_DURABILITY_TRANSIENT_LOCAL);
   if (endpoint == Endpoint::kTopic) return qos;  // one topic QoS for writers and readers
-  if (endpoint == Endpoint::kReader) {
-    dds_qset_history(qos, DDS_HISTORY_KEEP_ALL, 0);
-  } else {
-    dds_qset_history(qos, DDS_HISTORY_KEEP_LAST, depth);
-  }
+  // KEEP_ALL on both ends: a writer whose readers are behind by `depth` batches waits (at most
+  // max_blocking_s, then the writer thread retries and the node's ring fills) instead of
+  // overwriting what they have not acknowledged.
+  dds_qset_history(qos, DDS_HISTORY_KEEP_ALL, 0);
   dds_qset_resource_limits(qos, depth, 1, depth);
   // Cyclone keeps the historical data of a TRANSIENT_LOCAL writer by its durability-service
   // history (the writer history alone retains one sample for late joiners).

@@ -19,6 +19,10 @@
          receive thread at normal priority (the analyzer's) is kept off the CPU in bursts by
          the nodes' real-time threads, and the default 208 KiB holds only about 10 ms. -->
     <Internal>
+      <!-- The telemetry writers keep up to telemetry.history_s (3 s, about 7 MB at N = 5 and
+           10 kHz) unacknowledged for a slow or stopped analyzer; Cyclone's default watermark
+           (500 kB, a quarter second) would make them wait long before that. -->
+      <Watermarks><WhcHigh>8MB</WhcHigh></Watermarks>
       <SocketReceiveBufferSize max="4MB"/>
     </Internal>
     <Discovery>

@@ -16,6 +16,10 @@
       <Thread Name="recv"><Scheduling><Class>realtime</Class><Priority>78</Priority></Scheduling></Thread>
     </Threads>
     <Internal>
+      <!-- The telemetry writers keep up to telemetry.history_s (3 s, about 7 MB at N = 5 and
+           10 kHz) unacknowledged for a slow or stopped analyzer; Cyclone's default watermark
+           (500 kB, a quarter second) would make them wait long before that. -->
+      <Watermarks><WhcHigh>8MB</WhcHigh></Watermarks>
       <!-- Room for a long link's samples in flight: 10 kHz x 50 ms is 500 samples a reader.
            A kernel that holds packets (the NFQUEUE delay of the tests) charges them to this
            buffer, and a full one blocks the loop's write. Capped by net.core.wmem_max. -->

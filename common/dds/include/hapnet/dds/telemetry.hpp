@@ -31,8 +31,9 @@ struct TelemetryOptions {
   /// The ring between the loop and the writer: how long the readers may hold the writer up before
   /// records are dropped. Unit: [s].
   double queue_s = 2.0;
-  /// The writer's history (reliable, KEEP_LAST, TRANSIENT_LOCAL): what a late analyzer still gets,
-  /// and what the writer keeps for retransmission. Unit: [s].
+  /// The writer's history (reliable, KEEP_ALL up to this much, TRANSIENT_LOCAL): what a late
+  /// analyzer still gets, and how far a slow one may fall behind before the writer waits (and the
+  /// ring fills). Unit: [s].
   double history_s = 3.0;
 };
 
@@ -40,10 +41,11 @@ struct TelemetryOptions {
 /// (the IDL bound). Throws std::invalid_argument if it would exceed 1000 cycles.
 int RecordsPerBatch(const TelemetryOptions& options, double rate_hz);
 
-/// The QoS of the telemetry topics: reliable, TRANSIENT_LOCAL, KEEP_LAST @p depth batches with
-/// resource limits of @p depth; writers wait at most @p max_blocking_s ([s]) for room. Readers
-/// keep everything (KEEP_ALL) up to @p depth batches, so that a full reader pushes back on the
-/// writer instead of dropping. Topics get the reliability and durability alone. The caller
+/// The QoS of the telemetry topics: reliable, TRANSIENT_LOCAL (the last @p depth batches for a
+/// late reader: the durability-service history), KEEP_ALL with resource limits of @p depth
+/// batches. A writer whose readers are @p depth batches behind waits at most @p max_blocking_s
+/// ([s]) for room, then its thread retries while the node's ring fills; a full reader pushes back
+/// on the writer instead of dropping. Topics get the reliability and durability alone. The caller
 /// deletes the QoS.
 dds_qos_t* CreateTelemetryQos(Endpoint endpoint, int depth, double max_blocking_s);
 
