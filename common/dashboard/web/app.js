@@ -8,9 +8,26 @@
   const q = (path) => token ? path + (path.includes("?") ? "&" : "?") + "token=" +
                               encodeURIComponent(token) : path;
   const $ = (id) => document.getElementById(id);
-  const PHASE_COLOURS = { free: "rgba(120,170,255,0.10)", grasp: "rgba(255,170,80,0.14)",
-                          horizontal: "rgba(120,220,140,0.14)", vertical: "rgba(200,130,230,0.14)",
-                          release: "rgba(160,160,160,0.12)", coupling: "rgba(0,0,0,0.04)" };
+  // The offline figures' phase colours (analyzer/plot_modes.py, PHASE_COLOURS and
+  // EXTRA_PHASE_COLOURS), with their alpha; tests/python/test_phase_colours.py keeps them equal.
+  const PHASE_ALPHA = 0.55;
+  const PHASE_COLOURS = { free: "#d9d9d9", grasp: "#b8e3b0", horizontal: "#b3cde8",
+                          vertical: "#f9cf9c", release: "#dcc6e8" };
+  const EXTRA_PHASE_COLOURS = ["#f7f3a1", "#f4b6c2", "#b2e2e2", "#e6d3b3", "#c7e9c0", "#fdd0a2"];
+  const extraPhase = {};
+  const phaseColour = (label) => {
+    if (label === "coupling" || !label) return "rgba(0,0,0,0.04)";
+    let hex = PHASE_COLOURS[label.toLowerCase()];
+    if (!hex) {
+      if (!(label in extraPhase)) {
+        extraPhase[label] = EXTRA_PHASE_COLOURS[Object.keys(extraPhase).length %
+                                                EXTRA_PHASE_COLOURS.length];
+      }
+      hex = extraPhase[label];
+    }
+    const v = parseInt(hex.slice(1), 16);
+    return "rgba(" + (v >> 16) + "," + ((v >> 8) & 255) + "," + (v & 255) + "," + PHASE_ALPHA + ")";
+  };
   const AXIS_COLOURS = ["#1f77b4", "#ff7f0e", "#2ca02c", "#d62728", "#9467bd", "#8c564b",
                         "#e377c2", "#7f7f7f", "#bcbd22", "#17becf", "#393b79", "#637939",
                         "#8c6d31", "#843c39", "#7b4173", "#3182bd"];
@@ -32,7 +49,7 @@
           const x0 = Math.max(scales.x.getPixelForValue(t[start]), chartArea.left);
           const x1 = Math.min(scales.x.getPixelForValue(t[Math.min(i, t.length - 1)]),
                               chartArea.right);
-          ctx.fillStyle = PHASE_COLOURS[p[start]] || "rgba(0,0,0,0.03)";
+          ctx.fillStyle = phaseColour(p[start]);
           if (x1 > x0) ctx.fillRect(x0, chartArea.top, x1 - x0, chartArea.bottom - chartArea.top);
           start = i;
         }
