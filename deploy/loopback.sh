@@ -35,7 +35,7 @@ start_analyzer() {
   local dash=()
   [ "$1" = off ] || dash=(--http "$1")
   "$bin/hapnet-analyzer" live -c deploy/config/analyzer.yaml "${common[@]}" "${dash[@]}" \
-    --recording "$out/recording.csv" --output "$out/modes.csv" >"$out/analyzer.log" 2>&1 &
+    --recording "$out/recording.csv" >"$out/analyzer.log" 2>&1 &
   analyzer=$!
 }
 start_analyzer "$http"
@@ -80,12 +80,15 @@ if [ -z "$counts" ] || [ "$m_lost$s_lost$m_drop$s_drop" != 0000 ]; then
 fi
 echo "== recording complete: every cycle of both nodes (lost 0 / 0, dropped by the nodes 0 / 0)"
 echo "== offline analysis of the live recording"
-"$bin/hapnet-analyzer" offline -i "$out/recording.csv" -o "$out/modes-offline.csv" --summary \
+# The modes CSV comes from the recording, by the same per-sample code as live: writing its 46
+# columns live as well would double the analyzer's CPU at 10 kHz (docs/nodes.md).
+"$bin/hapnet-analyzer" offline -i "$out/recording.csv" -o "$out/modes.csv" --summary \
   --summary-file "$out/summary.md" --plot "$out/figures"
 cat <<TXT
 
 Done. Files in $out/:
-  recording.csv, modes.csv        written live by hapnet-analyzer from the DDS topics
+  recording.csv                   written live by hapnet-analyzer from the nodes' telemetry
+  modes.csv                       the DFS modes, THD and content rates of every recorded cycle
   summary.md                      per-phase table (also printed above)
   figures/fig6_bilateral.png, figures/fig7_indices.png
   master-stats.json, slave-stats.json, *.log   loop timing, round trip, loss, safe-state events

@@ -136,6 +136,7 @@ TEST_F(DashboardServer, FramesCarryTheNewestPairAndEventsAndTheCsvIsARecording) 
     const double extras[3] = {static_cast<double>(k + 1), static_cast<double>(k + 1), 0.0};
     dash_->FeedPair(row, k < 8500 ? "free" : "grasp", pm, extras);
   }
+  dash_->FlushPending();  // as the analyzer does once per wakeup
   master.coupling_state = 3;
   master.reason = 2;  // peer timeout
   dash_->FeedNode(0, master);

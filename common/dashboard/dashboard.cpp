@@ -518,6 +518,8 @@ void Dashboard::FeedNode(int side, const NodeView& view) {
   m.Publish(now, event);
 }
 
+constexpr std::size_t kFlushRows = 512;
+
 void Dashboard::FeedPair(const record::RecordingRow& row, const std::string& label,
                          const analysis::PairModes& pm, const double extras[3]) {
   Impl& m = *impl_;
@@ -533,7 +535,9 @@ void Dashboard::FeedPair(const record::RecordingRow& row, const std::string& lab
   r[1 + 4 * m.n] = static_cast<double>(m.LabelIndex(label));
   std::copy(extras, extras + 3, r + 2 + 4 * m.n);
   m.pending.insert(m.pending.end(), r, r + m.stride);
-  FlushPending();
+  // Into the history in blocks (the caller flushes the rest once per wakeup): a lock per row
+  // was a sixth of the analyzer's time at 10 kHz.
+  if (m.pending.size() >= kFlushRows * m.stride) FlushPending();
   m.have_pair = true;
   m.last_row = row;
   m.last_label = label;

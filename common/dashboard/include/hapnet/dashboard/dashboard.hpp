@@ -82,13 +82,13 @@ class Dashboard {
   /// One sample of a node (side 0 master, 1 slave), accepted by the analyzer.
   void FeedNode(int side, const NodeView& view);
   /// One analysed pair: the recording row, its phase label, the modes and indices, and the
-  /// recording's extra columns (m_seq, s_seq, pair_skew_s).
+  /// recording's extra columns (m_seq, s_seq, pair_skew_s). The row joins the download history
+  /// in blocks of 512, or at the next FlushPending().
   void FeedPair(const record::RecordingRow& row, const std::string& label,
                 const analysis::PairModes& modes, const double extras[3]);
-  /// Adds the pairs that FeedPair() had to keep back (a download held the history) to the
-  /// history, unless a download holds it now. FeedPair() does this itself at each pair; the live
-  /// analyzer also calls this every loop, so that the last pairs of a run reach the download
-  /// when no further pair comes.
+  /// Adds the pairs that FeedPair() has kept back (a block not full yet, or a download held the
+  /// history) to the history, unless a download holds it now. The live analyzer calls this once
+  /// per wakeup (every 5 ms), so that the download is never more than that behind.
   void FlushPending();
 
   /// The page's address, with the token where one is needed.
