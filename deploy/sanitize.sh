@@ -62,10 +62,12 @@ if [ "$what" = tsan ] || [ "$what" = all ]; then
   cmake -S . -B build-tsan -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo \
     -DCMAKE_CXX_FLAGS_RELWITHDEBINFO="-O2 -g1 -DNDEBUG" -DHAPNET_TSAN=ON \
     -DHAPNET_BUILD_BENCHMARKS=OFF -DHAPNET_PYTHON=OFF -DHAPNET_INTEROP=OFF >/dev/null
-  quiet_build build-tsan --target test_node test_cycle hapnet-master hapnet-slave hapnet-analyzer
+  quiet_build build-tsan --target test_node test_cycle test_telemetry hapnet-master hapnet-slave \
+    hapnet-analyzer
   export TSAN_OPTIONS="suppressions=$root/deploy/sanitizers/tsan.supp:halt_on_error=1:exitcode=66"
   (cd build-tsan && ctest --output-on-failure --timeout 300 \
-    -R "^(BilateralNode|Supervisor|SpscQueue|LoopTimer|BilateralCycle|PeerInbox)\." ) || status=1
+    -R "^(BilateralNode|Supervisor|SpscQueue|SpscRing|LoopTimer|BilateralCycle|PeerInbox|Telemetry)\." ) ||
+    status=1
   # The pair as two processes (1 kHz: the sanitizer slows every access), then their logs.
   tlog=$(mktemp -d)
   for side in slave master; do
