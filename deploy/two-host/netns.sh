@@ -10,6 +10,8 @@
 #   netns.sh down [--name PFX]            kill what runs in them and delete them
 #   netns.sh cut HOST [--name PFX]        pull HOST's cable (its switch port down); HOST is
 #   netns.sh restore HOST [--name PFX]    master, slave or analyzer; restore plugs it back in
+#   netns.sh partition [--name PFX]       cut master and slave off from each other (isolated
+#   netns.sh heal [--name PFX]            switch ports; both still reach the analyzer); undo
 #   netns.sh status [--name PFX]          links and addresses
 # Run a program on a host:  ip netns exec PFX-master hapnet-master -c deploy/two-host/master.yaml
 # PFX defaults to "hapnet". Exit codes: 0 done, 1 failed, 2 bad usage, 77 namespaces cannot be
@@ -20,7 +22,7 @@ HOSTS=(master slave analyzer)
 declare -A ADDRESS=([master]=192.0.2.1 [slave]=192.0.2.2 [analyzer]=192.0.2.3)
 
 usage() {
-  sed -n '8,16p' "$0" | sed 's/^# \{0,1\}//' >&2
+  sed -n '8,18p' "$0" | sed 's/^# \{0,1\}//' >&2
   exit 2
 }
 
@@ -130,6 +132,18 @@ case $cmd in
   down) down ;;
   cut) ip -n "$sw" link set "p-$host" down ;;
   restore) ip -n "$sw" link set "p-$host" up ;;
+  # Isolated bridge ports forward to non-isolated ports only: master and slave no longer reach
+  # each other (nor resolve each other's address), while both still reach the analyzer host.
+  partition | heal)
+    state=$([ "$cmd" = partition ] && echo on || echo off)
+    for h in master slave; do
+      if ! bridge -n "$sw" link set dev "p-$h" isolated "$state"; then
+        echo "netns.sh: cannot set 'isolated $state' on switch port p-$h" \
+          "(bridge port isolation: Linux and iproute2 4.18 or later)" >&2
+        exit 1
+      fi
+    done
+    ;;
   status)
     for ns in "${HOSTS[@]/#/$name-}" "$sw"; do
       exists "$ns" || { echo "$ns: absent"; continue; }

@@ -70,6 +70,9 @@ ALLOWLIST = [
      "CTest two_host_netns runs it without --keep (it keeps the work folder for a human)"),
     (r"^netns\.sh cut slave$", "root; test_two_host.py cuts the veth itself with `ip link set` "
      "to time the cut (the same command as netns.sh cut)"),
+    (r"^netns\.sh partition$", "root; test_two_host.py isolates the switch ports itself with "
+     "`bridge link set ... isolated on` to time the cut (the command of netns.sh partition), "
+     "and runs netns.sh heal"),
 ]
 
 SHELL_BUILTINS = {"cd", "export", "source", ".", "set", "true"}

@@ -180,18 +180,18 @@ def test_two_host_netns(options, exe, work, processes, check, sigterm_interrupts
             (cut, restore) as (before, after) pairs of the command, CLOCK_MONOTONIC [ns]."""
             # What `netns.sh cut slave` / `partition` do, without the shell in between: the
             # cut's time is then known to within the `ip` or `bridge` command's own run time.
-            down = lambda: subprocess.run(["ip", "-n", NAME + "-switch", "link", "set",
+            pull = lambda: subprocess.run(["ip", "-n", NAME + "-switch", "link", "set",
                                            "p-slave", "down"]).returncode
             what = "slave host's cable pulled" if cable else "master and slave host cut off"
             c0 = time.monotonic_ns()
-            r = down() if cable else isolate("p-slave", True)
+            r = pull() if cable else isolate("p-slave", True)
             c1 = time.monotonic_ns()
             check(r == 0, "outage %d: %s" % (n, what))
             time.sleep(seconds)
             check(safe_count(mlog) >= n and safe_count(slog) >= n,
                   "outage %d: both logs show 'SAFE STATE (peer timeout)'" % n)
             r0 = time.monotonic_ns()
-            r = netns(script, "restore", "slave").returncode if cable else isolate("p-slave", False)
+            r = netns(script, *(("restore", "slave") if cable else ("heal",))).returncode
             r1 = time.monotonic_ns()
             check(r == 0, "outage %d: %s" % (n, "cable plugged back in" if cable else
                                              "link between them back"))
