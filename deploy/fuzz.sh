@@ -33,7 +33,8 @@ while [ $# -gt 0 ]; do
 done
 bash deploy/setup-deps.sh >/dev/null
 build="${BUILD_FUZZ:-build-fuzz}"
-harnesses=(fuzz_recording_csv fuzz_yaml_configs fuzz_can fuzz_cannelloni fuzz_state_sample)
+harnesses=(fuzz_recording_csv fuzz_yaml_configs fuzz_can fuzz_cannelloni fuzz_state_sample
+  fuzz_telemetry_batch)
 if [ ! -f "$build/build.ninja" ]; then
   cmake -S . -B "$build" -G Ninja -DCMAKE_C_COMPILER=clang -DCMAKE_CXX_COMPILER=clang++ \
     -DHAPNET_FUZZ=ON -DHAPNET_BUILD_TESTS=OFF -DHAPNET_BUILD_BENCHMARKS=OFF \
@@ -51,7 +52,7 @@ cmake --build "$build" --target "${harnesses[@]}" >/dev/null
 # --- seed corpora from the shipped files -----------------------------------------------------
 seeds="$out/seeds"
 rm -rf "$seeds"
-mkdir -p "$seeds"/{csv,yaml,can,state}
+mkdir -p "$seeds"/{csv,yaml,can,state,telemetry}
 /usr/bin/python3 - "$root" "$seeds" <<'PY'
 import os, struct, sys
 root, seeds = sys.argv[1], sys.argv[2]
@@ -99,11 +100,19 @@ open(os.path.join(seeds, "state", "zeros"), "wb").write(bytes(2 * 700))
 s = bytearray(700)
 s[0], s[1], s[2], s[3] = 1, 5, 255, 2
 open(os.path.join(seeds, "state", "slave"), "wb").write(bytes(s) * 3)
+# Telemetry batches: a valid slave batch of 2 records of 5 axes (40 values), and zeros.
+t = bytearray([1, 5, 2, 20]) + bytearray(2 * 64)  # hapnet_msg_TelemetryRecord: 64 bytes
+t[4] = 1        # record 1: sequence 1 (its first field)
+t[4 + 64] = 2   # record 2: sequence 2
+t += bytes(40 * 8)
+open(os.path.join(seeds, "telemetry", "slave"), "wb").write(bytes(t))
+open(os.path.join(seeds, "telemetry", "zeros"), "wb").write(bytes(600))
 PY
 seed_of() {
   case "$1" in
     fuzz_recording_csv) echo csv ;; fuzz_yaml_configs) echo yaml ;;
     fuzz_can|fuzz_cannelloni) echo can ;; fuzz_state_sample) echo state ;;
+    fuzz_telemetry_batch) echo telemetry ;;
   esac
 }
 

@@ -15,3 +15,4 @@ hapnet_fuzzer(fuzz_yaml_configs DEPS hapnet::app hapnet::analyzer_app hapnet::vd
 hapnet_fuzzer(fuzz_can DEPS hapnet::drive hapnet::vdrives)
 hapnet_fuzzer(fuzz_cannelloni DEPS hapnet::can)
 hapnet_fuzzer(fuzz_state_sample DEPS hapnet::link hapnet::control)
+hapnet_fuzzer(fuzz_telemetry_batch DEPS hapnet::dds hapnet::analysis)
