@@ -147,9 +147,9 @@ sampler=$!
 run_pair cpu-pair "$dur" --domain "$domain" --topic-prefix "${prefix}cpu_pair_" --rate 10000 \
   --duration "$dur" -q
 wait "$sampler" || true
-echo "== CPU at 10 kHz: the pair and the live analyzer (recording and modes CSV)"
+echo "== CPU at 10 kHz: the pair and the live analyzer as the demo runs it (recording, dashboard)"
 "$bin/hapnet-analyzer" live -c deploy/config/analyzer.yaml --domain "$domain" \
-  --topic-prefix "${prefix}cpu_an_" --recording "$out/cpu-rec.csv" -o "$out/cpu-modes.csv" -q \
+  --topic-prefix "${prefix}cpu_an_" --recording "$out/cpu-rec.csv" --http 127.0.0.1:0 -q \
   >"$out/analyzer-cpu.log" 2>&1 &
 analyzer=$!
 pids+=("$analyzer")
@@ -163,7 +163,8 @@ wait "$sampler" || true
 kill -INT "$analyzer" 2>/dev/null || true
 wait "$analyzer" 2>/dev/null || true
 pids=()
-rm -f "$out/cpu-rec.csv" "$out/cpu-modes.csv"
+grep "live run" "$out/analyzer-cpu.log" || true
+rm -f "$out/cpu-rec.csv"
 if command -v ddsperf >/dev/null 2>&1; then
   echo "== CPU at 10 kHz: ddsperf -u -T KS ping 10000Hz size 600 / pong"
   d=$((domain + 2))
@@ -507,8 +508,12 @@ def busiest(entry):
     return ", ".join("%s %.1f" % (t["name"], t["cpu_pct"]) for t in entry["threads"][:3]
                      if t["cpu_pct"] >= 0.05)
 
-lines = ["| run | process | CPU [% of one CPU] | busiest threads [%] | / ddsperf | goal | pass |",
-         "|---|---|---|---|---|---|---|"]
+# ddsperf's ping waits for each pong, so it does not reach its nominal 10 kHz here: the goal is
+# judged per exchanged sample (CPU / rate against ddsperf's CPU / its measured rate), with the
+# plain ratio beside it.
+per_ref = ref / dp_rate if ref and dp_rate else None
+lines = ["| run | process | CPU [% of one CPU] | busiest threads [%] | / ddsperf | "
+         "/ ddsperf per sample | goal | pass |", "|---|---|---|---|---|---|---|---|"]
 verdicts = {}
 for run, d in (("pair alone", pair), ("pair + analyzer", an)):
     for name in ("master", "slave", "analyzer"):
@@ -516,17 +521,18 @@ for run, d in (("pair alone", pair), ("pair + analyzer", an)):
             continue
         e = d[name]
         ratio = e["cpu_pct"] / ref if ref and name != "analyzer" else None
+        per = e["cpu_pct"] / 10000.0 / per_ref if per_ref and name != "analyzer" else None
         if name == "analyzer":
             goal, ok = "<= 10% of a CPU", e["cpu_pct"] <= 10.0
         else:
-            goal, ok = "<= 1.5 x ddsperf", (ratio is not None and ratio <= 1.5)
+            goal, ok = "<= 1.5 x ddsperf per sample", (per is not None and per <= 1.5)
         verdicts["%s: %s" % (run, name)] = ok
-        lines.append("| %s | %s | %.1f | %s | %s | %s | %s |" % (
-            run, name, e["cpu_pct"], busiest(e), "-" if ratio is None else "%.2f" % ratio, goal,
-            "pass" if ok else "FAIL"))
+        lines.append("| %s | %s | %.1f | %s | %s | %s | %s | %s |" % (
+            run, name, e["cpu_pct"], busiest(e), "-" if ratio is None else "%.2f" % ratio,
+            "-" if per is None else "%.2f" % per, goal, "pass" if ok else "FAIL"))
 for name in ("ping", "pong"):
     if name in dp:
-        lines.append("| ddsperf 10 kHz | %s | %.1f | %s | | | |" % (
+        lines.append("| ddsperf 10 kHz | %s | %.1f | %s | | | | |" % (
             name, dp[name]["cpu_pct"], busiest(dp[name])))
 window = pair.get("master", {}).get("window_s")
 notes = ["CPU: user plus system time per thread from /proc over %s s in the middle of each 10 kHz "

@@ -6,7 +6,7 @@
 #include <cmath>
 #include <cstdio>
 #include <cstring>
-#include <deque>
+#include <memory>
 #include <optional>
 #include <thread>
 
@@ -27,6 +27,35 @@ struct Cycle {
   std::uint8_t phase = 255;
   double position_m[kMaxAxes];
   double force_N[kMaxAxes];
+};
+
+// A fixed-capacity FIFO of cycles (a deque allocated a block per 290-byte cycle: 20 000
+// allocations a second at 10 kHz). Its storage is left untouched until used.
+class CycleFifo {
+ public:
+  explicit CycleFifo(std::size_t capacity)
+      : size_(capacity + 1), items_(new Cycle[capacity + 1]) {}
+  bool empty() const { return head_ == tail_; }
+  std::size_t size() const { return head_ >= tail_ ? head_ - tail_ : head_ + size_ - tail_; }
+  std::size_t capacity() const { return size_ - 1; }
+  const Cycle& front() const { return items_[tail_]; }
+  const Cycle& back() const { return items_[head_ == 0 ? size_ - 1 : head_ - 1]; }
+  const Cycle& operator[](std::size_t i) const {
+    const std::size_t k = tail_ + i;
+    return items_[k >= size_ ? k - size_ : k];
+  }
+  // The caller keeps it below capacity (pop_front first).
+  Cycle& push_back() {
+    Cycle& c = items_[head_];
+    head_ = head_ + 1 == size_ ? 0 : head_ + 1;
+    return c;
+  }
+  void pop_front() { tail_ = tail_ + 1 == size_ ? 0 : tail_ + 1; }
+
+ private:
+  std::size_t size_;
+  std::unique_ptr<Cycle[]> items_;
+  std::size_t head_ = 0, tail_ = 0;
 };
 
 // Continuity of one side's stream of cycles: gaps between the cycles received are lost cycles.
@@ -153,8 +182,8 @@ LiveStats RunLive(const LiveOptions& o, const std::atomic<bool>& stop, PhaseSumm
 
   LiveStats st;
   SideTrack mtrack, strack;
-  std::deque<Cycle> pending_master;
-  std::deque<Cycle> recent_slave;
+  CycleFifo pending_master(kMaxPendingMaster);
+  CycleFifo recent_slave(kMaxPendingMaster);
   record::RecordingRow row;
   row.master_position_m.resize(n);
   row.slave_position_m.resize(n);
@@ -262,22 +291,18 @@ LiveStats RunLive(const LiveOptions& o, const std::atomic<bool>& stop, PhaseSumm
       last = r;
       newest = &last;
       ++in_batch;
-      Cycle c;
+      CycleFifo& fifo = is_master ? pending_master : recent_slave;
+      if (fifo.size() == fifo.capacity()) {
+        fifo.pop_front();
+        if (is_master) ++st.unpaired;
+      }
+      Cycle& c = fifo.push_back();
       c.sequence = r.sequence;
       c.t_ns = r.sample_time_ns;
       c.last_round_trip_ns = r.last_round_trip_ns;
       c.phase = r.phase;
       std::memcpy(c.position_m, r.position_m, sizeof c.position_m);
       std::memcpy(c.force_N, r.force_N, sizeof c.force_N);
-      if (is_master) {
-        pending_master.push_back(c);
-        if (pending_master.size() > kMaxPendingMaster) {
-          pending_master.pop_front();
-          ++st.unpaired;
-        }
-      } else {
-        recent_slave.push_back(c);
-      }
     });
     if (dash && newest != nullptr) feed_node(last, in_batch);
     if (is_master && newest != nullptr) {
@@ -296,7 +321,7 @@ LiveStats RunLive(const LiveOptions& o, const std::atomic<bool>& stop, PhaseSumm
       break;
     }
     // The batches come every few milliseconds; a wakeup per batch period is enough.
-    std::this_thread::sleep_for(std::chrono::milliseconds(5));
+    std::this_thread::sleep_for(std::chrono::milliseconds(10));
     modes_subscribers = modes_writer.MatchedReaders();
     // Each take drains what has arrived (a backlog after a stall too); pairs follow at once.
     take(master_reader, true);
@@ -309,7 +334,6 @@ LiveStats RunLive(const LiveOptions& o, const std::atomic<bool>& stop, PhaseSumm
         recent_slave.pop_front();
       }
     }
-    while (recent_slave.size() > kMaxPendingMaster) recent_slave.pop_front();
     if (rec) rec->FlushIfDue();
     if (dash) dash->FlushPending();
     if (o.status_interval_s > 0 && now >= next_status) {

@@ -88,7 +88,7 @@ class Dashboard {
                 const analysis::PairModes& modes, const double extras[3]);
   /// Adds the pairs that FeedPair() has kept back (a block not full yet, or a download held the
   /// history) to the history, unless a download holds it now. The live analyzer calls this once
-  /// per wakeup (every 5 ms), so that the download is never more than that behind.
+  /// per wakeup (every 10 ms), so that the download is never more than that behind.
   void FlushPending();
 
   /// The page's address, with the token where one is needed.
