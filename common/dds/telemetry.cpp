@@ -71,7 +71,8 @@ TelemetryPublisher::TelemetryPublisher(const Participant& participant, control::
       period_ns_(static_cast<std::int64_t>(static_cast<double>(per_batch_) / rate_hz * 1e9)),
       ring_(static_cast<std::size_t>(std::max(1.0, std::ceil(o.queue_s * rate_hz)))),
       records_(static_cast<std::size_t>(kMaxRecords)),
-      values_(static_cast<std::size_t>(kMaxRecords) * 4 * static_cast<std::size_t>(axes)) {
+      values_(static_cast<std::size_t>(kMaxRecords) * 4 * static_cast<std::size_t>(axes)),
+      priority_(o.priority) {
   if (axes < 1 || axes > kMaxAxes) throw std::invalid_argument("telemetry: axes out of range");
   const std::string name = TelemetryTopic(side);
   const QosPtr qos(CreateTelemetryQos(Endpoint::kWriter, Batches(o.history_s, o.batch_s),
@@ -165,6 +166,12 @@ bool TelemetryPublisher::WriteOne(std::int64_t /*max_blocking_ns*/) noexcept {
 
 void TelemetryPublisher::Run() noexcept {
   pthread_setname_np(pthread_self(), "telemetry");
+  if (priority_ > 0) {
+    // Without CAP_SYS_NICE this is refused, and the thread runs at normal priority as before.
+    sched_param sp{};
+    sp.sched_priority = priority_;
+    (void)pthread_setschedparam(pthread_self(), SCHED_FIFO, &sp);
+  }
   std::int64_t next = MonotonicNow();
   while (!closing_.load(std::memory_order_relaxed)) {
     next += period_ns_;

@@ -52,8 +52,10 @@ class NodeDdsLink final : public link::PeerLink {
         link_(participant_, c.side, c.axes(), c.payload_bytes, c.dds.publish_from_thread) {
     std::vector<dds_entity_t> writers{link_.writer()};
     if (c.telemetry.enabled && !c.standalone) {
-      telemetry_ = std::make_unique<dds::TelemetryPublisher>(participant_, c.side, c.axes(),
-                                                             c.rate_hz, c.telemetry);
+      dds::TelemetryOptions t = c.telemetry;
+      t.priority = c.realtime.priority > 3 ? c.realtime.priority - 3 : 0;
+      telemetry_ =
+          std::make_unique<dds::TelemetryPublisher>(participant_, c.side, c.axes(), c.rate_hz, t);
       writers.push_back(telemetry_->writer());
     }
     if (c.dds.security.enabled) {

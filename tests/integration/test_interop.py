@@ -111,9 +111,14 @@ def test_interop_fastdds(options, exe, work, processes, check):
                    [r[col["%s_f%d" % (p, k)]] for k in range(1, AXES + 1)]
             if [g10(float(v)) for v in xs + fs] != want or g[2] != ("0" if p == "m" else "1"):
                 bad += 1
-        check(compared >= 0.9 * len(rows) and bad == 0,
+        # The recording holds every cycle (the telemetry path), also those before the Fast DDS
+        # subscriber matched: compare within the span of sequences it received.
+        seqs = [int(g[0]) for g in got if g and g[0].isdigit()]
+        span = [q for q in by_seq if q.isdigit() and seqs and min(seqs) <= int(q) <= max(seqs)]
+        check(compared >= 0.9 * len(span) and compared > 0 and bad == 0,
               "%s_state: %d Fast DDS samples equal the recording's row of the same sequence, "
-              "field by field (%d differ; %d recorded rows)" % (side, compared, bad, len(rows)))
+              "field by field (%d differ; %d recorded sequences in the span it received, %d "
+              "rows)" % (side, compared, bad, len(span), len(rows)))
     # modes: the analyzer's modes CSV row of the pair with that master sequence
     _, mheader, mrows = itest.read_recording(f("modes.csv"))
     mcol = {c: i for i, c in enumerate(mheader)}

@@ -35,6 +35,12 @@ struct TelemetryOptions {
   /// analyzer still gets, and how far a slow one may fall behind before the writer waits (and the
   /// ring fills). Unit: [s].
   double history_s = 3.0;
+  /// SCHED_FIFO priority of the writer thread; 0 = normal scheduling. The nodes set it below
+  /// Cyclone's receive threads (the loop's priority minus 3): that thread holds the telemetry
+  /// writer's lock while it writes, and the receive thread needs the same lock for the
+  /// analyzer's acknowledgements, so a writer preempted by ordinary load would hold up the
+  /// delivery of the peer's samples behind it.
+  int priority = 0;
 };
 
 /// Cycles per batch at @p rate_hz ([Hz]): round(batch_s * rate_hz), at least 1, at most 1000
@@ -94,6 +100,7 @@ class TelemetryPublisher final : public link::TelemetrySink {
   std::atomic<std::size_t> high_water_{0};
   // Writer thread.
   std::atomic<std::uint64_t> written_{0}, batches_{0}, blocked_{0}, errors_{0};
+  int priority_;
   std::thread thread_;
 };
 
