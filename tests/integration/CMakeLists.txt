@@ -15,7 +15,8 @@ hapnet_integration_test(watchdog_kill_and_restart test_watchdog.py)
 set_tests_properties(loopback_three_processes watchdog_kill_and_restart
                      PROPERTIES RUN_SERIAL TRUE LABELS integration TIMEOUT 120 SKIP_RETURN_CODE 77)
 hapnet_integration_test(can_system test_can_system.py)
-set_tests_properties(can_system PROPERTIES RUN_SERIAL TRUE LABELS "integration;can" TIMEOUT 240)
+set_tests_properties(can_system PROPERTIES RUN_SERIAL TRUE LABELS "integration;can" TIMEOUT 240
+                     SKIP_RETURN_CODE 77)
 hapnet_integration_test(link_emulator test_emulator.py)
 set_tests_properties(link_emulator PROPERTIES RUN_SERIAL TRUE LABELS integration TIMEOUT 120)
 hapnet_integration_test(latency_run test_latency_run.py)

@@ -133,7 +133,7 @@ def check_safe_delay(check, label, since_ns, st, bound_s, claim, lower_s=None):
     check((lower_s is None or lower_s <= delay) and delay <= bound_s, claim)
 
 
-def test_scenario(system, check):
+def test_scenario(system, check, stall_probe):
     """The paper scenario over CAN + DDS (12 s, with the analyzer): clean exits, CAN
     drives without fault on both sides, the master never safe; from the recording, host stalls
     left out (at most 30% of the rows), steady contact |x_m - x_s| < 1 um and |f_m + f_s| <
@@ -226,7 +226,7 @@ def test_scenario(system, check):
         s.stop_all()
 
 
-def test_fault(system, check):
+def test_fault(system, check, stall_probe):
     """A virtual drive of the slave faults (axis 2): the slave goes safe because of a
     drive fault, naming the axis, within two cycles (+ slack)."""
     print("== a virtual drive faults (slave side, axis 2)", flush=True)
@@ -249,7 +249,7 @@ def test_fault(system, check):
         s.stop_all()
 
 
-def test_heartbeat(system, check):
+def test_heartbeat(system, check, stall_probe):
     """The slave's drives stop their heartbeats: detected, safe within the heartbeat
     timeout + one cycle (+ slack)."""
     print("== the drives stop their heartbeats", flush=True)
@@ -267,7 +267,7 @@ def test_heartbeat(system, check):
         s.stop_all()
 
 
-def test_killed(system, check):
+def test_killed(system, check, stall_probe):
     """The slave's drives process is killed: detected, safe within max_missed_tpdo + 1
     cycles (+ slack)."""
     print("== the drives process is killed", flush=True)
@@ -290,7 +290,7 @@ def test_killed(system, check):
         s.stop_all()
 
 
-def test_drops(system, check):
+def test_drops(system, check, stall_probe):
     """3% of the slave's TPDOs dropped: counted (1.5-6%) and tolerated (no fault)."""
     print("== 3% of the TPDOs are dropped", flush=True)
     s = system("drops", 145, slave_drives_args=["--tpdo-drop-rate", "0.03"])

@@ -99,7 +99,8 @@ def sigterm_interrupts():
     signal.signal(signal.SIGTERM, previous)
 
 
-def test_two_host_netns(options, exe, work, processes, check, sigterm_interrupts):
+def test_two_host_netns(options, exe, work, processes, check, sigterm_interrupts,
+                        stall_probe):
     """Master, slave and analyzer in three network namespaces with the two-host configs (and
     DDS Security unless --insecure): coupled across hosts; two cable pulls (1.5 s, and 12 s,
     longer than the lease), each with both nodes safe within timeout + one cycle and one soft
