@@ -26,7 +26,7 @@ set_target_properties(hapnet_control_yaml PROPERTIES POSITION_INDEPENDENT_CODE O
 hapnet_library(latency SOURCES latency/histogram.cpp latency/latency.cpp latency/record.cpp
                latency/report.cpp)
 hapnet_library(link SOURCES link/sequence.cpp link/peer_inbox.cpp link/in_process_link.cpp
-               link/deadband.cpp
+               link/deadband.cpp link/telemetry_sink.cpp
                DEPS hapnet::control hapnet::latency)
 hapnet_library(record SOURCES record/recording_csv.cpp DEPS hapnet::modal)
 hapnet_library(analysis SOURCES analysis/offline.cpp analysis/summary.cpp analysis/direction_change.cpp

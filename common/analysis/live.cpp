@@ -124,7 +124,7 @@ std::int64_t RealtimeNow() {
 }
 
 // Cycles of one side waiting for their partner: at most 10 s of them at 10 kHz.
-constexpr std::size_t kMaxPendingMaster = 100000;
+constexpr std::size_t kMaxPendingCycles = 100000;
 
 }  // namespace
 
@@ -182,8 +182,8 @@ LiveStats RunLive(const LiveOptions& o, const std::atomic<bool>& stop, PhaseSumm
 
   LiveStats st;
   SideTrack mtrack, strack;
-  CycleFifo pending_master(kMaxPendingMaster);
-  CycleFifo recent_slave(kMaxPendingMaster);
+  CycleFifo pending_master(kMaxPendingCycles);
+  CycleFifo recent_slave(kMaxPendingCycles);
   record::RecordingRow row;
   row.master_position_m.resize(n);
   row.slave_position_m.resize(n);
@@ -267,7 +267,6 @@ LiveStats RunLive(const LiveOptions& o, const std::atomic<bool>& stop, PhaseSumm
 
   const auto take = [&](dds::TelemetrySubscriber& reader, bool is_master) {
     SideTrack& track = is_master ? mtrack : strack;
-    const link::CycleRecord* newest = nullptr;
     link::CycleRecord last{};
     std::uint64_t in_batch = 0;
     const auto feed_node = [&](const link::CycleRecord& r, std::uint64_t samples) {
@@ -284,12 +283,11 @@ LiveStats RunLive(const LiveOptions& o, const std::atomic<bool>& stop, PhaseSumm
     const int k = reader.Take([&](const dds::TelemetryBatchInfo& b, const link::CycleRecord& r) {
       if (!track.Offer(b, r)) return;
       // A change of state is fed at once (the page lists it as an event); the rest once a batch.
-      if (dash && newest != nullptr && r.coupling_state != last.coupling_state) {
+      if (dash && in_batch > 0 && r.coupling_state != last.coupling_state) {
         feed_node(last, in_batch);
         in_batch = 0;
       }
       last = r;
-      newest = &last;
       ++in_batch;
       CycleFifo& fifo = is_master ? pending_master : recent_slave;
       if (fifo.size() == fifo.capacity()) {
@@ -304,8 +302,8 @@ LiveStats RunLive(const LiveOptions& o, const std::atomic<bool>& stop, PhaseSumm
       std::memcpy(c.position_m, r.position_m, sizeof c.position_m);
       std::memcpy(c.force_N, r.force_N, sizeof c.force_N);
     });
-    if (dash && newest != nullptr) feed_node(last, in_batch);
-    if (is_master && newest != nullptr) {
+    if (dash && in_batch > 0) feed_node(last, in_batch);
+    if (is_master && in_batch > 0) {
       seen_master = true;
       last_master = std::chrono::steady_clock::now();
     }

@@ -115,7 +115,7 @@ bool TelemetryPublisher::Offer(const link::CycleRecord& record) noexcept {
   return true;
 }
 
-bool TelemetryPublisher::WriteOne(std::int64_t /*max_blocking_ns*/) noexcept {
+bool TelemetryPublisher::WriteOne() noexcept {
   if (!pending_) {
     std::uint32_t k = 0;
     const std::size_t stride = 4 * static_cast<std::size_t>(axes_);
@@ -180,7 +180,7 @@ void TelemetryPublisher::Run() noexcept {
     timespec ts{static_cast<time_t>(next / 1'000'000'000), static_cast<long>(next % 1'000'000'000)};
     clock_nanosleep(CLOCK_MONOTONIC, TIMER_ABSTIME, &ts, nullptr);
     // A backlog (after the readers held the writer up) goes out in full batches.
-    while (!closing_.load(std::memory_order_relaxed) && WriteOne(0) &&
+    while (!closing_.load(std::memory_order_relaxed) && WriteOne() &&
            ring_.size() >= static_cast<std::size_t>(per_batch_)) {
     }
   }
@@ -191,7 +191,7 @@ bool TelemetryPublisher::Flush(double timeout_s) noexcept {
   if (thread_.joinable()) thread_.join();
   const std::int64_t deadline = MonotonicNow() + static_cast<std::int64_t>(timeout_s * 1e9);
   while ((pending_ || ring_.Front() != nullptr) && MonotonicNow() < deadline) {
-    (void)WriteOne(0);
+    (void)WriteOne();
   }
   const bool all_out = !pending_ && ring_.Front() == nullptr;
   const std::int64_t left = deadline - MonotonicNow();

@@ -6,7 +6,6 @@
 
 #include <chrono>
 #include <cmath>
-#include <cstring>
 #include <random>
 #include <thread>
 
@@ -188,23 +187,9 @@ bool BilateralNode::Impl::Cycle(double t_s, std::int64_t wake_latency_ns,
   inbox.NoteSent(out.sequence, now, now_realtime);
   peer->Publish(out, now, now_realtime);
   if (telemetry_sink != nullptr) {
-    link::CycleRecord& c = record_out;
-    c.sequence = out.sequence;
-    c.sample_time_ns = out.sample_time_ns;
-    c.monotonic_time_ns = out.monotonic_time_ns;
-    c.status = out.status;
-    c.phase = out.phase;
-    c.coupling_state = out.coupling_state;
-    c.coupling = out.coupling;
-    c.mediation = out.mediation;
-    c.last_round_trip_ns = out.last_round_trip_ns;
-    c.peer_age_s = inbox.have_peer() ? static_cast<float>(view.age_s) : -1.0F;
-    const std::size_t bytes = static_cast<std::size_t>(config.axes()) * sizeof(double);
-    std::memcpy(c.position_m, out.position_m, bytes);
-    std::memcpy(c.velocity_m_per_s, out.velocity_m_per_s, bytes);
-    std::memcpy(c.force_N, out.force_N, bytes);
-    std::memcpy(c.current_A, out.current_A, bytes);
-    telemetry_sink->Offer(c);
+    link::ToCycleRecord(out, config.axes(),
+                        inbox.have_peer() ? static_cast<float>(view.age_s) : -1.0F, record_out);
+    telemetry_sink->Offer(record_out);
   }
   const std::int64_t end = MonotonicNs();
   telemetry.OnCycleEnd(end - start, end - now, overruns, inbox);
@@ -339,8 +324,8 @@ void BilateralNode::Run(const std::atomic<bool>& stop) {
   // Leave the drives safe: ramp nothing more, just disable.
   m.drive->Deactivate();
   if (m.telemetry_sink != nullptr && !m.telemetry_sink->Flush(2.0)) {
-    spdlog::warn("{}: telemetry: not every batch was acknowledged within 2 s of the end (no "
-                 "analyzer, or a slow one)", side);
+    spdlog::warn("{}: telemetry: not every batch was acknowledged within 2 s of the end (an "
+                 "analyzer behind or gone)", side);
   }
   Finish();
 }

@@ -75,13 +75,12 @@ class TelemetryPublisher final : public link::TelemetrySink {
   bool Flush(double timeout_s) noexcept override;
 
   dds_entity_t writer() const noexcept { return writer_.get(); }
-  int records_per_batch() const noexcept { return per_batch_; }
 
  private:
   void Run() noexcept;
   // Packs queued records into the batch (if none is pending) and writes it. @return true if a
   // batch went out; false if the queue was empty or the write must be retried.
-  bool WriteOne(std::int64_t max_blocking_ns) noexcept;
+  bool WriteOne() noexcept;
 
   int axes_;
   int per_batch_;

@@ -10,6 +10,7 @@
 #include <cstdint>
 #include <memory>
 
+#include "hapnet/link/peer_sample.hpp"
 #include "hapnet/modal/types.hpp"
 
 namespace hapnet::link {
@@ -31,6 +32,10 @@ struct CycleRecord {
   double force_N[kMaxAxes]{};           ///< RFOB reaction force estimate. Unit: [N].
   double current_A[kMaxAxes]{};         ///< Current reference applied. Unit: [A].
 };
+
+/// The record of the cycle whose published sample is @p s (@p axes used), with @p peer_age_s,
+/// the age of the peer sample the cycle used ([s], -1: none). Real-time safe.
+void ToCycleRecord(const PeerSample& s, int axes, float peer_age_s, CycleRecord& r) noexcept;
 
 /// Counters of a telemetry sink. The loop's side counts offers and drops; the writer's side
 /// counts what went out.
