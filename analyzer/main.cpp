@@ -11,9 +11,9 @@
 #include <csignal>
 
 #include "hapnet/analysis/live.hpp"
+#include "hapnet/analysis/offline.hpp"
 #include "hapnet/app/analyzer_config.hpp"
 #include "hapnet/config/files.hpp"
-#include "hapnet/analysis/offline.hpp"
 #include "hapnet/dds/dds_config.hpp"
 #include "hapnet/latency/report.hpp"
 
@@ -152,8 +152,9 @@ int main(int argc, char** argv) {
             "plot_latency.py",
             (std::filesystem::path(HAPNET_PLOT_SCRIPT_DIR) / "plot_latency.py").string());
         if (script.empty()) {
-          throw std::runtime_error("plot_latency.py not found (in $HAPNET_DATA_DIR, "
-                                   "<prefix>/share/hapnet or the source tree)");
+          throw std::runtime_error(
+              "plot_latency.py not found (in $HAPNET_DATA_DIR, "
+              "<prefix>/share/hapnet or the source tree)");
         }
         std::string cmd =
             "/usr/bin/python3 " + script + " --output " + lat.output_dir + "/latency.png";

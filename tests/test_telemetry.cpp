@@ -151,7 +151,8 @@ struct Path {
     const auto until = std::chrono::steady_clock::now() + std::chrono::seconds(5);
     while (got.size() < n && std::chrono::steady_clock::now() < until) {
       subscriber->Take([&](const TelemetryBatchInfo& b, const CycleRecord& r) {
-        if (infos != nullptr && (infos->empty() || infos->back().batch_sequence != b.batch_sequence))
+        if (infos != nullptr &&
+            (infos->empty() || infos->back().batch_sequence != b.batch_sequence))
           infos->push_back(b);
         got.push_back(r);
       });

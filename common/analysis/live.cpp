@@ -33,8 +33,7 @@ struct Cycle {
 // allocations a second at 10 kHz). Its storage is left untouched until used.
 class CycleFifo {
  public:
-  explicit CycleFifo(std::size_t capacity)
-      : size_(capacity + 1), items_(new Cycle[capacity + 1]) {}
+  explicit CycleFifo(std::size_t capacity) : size_(capacity + 1), items_(new Cycle[capacity + 1]) {}
   bool empty() const { return head_ == tail_; }
   std::size_t size() const { return head_ >= tail_ ? head_ - tail_ : head_ + size_ - tail_; }
   std::size_t capacity() const { return size_ - 1; }
@@ -132,8 +131,7 @@ LiveStats RunLive(const LiveOptions& o, const std::atomic<bool>& stop, PhaseSumm
   const int n = static_cast<int>(o.angles_deg.size());
   PairAnalyzer analyzer(modal::DfsTransform::FromDegrees(o.angles_deg), o.floors);
   dds::Participant participant(o.dds);
-  dds::TelemetrySubscriber master_reader(participant, control::Side::kMaster, n,
-                                         o.history_batches);
+  dds::TelemetrySubscriber master_reader(participant, control::Side::kMaster, n, o.history_batches);
   dds::TelemetrySubscriber slave_reader(participant, control::Side::kSlave, n, o.history_batches);
   dds::Writer<hapnet_msg_ModesSample> modes_writer(participant, &hapnet_msg_ModesSample_desc,
                                                    "modes");

@@ -46,8 +46,7 @@ analysis::LiveOptions LoadAnalyzerConfig(const std::string& path) {
   o.duration_s = root.Number("duration_s", 0.0, config::kNonNegative);
   o.idle_stop_s = root.Number("idle_stop_s", 0.0, config::kNonNegative);
   o.status_interval_s = root.Number("status_interval_s", 1.0, config::kNonNegative);
-  o.pairing_wait_s =
-      root.Number("pairing_wait_s", o.pairing_wait_s, config::Range{0, 60, false});
+  o.pairing_wait_s = root.Number("pairing_wait_s", o.pairing_wait_s, config::Range{0, 60, false});
   o.max_pair_skew_s = root.Number("max_pair_skew_s", o.max_pair_skew_s, config::Range{0, 10, true});
   if (root.Has("history_depth")) {
     root.Fail("history_depth",

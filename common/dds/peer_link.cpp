@@ -229,7 +229,8 @@ bool DdsPeerLink::Write(const link::PeerSample& sample, std::int64_t now_realtim
 }
 
 int DdsPeerLink::Receive(link::Arrival* out, int max) noexcept {
-  if (!receiving_.load(std::memory_order_relaxed)) receiving_.store(true, std::memory_order_release);
+  if (!receiving_.load(std::memory_order_relaxed))
+    receiving_.store(true, std::memory_order_release);
   int k = 0;
   while (k < max && inbound_.Pop(out[k])) ++k;
   return k;

@@ -64,8 +64,8 @@ std::string TelemetryTopic(control::Side side) {
   return std::string(control::SideName(side)) + "_telemetry";
 }
 
-TelemetryPublisher::TelemetryPublisher(const Participant& participant, control::Side side,
-                                       int axes, double rate_hz, const TelemetryOptions& o)
+TelemetryPublisher::TelemetryPublisher(const Participant& participant, control::Side side, int axes,
+                                       double rate_hz, const TelemetryOptions& o)
     : axes_(axes),
       per_batch_(RecordsPerBatch(o, rate_hz)),
       period_ns_(static_cast<std::int64_t>(static_cast<double>(per_batch_) / rate_hz * 1e9)),
@@ -213,7 +213,8 @@ link::TelemetryCounters TelemetryPublisher::counters() const noexcept {
 
 std::string ValidateTelemetryBatch(const hapnet_msg_TelemetryBatch& b, std::uint8_t side,
                                    int axes) {
-  if (b.side != side) return "side " + std::to_string(b.side) + ", expected " + std::to_string(side);
+  if (b.side != side)
+    return "side " + std::to_string(b.side) + ", expected " + std::to_string(side);
   if (b.axes != axes) return std::to_string(b.axes) + " axes, expected " + std::to_string(axes);
   if (b.records._length == 0) return "no records";
   if (b.records._length > kMaxRecords) return "more than 1000 records";
@@ -229,8 +230,8 @@ std::string ValidateTelemetryBatch(const hapnet_msg_TelemetryBatch& b, std::uint
     for (std::size_t i = 0; i < stride; ++i) {
       if (!std::isfinite(v[i])) {
         static const char* kinds[4] = {"position", "velocity", "force", "current"};
-        return std::string("non-finite ") + kinds[i / n] + " of axis " +
-               std::to_string(i % n + 1) + " in record " + std::to_string(k + 1);
+        return std::string("non-finite ") + kinds[i / n] + " of axis " + std::to_string(i % n + 1) +
+               " in record " + std::to_string(k + 1);
       }
     }
     if (k > 0 && b.records._buffer[k].sequence_number <= b.records._buffer[k - 1].sequence_number) {

@@ -62,9 +62,8 @@ bool DeadbandCoder::Decide(double t_s, const double* position_m, const double* v
   return send;
 }
 
-void DeadbandCoder::Received(double t_s, const double* position_m,
-                             const double* velocity_m_per_s, const double* force_N,
-                             int n) noexcept {
+void DeadbandCoder::Received(double t_s, const double* position_m, const double* velocity_m_per_s,
+                             const double* force_N, int n) noexcept {
   position_.Transmit(position_m, n, t_s);
   velocity_.Transmit(velocity_m_per_s, n, t_s);
   force_.Transmit(force_N, n, t_s);

@@ -58,9 +58,9 @@ class NodeDdsLink final : public link::PeerLink {
       writers.push_back(telemetry_->writer());
     }
     if (c.dds.security.enabled) {
-      watch_ = std::make_unique<dds::PeerWatchThread>(
-          participant_, std::vector<dds_entity_t>{link_.reader()}, writers,
-          control::SideName(c.side));
+      watch_ = std::make_unique<dds::PeerWatchThread>(participant_,
+                                                      std::vector<dds_entity_t>{link_.reader()},
+                                                      writers, control::SideName(c.side));
     }
   }
   ~NodeDdsLink() override {
@@ -324,8 +324,10 @@ void BilateralNode::Run(const std::atomic<bool>& stop) {
   // Leave the drives safe: ramp nothing more, just disable.
   m.drive->Deactivate();
   if (m.telemetry_sink != nullptr && !m.telemetry_sink->Flush(2.0)) {
-    spdlog::warn("{}: telemetry: not every batch was acknowledged within 2 s of the end (an "
-                 "analyzer behind or gone)", side);
+    spdlog::warn(
+        "{}: telemetry: not every batch was acknowledged within 2 s of the end (an "
+        "analyzer behind or gone)",
+        side);
   }
   Finish();
 }

@@ -26,7 +26,7 @@ namespace hapnet::dds {
 
 /// Settings of a node's telemetry path (YAML `telemetry:`).
 struct TelemetryOptions {
-  bool enabled = true;   ///< Publish the telemetry topic.
+  bool enabled = true;    ///< Publish the telemetry topic.
   double batch_s = 0.01;  ///< Cycles per batch, as time: one write per period. Unit: [s].
   /// The ring between the loop and the writer: how long the readers may hold the writer up before
   /// records are dropped. Unit: [s].
@@ -90,7 +90,7 @@ class TelemetryPublisher final : public link::TelemetrySink {
   std::vector<hapnet_msg_TelemetryRecord> records_;
   std::vector<double> values_;
   hapnet_msg_TelemetryBatch batch_{};  // its sequences point into records_ and values_
-  bool pending_ = false;  // writer thread: batch_ holds records not yet written
+  bool pending_ = false;               // writer thread: batch_ holds records not yet written
   std::uint64_t batch_sequence_ = 0;
   std::atomic<std::uint32_t> session_{0};
   std::atomic<bool> closing_{false};
@@ -121,8 +121,8 @@ class TelemetrySubscriber {
   /// Takes every batch received so far. Valid batches (this side, N axes, sizes that agree,
   /// finite positions and forces) are passed to @p on_record record by record, in order; the
   /// others are counted in invalid(). @return the batches taken, or a negative return code.
-  int Take(const std::function<void(const TelemetryBatchInfo&, const link::CycleRecord&)>&
-               on_record);
+  int Take(
+      const std::function<void(const TelemetryBatchInfo&, const link::CycleRecord&)>& on_record);
   std::uint64_t invalid() const noexcept { return invalid_; }
   dds_entity_t reader() const noexcept { return reader_.get(); }
 

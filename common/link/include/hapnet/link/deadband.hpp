@@ -32,8 +32,8 @@ struct DeadbandThreshold {
 class DeadbandChannels {
  public:
   /// @param reconstruction hold or predict.
-  explicit DeadbandChannels(DeadbandReconstruction reconstruction =
-                                DeadbandReconstruction::kHold) noexcept
+  explicit DeadbandChannels(
+      DeadbandReconstruction reconstruction = DeadbandReconstruction::kHold) noexcept
       : reconstruction_(reconstruction) {}
   /// Forgets every transmission (a new session).
   void Reset() noexcept { transmissions_ = 0; }

@@ -41,7 +41,7 @@ struct PeerSample {
   float model_position_m[kMaxAxes]{};
   float model_force_N[kMaxAxes]{};            ///< Unit: [N].
   float model_stiffness_N_per_m[kMaxAxes]{};  ///< Unit: [N/m].
-  double mediation = 0.0;                      ///< Weight of the model in [0, 1].
+  double mediation = 0.0;                     ///< Weight of the model in [0, 1].
 };
 
 /// A peer sample as it arrived at this side.

@@ -17,17 +17,17 @@ namespace hapnet::link {
 
 /// One control cycle of one side. Entries beyond the node's N axes are 0.
 struct CycleRecord {
-  std::uint64_t sequence = 0;          ///< The sequence of the state sample of the same cycle.
-  std::int64_t sample_time_ns = 0;     ///< CLOCK_REALTIME at the sample. Unit: [ns].
-  std::int64_t monotonic_time_ns = 0;  ///< CLOCK_MONOTONIC at the sample. Unit: [ns].
-  std::uint32_t status = 0;            ///< control::SampleStatus bits.
-  std::uint8_t phase = 255;            ///< Scenario phase index, 255: none.
-  std::uint8_t coupling_state = 0;     ///< control::CouplingState.
-  double coupling = 0.0;               ///< Bilateral weight in [0, 1].
-  double mediation = 0.0;              ///< Model-mediation weight in [0, 1].
+  std::uint64_t sequence = 0;           ///< The sequence of the state sample of the same cycle.
+  std::int64_t sample_time_ns = 0;      ///< CLOCK_REALTIME at the sample. Unit: [ns].
+  std::int64_t monotonic_time_ns = 0;   ///< CLOCK_MONOTONIC at the sample. Unit: [ns].
+  std::uint32_t status = 0;             ///< control::SampleStatus bits.
+  std::uint8_t phase = 255;             ///< Scenario phase index, 255: none.
+  std::uint8_t coupling_state = 0;      ///< control::CouplingState.
+  double coupling = 0.0;                ///< Bilateral weight in [0, 1].
+  double mediation = 0.0;               ///< Model-mediation weight in [0, 1].
   std::int64_t last_round_trip_ns = 0;  ///< This side's latest round trip, 0: none. Unit: [ns].
-  float peer_age_s = -1.0F;  ///< Age of the peer sample the cycle used, -1: none. Unit: [s].
-  double position_m[kMaxAxes]{};        ///< Unit: [m].
+  float peer_age_s = -1.0F;       ///< Age of the peer sample the cycle used, -1: none. Unit: [s].
+  double position_m[kMaxAxes]{};  ///< Unit: [m].
   double velocity_m_per_s[kMaxAxes]{};  ///< Unit: [m/s].
   double force_N[kMaxAxes]{};           ///< RFOB reaction force estimate. Unit: [N].
   double current_A[kMaxAxes]{};         ///< Current reference applied. Unit: [A].
@@ -40,13 +40,13 @@ void ToCycleRecord(const PeerSample& s, int axes, float peer_age_s, CycleRecord&
 /// Counters of a telemetry sink. The loop's side counts offers and drops; the writer's side
 /// counts what went out.
 struct TelemetryCounters {
-  std::uint64_t offered = 0;   ///< Records the loop offered.
-  std::uint64_t dropped = 0;   ///< Records refused because the queue was full (lost for good).
-  std::uint64_t written = 0;   ///< Records the writer has handed to the transport.
-  std::uint64_t batches = 0;   ///< Batches written.
-  std::uint64_t blocked = 0;   ///< Writes that timed out (readers behind); retried, not lost.
-  std::uint64_t errors = 0;    ///< Writes that failed otherwise; their records are lost.
-  std::size_t queue_capacity = 0;   ///< Records the queue holds.
+  std::uint64_t offered = 0;       ///< Records the loop offered.
+  std::uint64_t dropped = 0;       ///< Records refused because the queue was full (lost for good).
+  std::uint64_t written = 0;       ///< Records the writer has handed to the transport.
+  std::uint64_t batches = 0;       ///< Batches written.
+  std::uint64_t blocked = 0;       ///< Writes that timed out (readers behind); retried, not lost.
+  std::uint64_t errors = 0;        ///< Writes that failed otherwise; their records are lost.
+  std::size_t queue_capacity = 0;  ///< Records the queue holds.
   std::size_t queue_high_water = 0;  ///< Most records queued at once.
 };
 
