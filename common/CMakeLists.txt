@@ -14,7 +14,7 @@ hapnet_library(config SOURCES config/yaml_reader.cpp config/files.cpp DEPS yaml-
 hapnet_library(modal SOURCES modal/dfs.cpp modal/indices.cpp DEPS Eigen3::Eigen)
 hapnet_library(control SOURCES control/observers.cpp control/bilateral.cpp control/side_controller.cpp
                control/supervisor.cpp control/bilateral_cycle.cpp control/delay_compensation.cpp
-               control/model_mediation.cpp
+               control/model_mediation.cpp control/deadband.cpp
                DEPS hapnet::modal)
 # The YAML readers of the control settings (headers beside control's); control itself stays
 # free of YAML.
@@ -26,7 +26,7 @@ set_target_properties(hapnet_control_yaml PROPERTIES POSITION_INDEPENDENT_CODE O
 hapnet_library(latency SOURCES latency/histogram.cpp latency/latency.cpp latency/record.cpp
                latency/report.cpp)
 hapnet_library(link SOURCES link/sequence.cpp link/peer_inbox.cpp link/in_process_link.cpp
-               link/deadband.cpp link/telemetry_sink.cpp
+               link/telemetry_sink.cpp
                DEPS hapnet::control hapnet::latency)
 hapnet_library(record SOURCES record/recording_csv.cpp DEPS hapnet::modal)
 hapnet_library(analysis SOURCES analysis/offline.cpp analysis/summary.cpp analysis/direction_change.cpp

@@ -6,8 +6,28 @@
 #include <stdexcept>
 #include <string>
 
+#include "hapnet/modal/dfs.hpp"
+
 namespace hapnet::control {
 namespace {
+
+// The sender's coder: in the modal space it judges T x, T v and T f.
+DeadbandCoder OutgoingCoder(const CycleConfig& c) {
+  const DeadbandSettings& d = c.deadband;
+  if (!d.enabled || d.space != DeadbandSpace::kModes) return DeadbandCoder(d);
+  if (c.angles_rad.size() != static_cast<std::size_t>(c.axes)) {
+    throw std::invalid_argument("link.deadband.space: modes needs the angles of the " +
+                                std::to_string(c.axes) + " actuators");
+  }
+  const modal::DfsTransform t(c.angles_rad);
+  return DeadbandCoder(d, &t.matrix());
+}
+
+// The receiver reconstructs per actuator whatever space the sender judged in (the header).
+DeadbandSettings IncomingSettings(DeadbandSettings d) {
+  d.space = DeadbandSpace::kAxes;
+  return d;
+}
 
 void RequireNonNegative(const char* name, double v) {
   if (!(v >= 0.0 && v < 1e300)) {
@@ -27,7 +47,9 @@ BilateralCycle::BilateralCycle(const CycleConfig& config)
       estimators_(static_cast<std::size_t>(std::max(config.axes, 0)),
                   ContactEstimator(config.control.mmt, config.control.period_s)),
       renderer_(config.axes, config.control.period_s, config.control.mmt.damping_N_s_per_m,
-                config.control.mmt.initial_energy_J) {
+                config.control.mmt.initial_energy_J),
+      outgoing_(OutgoingCoder(config)),
+      incoming_(IncomingSettings(config.deadband)) {
   RequireNonNegative("hold_kp_per_s2", config.hold_kp_per_s2);
   RequireNonNegative("hold_kv_per_s", config.hold_kv_per_s);
   RequireNonNegative("watchdog.peer_timeout_s", config.watchdog.peer_timeout_s);
@@ -48,6 +70,22 @@ BilateralCycle::BilateralCycle(const CycleConfig& config)
                            !(l.velocity_max_m_per_s.array() > 0.0).all())) {
     throw std::invalid_argument("limits: velocity_max_m_per_s needs a value > 0 for each of the " +
                                 std::to_string(config.axes) + " axes");
+  }
+  const DeadbandSettings& d = config.deadband;
+  if (d.enabled) {
+    for (const auto& [name, t] : {std::pair{"position", d.position}, std::pair{"velocity", d.velocity},
+                                  std::pair{"force", d.force}}) {
+      RequireNonNegative((std::string("link.deadband.") + name + " fraction").c_str(), t.fraction);
+      RequireNonNegative((std::string("link.deadband.") + name + " floor").c_str(), t.floor);
+    }
+    // The watchdog judges liveness on the keep-alives: one must come within the timeout.
+    if (!(d.keepalive_hz > 0.0 && 1.0 / d.keepalive_hz < config.watchdog.peer_timeout_s)) {
+      throw std::invalid_argument(
+          "link.deadband.keepalive_hz " + std::to_string(d.keepalive_hz) +
+          " must be above 1 / watchdog.peer_timeout_s = " +
+          std::to_string(1.0 / config.watchdog.peer_timeout_s) +
+          " Hz (the watchdog judges the peer's liveness on its keep-alives)");
+    }
   }
   peer_differentiator_.assign(
       config.axes,
@@ -83,6 +121,11 @@ void BilateralCycle::Reset(const AxisVector& position_m) noexcept {
   result_ = CycleResult{};
   result_.current_A.setZero(n);
   started_ = false;
+  outgoing_.Reset();
+  incoming_.Reset();
+  incoming_epoch_ = 0;
+  peer_used_ = nullptr;
+  sent_any_ = false;
 }
 
 void BilateralCycle::SafeCurrent(AxisVector& current) noexcept {
@@ -262,9 +305,29 @@ SafeReason BilateralCycle::CheckLimits(const SideState& local) noexcept {
 }
 
 const CycleResult& BilateralCycle::Step(double t_s, const AxisVector& position_m, bool drive_fault,
-                                        const PeerView& peer) noexcept {
+                                        const PeerView& received) noexcept {
   const int n = config_.axes;
   CycleResult& r = result_;
+  PeerView peer = received;
+  if (config_.deadband.enabled && peer.state != nullptr) {
+    // The transmitted sample stands (held or predicted) until the next one. It is no older than
+    // its time on the way while the sender keeps its keep-alive promise, so only the time since
+    // the arrival beyond one keep-alive period counts towards its age.
+    if (peer.stream_epoch != incoming_epoch_) {
+      incoming_.Reset();
+      incoming_epoch_ = peer.stream_epoch;
+    }
+    const SideState& p = *peer.state;
+    if (peer.new_sample || !incoming_.started()) {
+      incoming_.Received(peer.sample_time_s, p.position_m, p.velocity_m_per_s, p.force_N);
+    }
+    reconstructed_ = p;
+    incoming_.Reconstruct(peer.sample_time_s + peer.since_arrival_s, reconstructed_.position_m,
+                          reconstructed_.velocity_m_per_s, reconstructed_.force_N);
+    peer.state = &reconstructed_;
+    peer.age_s -= std::min(peer.since_arrival_s, config_.deadband.keepalive_period_s());
+  }
+  peer_used_ = peer.state;
   const SideState& local = controller_.Observe(position_m);
   if (!started_) {
     start_position_ = position_m;
@@ -296,7 +359,9 @@ const CycleResult& BilateralCycle::Step(double t_s, const AxisVector& position_m
   in.limit = limit;
   const SupervisorOutput sup = supervisor_.Step(in);
   r.supervisor = sup;
-  const bool integral = config_.control.peer_signals == PeerSignals::kIntegral;
+  // The deadband's reconstruction stands between transmitted samples instead of the integrals.
+  const bool integral =
+      config_.control.peer_signals == PeerSignals::kIntegral && !config_.deadband.enabled;
   if (integral && in.have_peer) IntegratePeer(peer, in.peer_session_changed || sup.started_ramp_in);
 
   if (sup.started_ramp_in) {
@@ -401,6 +466,46 @@ const CycleResult& BilateralCycle::Step(double t_s, const AxisVector& position_m
                     (sup.state == CouplingState::kSafe ? kStatusSafe : 0u) |
                     (static_cast<std::uint32_t>(sup.reason) << kStatusReasonShift);
   return r;
+}
+
+bool BilateralCycle::Transmit(double sample_time_s) noexcept {
+  const DeadbandSettings& d = config_.deadband;
+  if (!d.enabled) {
+    ++transmitted_;
+    return true;
+  }
+  const SideState& s = controller_.state();
+  // What the peer acts on at once goes out at once: a safe entry, a reason, a coupling state.
+  bool must = !sent_any_ || result_.sample_status != sent_status_ ||
+              supervisor_.state() != sent_state_;
+  if (compensation_ == DelayCompensation::kMmt) {
+    // The model (slave) and the hand-over weight (master) are not in the deadband's signals.
+    const int n = config_.axes;
+    const bool models = s.model_position_m.size() == n && sent_model_position_m_.size() == n;
+    for (int i = 0; models && !must && i < n; ++i) {
+      const double k = s.model_stiffness_N_per_m(i), k0 = sent_model_stiffness_N_per_m_(i);
+      const double f = s.model_force_N(i), f0 = sent_model_force_N_(i);
+      must = std::abs(s.model_position_m(i) - sent_model_position_m_(i)) >
+                 std::max(d.position.floor, 1e-9) ||
+             std::abs(f - f0) > std::max(d.force.fraction * std::abs(f0), d.force.floor) ||
+             std::abs(k - k0) > std::max(d.force.fraction, 0.01) * std::abs(k0);
+    }
+    must = must || (s.model_position_m.size() == n) != (sent_model_position_m_.size() == n) ||
+           std::abs(s.mediation - sent_mediation_) > 0.01 ||
+           (s.mediation != sent_mediation_ && (s.mediation == 0.0 || s.mediation == 1.0));
+  }
+  if (!outgoing_.Decide(sample_time_s, s.position_m, s.velocity_m_per_s, s.force_N, must)) {
+    return false;
+  }
+  sent_any_ = true;
+  sent_status_ = result_.sample_status;
+  sent_state_ = supervisor_.state();
+  sent_model_position_m_ = s.model_position_m;
+  sent_model_force_N_ = s.model_force_N;
+  sent_model_stiffness_N_per_m_ = s.model_stiffness_N_per_m;
+  sent_mediation_ = s.mediation;
+  ++transmitted_;
+  return true;
 }
 
 }  // namespace hapnet::control

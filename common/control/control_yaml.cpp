@@ -125,4 +125,35 @@ void ReadLimits(MapReader& m, int axes, AxisLimits& limits) {
   }
 }
 
+void ReadDeadband(MapReader m, DeadbandSettings& d, const WatchdogConfig& watchdog) {
+  d.enabled = m.Boolean("enabled", d.enabled);
+  const Range fraction{0.0, 1.0, false};
+  MapReader k = m.Map("fraction");
+  d.position.fraction = k.Number("position", d.position.fraction, fraction);
+  d.velocity.fraction = k.Number("velocity", d.velocity.fraction, fraction);
+  d.force.fraction = k.Number("force", d.force.fraction, fraction);
+  k.Finish();
+  MapReader f = m.Map("floor");
+  d.position.floor = f.Number("position_m", d.position.floor, Range{0.0, 0.01, false});
+  d.velocity.floor = f.Number("velocity_m_per_s", d.velocity.floor, Range{0.0, 1.0, false});
+  d.force.floor = f.Number("force_N", d.force.floor, Range{0.0, 100.0, false});
+  f.Finish();
+  d.space = m.String("space", DeadbandSpaceName(d.space), {"axes", "modes"}) == "modes"
+                ? DeadbandSpace::kModes
+                : DeadbandSpace::kAxes;
+  d.reconstruction = m.String("reconstruction", DeadbandReconstructionName(d.reconstruction),
+                              {"hold", "predict"}) == "predict"
+                         ? DeadbandReconstruction::kPredict
+                         : DeadbandReconstruction::kHold;
+  d.keepalive_hz = m.Number("keepalive_hz", d.keepalive_hz, Range{0.0, 1e5, true});
+  if (d.enabled && !(1.0 / d.keepalive_hz < watchdog.peer_timeout_s)) {
+    m.Fail("keepalive_hz", "value " + Text(d.keepalive_hz) + " Hz is too slow: a keep-alive every " +
+                               Text(1e3 / d.keepalive_hz) +
+                               " ms does not come within watchdog.peer_timeout_s " +
+                               Text(watchdog.peer_timeout_s * 1e3) +
+                               " ms (the watchdog judges the peer's liveness on the keep-alives)");
+  }
+  m.Finish();
+}
+
 }  // namespace hapnet::control

@@ -209,6 +209,7 @@ control::PeerView PeerInbox::View(std::int64_t now_ns, bool new_sample) const no
   v.one_way_delay_s = 1e-9 * static_cast<double>(rtt_floor_ns_ / 2);
   v.since_arrival_s =
       have_peer_ ? static_cast<double>(now_ns - newest_.rx_monotonic_ns) * 1e-9 : 1e9;
+  v.sample_time_s = have_peer_ ? static_cast<double>(newest_.sample.monotonic_time_ns) * 1e-9 : 0.0;
   return v;
 }
 

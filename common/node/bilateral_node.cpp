@@ -39,6 +39,8 @@ control::CycleConfig CycleConfigOf(const NodeConfig& c) {
   k.hold_kv_per_s = c.hold_kv_per_s;
   k.standalone = c.standalone;
   k.limits = c.limits;
+  k.deadband = c.deadband;
+  for (double a : c.angles_deg) k.angles_rad.push_back(a * M_PI / 180.0);
   return k;
 }
 
@@ -144,7 +146,8 @@ struct BilateralNode::Impl {
   // Per cycle, so that a backlog after a stall drains in a few cycles; the rest waits.
   static constexpr int kMaxArrivals = 256;
   link::Arrival arrivals[kMaxArrivals];
-  std::uint64_t sequence = 0;
+  std::uint64_t sequence = 0;  // samples sent to the peer
+  std::uint64_t cycles = 0;    // cycles run (the telemetry records' sequence)
   bool coupled_once = false;
   double tdpa_min_margin_J = 0.0;
 };
@@ -173,7 +176,6 @@ bool BilateralNode::Impl::Cycle(double t_s, std::int64_t wake_latency_ns,
   out.phase = phase < 0 ? link::kNoPhase : static_cast<std::uint8_t>(phase);
   out.coupling_state = static_cast<std::uint8_t>(r.supervisor.state);
   out.status = r.sample_status;
-  out.sequence = ++sequence;
   out.monotonic_time_ns = start;
   link::FromSideState(cycle.local(), out);
   out.coupling = r.supervisor.bilateral_weight;
@@ -184,11 +186,19 @@ bool BilateralNode::Impl::Cycle(double t_s, std::int64_t wake_latency_ns,
   const bool echo = inbox.have_peer();
   out.echo_sequence = echo ? inbox.newest().sample.sequence : 0;
   out.echo_hold_ns = echo ? now - inbox.newest().rx_monotonic_ns : 0;
-  inbox.NoteSent(out.sequence, now, now_realtime);
-  peer->Publish(out, now, now_realtime);
+  const bool transmit = cycle.Transmit(static_cast<double>(start) * 1e-9);
+  if (transmit) {
+    out.sequence = ++sequence;
+    inbox.NoteSent(out.sequence, now, now_realtime);
+    peer->Publish(out, now, now_realtime);
+  }
+  ++cycles;
   if (telemetry_sink != nullptr) {
     link::ToCycleRecord(out, config.axes(),
                         inbox.have_peer() ? static_cast<float>(view.age_s) : -1.0F, record_out);
+    // The recording counts cycles, not transmissions, and marks the transmitted ones.
+    record_out.sequence = cycles;
+    if (transmit) record_out.status |= control::kStatusTransmitted;
     telemetry_sink->Offer(record_out);
   }
   const std::int64_t end = MonotonicNs();

@@ -151,6 +151,10 @@ NodeConfig Parse(MapReader& root, const std::string& path, control::Side side,
   control::ReadWatchdog(w, c.watchdog, c.hold_kp_per_s2, c.hold_kv_per_s, c.period_s());
   w.Finish();
 
+  MapReader lk = root.Map("link");
+  control::ReadDeadband(lk.Map("deadband"), c.deadband, c.watchdog);
+  lk.Finish();
+
   MapReader em = root.Map("link_emulator");
   c.link_emulator.delay_s = em.Number("delay_s", 0.0, Range{0.0, 1.0, false});
   c.link_emulator.jitter_s = em.Number("jitter_s", 0.0, Range{0.0, 1.0, false});

@@ -12,6 +12,8 @@ control::CycleConfig CycleConfigOf(const Scenario& scenario, control::Side side)
   c.watchdog = scenario.watchdog;
   c.hold_kp_per_s2 = scenario.hold_kp_per_s2;
   c.hold_kv_per_s = scenario.hold_kv_per_s;
+  c.deadband = scenario.deadband;
+  c.angles_rad = scenario.angles_rad();
   return c;
 }
 
@@ -30,6 +32,7 @@ struct LockstepSimulation::SideRun {
   link::Arrival arrivals[16];
   AxisVector measured;
   bool fresh = false;
+  bool transmitted = false;  // the last cycle's sample went to the peer
   std::uint64_t sequence = 0;
 };
 
@@ -89,6 +92,8 @@ const control::SideController& LockstepSimulation::master_controller() const noe
 const control::SideController& LockstepSimulation::slave_controller() const noexcept {
   return slave_->cycle.controller();
 }
+bool LockstepSimulation::master_transmitted() const noexcept { return master_->transmitted; }
+bool LockstepSimulation::slave_transmitted() const noexcept { return slave_->transmitted; }
 const link::PeerInbox& LockstepSimulation::master_inbox() const noexcept { return master_->inbox; }
 const link::PeerInbox& LockstepSimulation::slave_inbox() const noexcept { return slave_->inbox; }
 
@@ -102,7 +107,6 @@ void LockstepSimulation::RunSide(SideRun& side, Plant& plant, double node_t_s, s
   link::PeerSample& m = side.out;
   m.coupling_state = static_cast<std::uint8_t>(r.supervisor.state);
   m.status = r.sample_status;
-  m.sequence = ++side.sequence;
   m.sample_time_ns = now_ns;
   m.monotonic_time_ns = now_ns;
   link::FromSideState(side.cycle.local(), m);
@@ -111,6 +115,9 @@ void LockstepSimulation::RunSide(SideRun& side, Plant& plant, double node_t_s, s
   m.echo_sequence = echo ? side.inbox.newest().sample.sequence : 0;
   m.echo_hold_ns = echo ? now_ns - side.inbox.newest().rx_monotonic_ns : 0;
   m.last_round_trip_ns = side.inbox.last_round_trip_ns();
+  side.transmitted = side.cycle.Transmit(static_cast<double>(now_ns) * 1e-9);
+  if (!side.transmitted) return;
+  m.sequence = ++side.sequence;
   side.inbox.NoteSent(m.sequence, now_ns, now_ns);
   side.link.Publish(m, now_ns, now_ns);
 }

@@ -50,7 +50,9 @@ void ReadBall(MapReader m, BallParameters& b) {
   m.Finish();
 }
 
-void ReadLink(MapReader m, LinkParameters& l) {
+void ReadLink(MapReader m, LinkParameters& l, control::DeadbandSettings& deadband,
+              const control::WatchdogConfig& watchdog) {
+  control::ReadDeadband(m.Map("deadband"), deadband, watchdog);
   l.delay_s = m.Number("delay_s", l.delay_s, Range{0.0, 1.0, false});
   l.jitter_s = m.Number("jitter_s", l.jitter_s, Range{0.0, 1.0, false});
   l.loss_rate = m.Number("loss_rate", l.loss_rate, Range{0.0, 0.99, false});
@@ -96,10 +98,10 @@ Scenario Parse(MapReader& root, const std::string& path) {
   }
   hand.Finish();
   ReadBall(root.Map("ball"), s.ball);
-  ReadLink(root.Map("link"), s.link);
   MapReader watchdog = root.Map("watchdog");
   control::ReadWatchdog(watchdog, s.watchdog, s.hold_kp_per_s2, s.hold_kv_per_s, s.period_s());
   watchdog.Finish();
+  ReadLink(root.Map("link"), s.link, s.deadband, s.watchdog);
   s.initial_grasp_m = root.Number("initial_grasp_m", s.initial_grasp_m, Range{-0.1, 0.1, false});
 
   double t = 0.0;

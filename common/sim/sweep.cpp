@@ -118,6 +118,8 @@ std::vector<SweepPoint> RunSweep(const Scenario& scenario, const std::vector<dou
         p.loss_rate = loss;
         double sq_x = 0, sq_f = 0;
         long samples = 0;
+        const std::uint64_t sent0_m2s = s.stats().master_to_slave.sent;
+        const std::uint64_t sent0_s2m = s.stats().slave_to_master.sent;
         std::uint64_t k = 0;
         for (; k < cycles; ++k) {
           s.Step();
@@ -153,6 +155,12 @@ std::vector<SweepPoint> RunSweep(const Scenario& scenario, const std::vector<dou
           summary.Add(row, scenario.phases[s.phase_index()].label, modes);
         }
         if (s.stats().non_finite_cycles > 0 || s.stats().safe_entries > 0) p.stable = false;
+        p.safe_entries = s.stats().safe_entries;
+        const double run_s = static_cast<double>(std::max<std::uint64_t>(k, 1)) * scenario.period_s();
+        p.sent_per_s_master_to_slave =
+            static_cast<double>(s.stats().master_to_slave.sent - sent0_m2s) / run_s;
+        p.sent_per_s_slave_to_master =
+            static_cast<double>(s.stats().slave_to_master.sent - sent0_s2m) / run_s;
         for (const control::BilateralCycle* c : {&s.master_cycle(), &s.slave_cycle()}) {
           p.tdpa_dissipated_J += c->passivity().dissipated_J();
           p.mmt_dissipated_J += c->model_renderer().dissipated_J();
@@ -200,19 +208,21 @@ std::string SweepCsv(const std::vector<SweepPoint>& points) {
       "mean_thd_x_slave,stable,thd_x_free_slave,grasp_thd_over_free,a0_leads_grasp,"
       "a1_in_horizontal,b1_in_vertical,findings_hold,tdpa_dissipated_J,tdpa_min_margin_J,"
       "rms_delayed_tracking_um,rms_delayed_force_N,drift_ratio,delayed_drift_ratio,mean_mediation,"
-      "mmt_dissipated_J\n";
+      "mmt_dissipated_J,sent_per_s_m2s,sent_per_s_s2m,safe_entries\n";
   char line[512];
   for (const SweepPoint& p : points) {
     std::snprintf(line, sizeof(line),
                   "%.3f,%.3f,%.3f,%.4f,%.5f,%.4f,%.5f,%d,%.5f,%d,%d,%d,%d,%d,%.6g,%.6g,%.4f,%.5f,"
-                  "%.4f,%.4f,%.4f,%.6g\n",
+                  "%.4f,%.4f,%.4f,%.6g,%.1f,%.1f,%llu\n",
                   p.delay_s * 1e3, p.jitter_s * 1e3, p.loss_rate, p.rms_position_error_m * 1e6,
                   p.rms_force_sum_N, p.max_position_error_m * 1e6, p.mean_thd_x_slave,
                   p.stable ? 1 : 0, p.thd_x_free_slave, p.grasp_thd_over_free ? 1 : 0,
                   p.a0_leads_grasp ? 1 : 0, p.a1_in_horizontal ? 1 : 0, p.b1_in_vertical ? 1 : 0,
                   p.findings_hold() ? 1 : 0, p.tdpa_dissipated_J, p.tdpa_min_margin_J,
                   p.rms_delayed_tracking_m * 1e6, p.rms_delayed_force_N, p.drift_ratio,
-                  p.delayed_drift_ratio, p.mean_mediation, p.mmt_dissipated_J);
+                  p.delayed_drift_ratio, p.mean_mediation, p.mmt_dissipated_J,
+                  p.sent_per_s_master_to_slave, p.sent_per_s_slave_to_master,
+                  static_cast<unsigned long long>(p.safe_entries));
     csv += line;
   }
   return csv;

@@ -15,6 +15,7 @@
 #include <cstdint>
 #include <vector>
 
+#include "hapnet/control/deadband.hpp"
 #include "hapnet/control/delay_compensation.hpp"
 #include "hapnet/control/model_mediation.hpp"
 #include "hapnet/control/side_controller.hpp"
@@ -28,6 +29,9 @@ enum SampleStatus : std::uint32_t {
   kStatusNonFinite = 1u << 1,   ///< A command was not finite (its axis got 0 A).
   kStatusDriveFault = 1u << 2,  ///< The drives reported a fault.
   kStatusSafe = 1u << 3,        ///< The side is in its safe state.
+  /// Telemetry records only: this cycle's sample was transmitted to the peer (always without a
+  /// deadband; with one, only the samples that left it, keep-alives and state changes).
+  kStatusTransmitted = 1u << 4,
 };
 /// Bits 8-15 of StateSample.status: the supervisor's SafeReason (why the side is safe or still
 /// waiting; kNone while coupled). Read with StatusReason().
@@ -70,6 +74,11 @@ struct CycleConfig {
   double hold_kv_per_s = 200.0;  ///< Unit: [1/s].
   bool standalone = false;       ///< Measure only: never couple (latency runs).
   AxisLimits limits;             ///< Travel and velocity limits (off by default).
+  /// Deadband coding of the samples this side sends, and the reconstruction of those it
+  /// receives (`link.deadband`; off by default). Both sides of a pair need the same setting.
+  DeadbandSettings deadband;
+  /// Actuator angles, needed by a deadband judged in the modal space. Unit: [rad].
+  std::vector<double> angles_rad;
 };
 
 /// The SafeReason carried in a sample's status bits (kStatusReasonMask). No equation of the
@@ -100,6 +109,9 @@ struct PeerView {
   /// liveness check (watchdog.peer_timeout_s). 1e9 (the default): not live, never couples.
   /// Unit: [s].
   double since_arrival_s = 1e9;
+  /// The sender's CLOCK_MONOTONIC at that state (PeerSample::monotonic_time_ns): the deadband's
+  /// reconstruction runs on the sender's clock. Unit: [s].
+  double sample_time_s = 0.0;
 };
 
 /// What one cycle decided: the current to apply, and what to publish.
@@ -135,6 +147,17 @@ class BilateralCycle {
   const CycleResult& Step(double t_s, const AxisVector& position_m, bool drive_fault,
                           const PeerView& peer) noexcept;
 
+  /// Whether the sample of the last Step() goes to the peer, its time @p sample_time_s being
+  /// the sender's CLOCK_MONOTONIC as published ([s]). Always true without a deadband; with one,
+  /// when a signal left its band, a keep-alive is due, or the status, coupling state or contact
+  /// model changed. Call once per Step(), after it. Never throws.
+  bool Transmit(double sample_time_s) noexcept;
+  /// Samples Transmit() let through since construction.
+  std::uint64_t transmitted() const noexcept { return transmitted_; }
+  /// The deadband settings in use (enabled false: none).
+  const DeadbandSettings& deadband() const noexcept { return config_.deadband; }
+  /// The peer state the last Step() used (with a deadband, the reconstruction), or nullptr.
+  const SideState* peer_used() const noexcept { return peer_used_; }
   /// The local state of the last Step(), with the current applied: the sample to publish.
   const SideState& local() const noexcept { return controller_.state(); }
   /// The decision of the last Step().
@@ -202,6 +225,17 @@ class BilateralCycle {
   std::uint64_t peer_sequence_ = 0;  ///< The sequence of that sample.
   bool peer_primed_ = false;
   bool peer_impulse_trusted_ = false;  ///< The last sample's impulse matched its force.
+  // Deadband coding: the decision on what this side sends, the reconstruction of what it got.
+  DeadbandCoder outgoing_, incoming_;
+  SideState reconstructed_;  ///< The peer as reconstructed for this cycle.
+  const SideState* peer_used_ = nullptr;
+  std::uint32_t incoming_epoch_ = 0;
+  std::uint32_t sent_status_ = 0;
+  CouplingState sent_state_ = CouplingState::kWaiting;
+  AxisVector sent_model_position_m_, sent_model_force_N_, sent_model_stiffness_N_per_m_;
+  double sent_mediation_ = 0.0;
+  bool sent_any_ = false;
+  std::uint64_t transmitted_ = 0;
 };
 
 }  // namespace hapnet::control

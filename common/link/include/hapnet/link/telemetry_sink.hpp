@@ -17,7 +17,9 @@ namespace hapnet::link {
 
 /// One control cycle of one side. Entries beyond the node's N axes are 0.
 struct CycleRecord {
-  std::uint64_t sequence = 0;           ///< The sequence of the state sample of the same cycle.
+  /// The cycle's number, 1, 2, 3, ... per session (without a deadband, the sequence of the
+  /// state sample of the same cycle).
+  std::uint64_t sequence = 0;
   std::int64_t sample_time_ns = 0;      ///< CLOCK_REALTIME at the sample. Unit: [ns].
   std::int64_t monotonic_time_ns = 0;   ///< CLOCK_MONOTONIC at the sample. Unit: [ns].
   std::uint32_t status = 0;             ///< control::SampleStatus bits.

@@ -58,6 +58,9 @@ struct NodeConfig {
   int payload_bytes = 0;
   /// Emulated delay and loss on the receive path (off by default).
   link::Impairment link_emulator;
+  /// `link.deadband`: deadband coding of the samples sent to the peer and the reconstruction of
+  /// those received (docs/deadband.md); off by default. Both nodes need the same setting.
+  control::DeadbandSettings deadband;
   double hold_kp_per_s2 = 1e4;   ///< Local position hold in the safe state. Unit: [1/s^2].
   double hold_kv_per_s = 200.0;  ///< Unit: [1/s].
 

@@ -67,6 +67,9 @@ class LockstepSimulation {
   const control::BilateralCycle& slave_cycle() const noexcept;
   const control::SideController& master_controller() const noexcept;
   const control::SideController& slave_controller() const noexcept;
+  /// Whether the last cycle's sample of each side went to its peer (always, without a deadband).
+  bool master_transmitted() const noexcept;
+  bool slave_transmitted() const noexcept;
   const link::PeerInbox& master_inbox() const noexcept;
   const link::PeerInbox& slave_inbox() const noexcept;
   const HandPlant& master_plant() const noexcept { return *master_plant_; }

@@ -9,6 +9,7 @@
 #include <vector>
 
 #include "hapnet/config/yaml_reader.hpp"
+#include "hapnet/control/deadband.hpp"
 #include "hapnet/control/side_controller.hpp"
 #include "hapnet/control/supervisor.hpp"
 #include "hapnet/link/delay_line.hpp"
@@ -75,6 +76,8 @@ struct Scenario {
   double initial_grasp_m = 0.003;  ///< Grasp intent at t = 0. Unit: [m].
   BallParameters ball;
   LinkParameters link;
+  /// `link.deadband`: deadband coding of both directions (docs/deadband.md); off by default.
+  control::DeadbandSettings deadband;
   control::WatchdogConfig watchdog;  ///< The coupling supervisor of both sides.
   double hold_kp_per_s2 = 1e4;       ///< Safe-state position hold. Unit: [1/s^2].
   double hold_kv_per_s = 200.0;      ///< Unit: [1/s].

@@ -91,6 +91,10 @@ struct SweepPoint {
   /// controller removed. Unit: [J].
   double mean_mediation = 0.0;
   double mmt_dissipated_J = 0.0;
+  /// Samples sent a second each way over the run (the rate without a deadband). Unit: [1/s].
+  double sent_per_s_master_to_slave = 0.0;
+  double sent_per_s_slave_to_master = 0.0;
+  std::uint64_t safe_entries = 0;  ///< Safe-state entries of either side, pre-roll included.
 };
 
 /// Runs the grid (delays x jitters x losses) over the first @p duration_s of the scenario (0:
