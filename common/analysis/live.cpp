@@ -25,6 +25,7 @@ struct Cycle {
   std::int64_t t_ns = 0;
   std::int64_t last_round_trip_ns = 0;
   std::uint8_t phase = 255;
+  bool transmitted = true;  // its sample went to the peer (control::kStatusTransmitted)
   double position_m[kMaxAxes];
   double force_N[kMaxAxes];
 };
@@ -158,7 +159,7 @@ LiveStats RunLive(const LiveOptions& o, const std::atomic<bool>& stop, PhaseSumm
                                  {"generator", "hapnet-analyzer live"},
                                  {"dds_domain", std::to_string(o.dds.domain)},
                                  {"topic_prefix", o.dds.topic_prefix}},
-                n, with_phase, std::vector<std::string>{"m_seq", "s_seq", "pair_skew_s"});
+                n, with_phase, std::vector<std::string>{"m_seq", "s_seq", "pair_skew_s", "m_sent", "s_sent"});
   }
   std::optional<ModesCsvWriter> modes;
   if (!o.modes.empty()) modes.emplace(o.modes, analyzer.transform().mode_names(), with_phase);
@@ -219,8 +220,10 @@ LiveStats RunLive(const LiveOptions& o, const std::atomic<bool>& stop, PhaseSumm
                                                                : kNoPhase;
     const double skew = static_cast<double>(m.t_ns - s.t_ns) * 1e-9;
     skew_sum += std::abs(skew);
-    const double extras[3] = {static_cast<double>(m.sequence), static_cast<double>(s.sequence),
-                              skew};
+    // The first three are also the dashboard's; m_sent and s_sent mark the rows whose sample
+    // went to the peer (all of them without a deadband).
+    const double extras[5] = {static_cast<double>(m.sequence), static_cast<double>(s.sequence),
+                              skew, m.transmitted ? 1.0 : 0.0, s.transmitted ? 1.0 : 0.0};
     if (rec) rec->Write(row, label, extras);
     if (modes) modes->Write(row.t_s, label, pm);
     if (summary) summary->Add(row, label, pm);
@@ -297,6 +300,7 @@ LiveStats RunLive(const LiveOptions& o, const std::atomic<bool>& stop, PhaseSumm
       c.t_ns = r.sample_time_ns;
       c.last_round_trip_ns = r.last_round_trip_ns;
       c.phase = r.phase;
+      c.transmitted = (r.status & control::kStatusTransmitted) != 0;
       std::memcpy(c.position_m, r.position_m, sizeof c.position_m);
       std::memcpy(c.force_N, r.force_N, sizeof c.force_N);
     });

@@ -79,11 +79,11 @@ BilateralCycle::BilateralCycle(const CycleConfig& config)
       RequireNonNegative((std::string("link.deadband.") + name + " floor").c_str(), t.floor);
     }
     // The watchdog judges liveness on the keep-alives: one must come within the timeout.
-    if (!(d.keepalive_hz > 0.0 && 1.0 / d.keepalive_hz < config.watchdog.peer_timeout_s)) {
+    if (!(d.keepalive_hz > 0.0 && 2.0 / d.keepalive_hz <= config.watchdog.peer_timeout_s)) {
       throw std::invalid_argument(
           "link.deadband.keepalive_hz " + std::to_string(d.keepalive_hz) +
-          " must be above 1 / watchdog.peer_timeout_s = " +
-          std::to_string(1.0 / config.watchdog.peer_timeout_s) +
+          " must be at least 2 / watchdog.peer_timeout_s = " +
+          std::to_string(2.0 / config.watchdog.peer_timeout_s) +
           " Hz (the watchdog judges the peer's liveness on its keep-alives)");
     }
   }
@@ -322,7 +322,11 @@ const CycleResult& BilateralCycle::Step(double t_s, const AxisVector& position_m
       incoming_.Received(peer.sample_time_s, p.position_m, p.velocity_m_per_s, p.force_N);
     }
     reconstructed_ = p;
-    incoming_.Reconstruct(peer.sample_time_s + peer.since_arrival_s, reconstructed_.position_m,
+    // Up to the sender's time one shortest one-way delay ago: the time since the arrival plus
+    // the sample's delay beyond the shortest (its jitter), which the age holds.
+    const double since_sample_s =
+        std::max(peer.age_s - peer.one_way_delay_s, std::min(peer.since_arrival_s, 1.0));
+    incoming_.Reconstruct(peer.sample_time_s + since_sample_s, reconstructed_.position_m,
                           reconstructed_.velocity_m_per_s, reconstructed_.force_N);
     peer.state = &reconstructed_;
     peer.age_s -= std::min(peer.since_arrival_s, config_.deadband.keepalive_period_s());
@@ -483,12 +487,14 @@ bool BilateralCycle::Transmit(double sample_time_s) noexcept {
     const int n = config_.axes;
     const bool models = s.model_position_m.size() == n && sent_model_position_m_.size() == n;
     for (int i = 0; models && !must && i < n; ++i) {
-      const double k = s.model_stiffness_N_per_m(i), k0 = sent_model_stiffness_N_per_m_(i);
-      const double f = s.model_force_N(i), f0 = sent_model_force_N_(i);
-      must = std::abs(s.model_position_m(i) - sent_model_position_m_(i)) >
-                 std::max(d.position.floor, 1e-9) ||
-             std::abs(f - f0) > std::max(d.force.fraction * std::abs(f0), d.force.floor) ||
-             std::abs(k - k0) > std::max(d.force.fraction, 0.01) * std::abs(k0);
+      // A new model matters by the force it renders where the finger is, judged as the force.
+      const double x = s.position_m(i);
+      const double now = ContactModelForce(
+          {s.model_position_m(i), s.model_force_N(i), s.model_stiffness_N_per_m(i)}, x);
+      const double sent = ContactModelForce({sent_model_position_m_(i), sent_model_force_N_(i),
+                                             sent_model_stiffness_N_per_m_(i)},
+                                            x);
+      must = std::abs(now - sent) > std::max(d.force.fraction * sent, d.force.floor);
     }
     must = must || (s.model_position_m.size() == n) != (sent_model_position_m_.size() == n) ||
            std::abs(s.mediation - sent_mediation_) > 0.01 ||

@@ -8,6 +8,14 @@
 namespace hapnet::node {
 namespace {
 
+// Samples a second over a run of @p cycles at @p rate_hz (0 before the first cycle).
+double PerSecond(std::uint64_t samples, std::uint64_t cycles, double rate_hz) {
+  if (cycles == 0 || !(rate_hz > 0.0)) return 0.0;
+  return std::round(static_cast<double>(samples) * rate_hz / static_cast<double>(cycles) * 10.0) /
+         10.0;
+}
+
+
 using nlohmann::json;
 
 double Us(std::int64_t ns) { return std::round(static_cast<double>(ns) / 100.0) / 10.0; }
@@ -161,6 +169,10 @@ std::string Telemetry::Json(CouplingState final_state, SafeReason final_reason,
                   {"max_ramp_force_step_N", s.max_ramp_force_step_N},
                   {"max_coupled_force_step_N", s.max_coupled_force_step_N},
                   {"sent", s.link.sent},
+                  // Per second of the run: what the deadband let through, each way.
+                  {"samples_sent_per_s", PerSecond(s.link.sent, s.cycles, info_.rate_hz)},
+                  {"samples_received_per_s", PerSecond(s.peer.accepted, s.cycles, info_.rate_hz)},
+                  {"deadband", info_.deadband},
                   {"send_errors", s.link.send_errors},
                   {"receive_overflow", s.link.receive_overflow},
                   {"received_before_start", s.link.before_start},
@@ -232,7 +244,10 @@ std::string Telemetry::Text(CouplingState final_state, SafeReason final_reason) 
     << s.peer.out_of_order << ", invalid " << s.peer.invalid << " (header " << s.peer.invalid_header
     << ", non-finite " << s.peer.invalid_non_finite << ", sequence jump " << s.peer.invalid_jump
     << ", session " << s.peer.invalid_session << "), sessions " << s.peer.sessions << "\n"
-    << "  sent " << s.link.sent << " (errors " << s.link.send_errors << "), safe entries "
+    << "  sent " << s.link.sent << " (" << PerSecond(s.link.sent, s.cycles, info_.rate_hz)
+    << " a second; received " << PerSecond(s.peer.accepted, s.cycles, info_.rate_hz)
+    << " a second; deadband " << info_.deadband << "; errors " << s.link.send_errors
+    << "), safe entries "
     << s.safe_entries << ", ramp-ins " << s.ramp_ins << ", stale cycles " << s.stale_cycles
     << ", saturated cycles " << s.saturated_cycles << "\n";
   if (s.has_telemetry) {

@@ -12,6 +12,9 @@ std::vector<std::string> ExtraColumns(int n) {
   }
   extras.push_back("ball_x_m");
   extras.push_back("ball_y_m");
+  // The rows whose sample went to the peer (all without a deadband).
+  extras.push_back("m_sent");
+  extras.push_back("s_sent");
   return extras;
 }
 
@@ -27,13 +30,18 @@ record::Metadata RecordingMetadata(const Scenario& scenario, const LinkParameter
           {"link_delay_s", std::to_string(link.delay_s)},
           {"link_jitter_s", std::to_string(link.jitter_s)},
           {"link_loss_rate", std::to_string(link.loss_rate)},
+          {"link_deadband",
+           scenario.deadband.enabled
+               ? std::string(control::DeadbandSpaceName(scenario.deadband.space)) + " " +
+                     control::DeadbandReconstructionName(scenario.deadband.reconstruction)
+               : std::string("off")},
           {"generator", "hapnet-sim"}};
 }
 
 LockstepRecorder::LockstepRecorder(const Scenario& scenario, const LinkParameters& link,
                                    double record_rate_hz, const std::string& path)
     : n_(scenario.axes()),
-      stride_(static_cast<std::size_t>(1 + 6 * n_ + 2)),
+      stride_(static_cast<std::size_t>(1 + 6 * n_ + 4)),
       writer_(path, RecordingMetadata(scenario, link, record_rate_hz), n_, true, ExtraColumns(n_)) {
   for (const auto& p : scenario.phases) labels_.push_back(p.label);
   for (Batch& b : batches_) {
@@ -64,7 +72,9 @@ void LockstepRecorder::Write(const LockstepSimulation& sim) {
   for (int i = 0; i < n_; ++i) *v++ = m.current_A(i);
   for (int i = 0; i < n_; ++i) *v++ = s.current_A(i);
   *v++ = sim.slave_plant().ball_x_m();
-  *v = sim.slave_plant().ball_y_m();
+  *v++ = sim.slave_plant().ball_y_m();
+  *v++ = sim.master_transmitted() ? 1.0 : 0.0;
+  *v = sim.slave_transmitted() ? 1.0 : 0.0;
   current_->phase[static_cast<std::size_t>(current_->rows)] = sim.phase_index();
   if (++current_->rows == kBatchRows) Hand(current_);
 }

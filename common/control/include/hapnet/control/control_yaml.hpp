@@ -30,7 +30,7 @@ void ReadLimits(config::MapReader& m, int axes, AxisLimits& limits);
 
 /// Reads a `deadband:` section of `link:` (enabled, fraction {position, velocity, force},
 /// floor {position_m, velocity_m_per_s, force_N}, space axes|modes, reconstruction
-/// hold|predict, keepalive_hz) over @p d. keepalive_hz must be above 1 / @p watchdog's
+/// hold|predict, keepalive_hz) over @p d. keepalive_hz must be at least 2 / @p watchdog's
 /// peer_timeout_s (the watchdog judges liveness on the keep-alives). Finishes @p m.
 /// @throws config::ConfigError naming the key.
 void ReadDeadband(config::MapReader m, DeadbandSettings& d, const WatchdogConfig& watchdog);

@@ -61,8 +61,9 @@ struct DeadbandSettings {
   DeadbandReconstruction reconstruction = DeadbandReconstruction::kPredict;
   DeadbandSpace space = DeadbandSpace::kAxes;
   /// A sample is sent at least this often, whatever the signals do; the watchdog's
-  /// peer_timeout_s must exceed its period. Unit: [Hz].
-  double keepalive_hz = 50.0;
+  /// peer_timeout_s must hold at least two periods. 200 Hz gives ten in the default 50 ms
+  /// timeout, so that 20% loss trips it by chance once in 0.2^10 timeouts. Unit: [Hz].
+  double keepalive_hz = 200.0;
   /// The keep-alive period, or 0.1 s without keep-alives: also the longest prediction. [s].
   double keepalive_period_s() const noexcept {
     return keepalive_hz > 0.0 ? 1.0 / keepalive_hz : 0.1;

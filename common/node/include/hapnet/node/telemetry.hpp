@@ -98,6 +98,8 @@ struct RunInfo {
   double peer_timeout_s = 0.0;  ///< watchdog.peer_timeout_s. Unit: [s].
   double max_delay_s = 0.0;     ///< watchdog.max_delay_s. Unit: [s].
   bool security = false;
+  /// `link.deadband`: "off", or its space and reconstruction ("axes, predict").
+  std::string deadband = "off";
 };
 
 class Telemetry {
