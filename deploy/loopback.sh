@@ -7,6 +7,8 @@
 # HAPNET_SECURE=1: DDS Security on for all three, with fresh credentials in <output dir>/credentials.
 # HAPNET_HTTP: the live dashboard's address (default 127.0.0.1:8080, any free port if that one is
 # taken; "off": none); HAPNET_DASHBOARD_LINGER_S: keep it up this long after the run (default 0).
+# HAPNET_DEADBAND=1: the nodes run deploy/config/{master,slave}-deadband.yaml (link.deadband on,
+# docs/deadband.md); the demo then prints the samples each node sent and received a second.
 set -euo pipefail
 root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 cd "$root"
@@ -22,6 +24,11 @@ if [ "${HAPNET_SECURE:-0}" = 1 ]; then
     --domains "$domain" --force >/dev/null
   common+=(--security-dir "$out/credentials")
   echo "== DDS Security on: credentials in $out/credentials"
+fi
+configs=(deploy/config/master.yaml deploy/config/slave.yaml)
+if [ "${HAPNET_DEADBAND:-0}" = 1 ]; then
+  configs=(deploy/config/master-deadband.yaml deploy/config/slave-deadband.yaml)
+  echo "== deadband coding on: ${configs[*]}"
 fi
 pids=()
 cleanup() {
@@ -52,11 +59,11 @@ if [ "$http" != off ]; then
   echo "== live dashboard: ${url:-(not up, see $out/analyzer.log)}  (open it now: the run takes about 25 s)"
 fi
 pids+=("$analyzer")
-"$bin/hapnet-slave" -c deploy/config/slave.yaml "${common[@]}" --stats-file "$out/slave-stats.json" \
+"$bin/hapnet-slave" -c "${configs[1]}" "${common[@]}" --stats-file "$out/slave-stats.json" \
   "$@" >"$out/slave.log" 2>&1 &
 slave=$!; pids+=("$slave")
 echo "== loopback: analyzer (pid $analyzer) and slave (pid $slave) started; running the master"
-"$bin/hapnet-master" -c deploy/config/master.yaml "${common[@]}" \
+"$bin/hapnet-master" -c "${configs[0]}" "${common[@]}" \
   --stats-file "$out/master-stats.json" "$@" 2>&1 | tee "$out/master.log" | grep -E "coupled|SAFE|statistics|wakeup|compute|round trip|peer:|telemetry|error" || true
 linger="${HAPNET_DASHBOARD_LINGER_S:-0}"
 if [ "$http" != off ] && [ "$linger" != 0 ]; then
@@ -79,6 +86,16 @@ if [ -z "$counts" ] || [ "$m_lost$s_lost$m_drop$s_drop" != 0000 ]; then
   exit 1
 fi
 echo "== recording complete: every cycle of both nodes (lost 0 / 0, dropped by the nodes 0 / 0)"
+# Samples on the control exchange, as each node counted them (all 10 000 a second without a
+# deadband; the recording above has every cycle either way).
+/usr/bin/python3 - "$out/master-stats.json" "$out/slave-stats.json" <<'PY'
+import json, sys
+for path in sys.argv[1:]:
+    s = json.load(open(path))
+    print("== %s: sent %.0f, received %.0f samples a second of %.0f cycles (deadband %s)"
+          % (s["side"], s["samples_sent_per_s"], s["samples_received_per_s"], s["rate_hz"],
+             s["deadband"]))
+PY
 echo "== offline analysis of the live recording"
 # The modes CSV comes from the recording, by the same per-sample code as live: writing its 46
 # columns live as well would double the analyzer's CPU at 10 kHz (docs/nodes.md).

@@ -45,6 +45,9 @@ set_tests_properties(delay_compensation PROPERTIES RUN_SERIAL TRUE LABELS integr
 hapnet_integration_test(recording_survives_kill test_recording_kill.py)
 set_tests_properties(recording_survives_kill PROPERTIES RUN_SERIAL TRUE LABELS integration
                      TIMEOUT 120)
+# Deadband coding over DDS: 95% fewer samples counted by the receiving nodes, the findings hold.
+hapnet_integration_test(deadband_dds test_deadband.py)
+set_tests_properties(deadband_dds PROPERTIES RUN_SERIAL TRUE LABELS integration TIMEOUT 120)
 # The telemetry path: a late analyzer, stopped for 1 s, still records every cycle.
 hapnet_integration_test(telemetry_lossless test_telemetry.py)
 set_tests_properties(telemetry_lossless PROPERTIES RUN_SERIAL TRUE LABELS integration TIMEOUT 120
@@ -78,5 +81,5 @@ set_tests_properties(long_steady_link PROPERTIES RUN_SERIAL TRUE
 set_property(TEST loopback_three_processes watchdog_kill_and_restart can_system link_emulator
                   latency_run two_host_netns pair_10khz pair_under_load delay_compensation
                   recording_survives_kill faults_below_hapnet dashboard_browser network_delay
-                  long_steady_link telemetry_lossless
+                  long_steady_link telemetry_lossless deadband_dds
              APPEND PROPERTY LABELS timing)
