@@ -138,7 +138,7 @@ fi
 # User plus system time from /proc/PID/task/*/stat over the middle of each run (deploy/cpu-threads.py):
 # the pair alone, the pair with the live analyzer writing its recording and modes CSV, and
 # ddsperf ping/pong at 10 kHz with 600-byte samples.
-rm -f "$out"/cpu-pair.json "$out"/cpu-analyzer.json "$out"/cpu-ddsperf.json
+rm -f "$out"/cpu-pair.json "$out"/cpu-deadband.json "$out"/cpu-analyzer.json "$out"/cpu-ddsperf.json
 cpu_win=$((dur > 6 ? dur - 4 : 2))
 echo "== CPU at 10 kHz: the pair alone ($cpu_win s window)"
 "$py" deploy/cpu-threads.py --out "$out/cpu-pair.json" --wait 3 --window "$cpu_win" \
@@ -146,6 +146,13 @@ echo "== CPU at 10 kHz: the pair alone ($cpu_win s window)"
 sampler=$!
 run_pair cpu-pair "$dur" --domain "$domain" --topic-prefix "${prefix}cpu_pair_" --rate 10000 \
   --duration "$dur" -q
+wait "$sampler" || true
+echo "== CPU at 10 kHz: the pair with deadband coding (deploy/config/*-deadband.yaml, docs/deadband.md)"
+"$py" deploy/cpu-threads.py --out "$out/cpu-deadband.json" --wait 3 --window "$cpu_win" \
+  master=@hapnet-master slave=@hapnet-slave &
+sampler=$!
+pair_config_suffix=-deadband run_pair cpu-deadband "$dur" --domain "$domain" \
+  --topic-prefix "${prefix}cpu_db_" --rate 10000 --duration "$dur" -q
 wait "$sampler" || true
 echo "== CPU at 10 kHz: the pair and the live analyzer as the demo runs it (recording, dashboard)"
 "$bin/hapnet-analyzer" live -c deploy/config/analyzer.yaml --domain "$domain" \
@@ -490,6 +497,7 @@ def load(name):
         return {}
 
 pair, an, dp = load("cpu-pair.json"), load("cpu-analyzer.json"), load("cpu-ddsperf.json")
+db = load("cpu-deadband.json")
 # ddsperf's achieved round trips a second (it does not always keep its nominal rate).
 rates = []
 try:
@@ -515,7 +523,7 @@ per_ref = ref / dp_rate if ref and dp_rate else None
 lines = ["| run | process | CPU [% of one CPU] | busiest threads [%] | / ddsperf | "
          "/ ddsperf per sample | goal | pass |", "|---|---|---|---|---|---|---|---|"]
 verdicts = {}
-for run, d in (("pair alone", pair), ("pair + analyzer", an)):
+for run, d in (("pair alone", pair), ("pair, deadband", db), ("pair + analyzer", an)):
     for name in ("master", "slave", "analyzer"):
         if name not in d:
             continue
@@ -524,6 +532,12 @@ for run, d in (("pair alone", pair), ("pair + analyzer", an)):
         per = e["cpu_pct"] / 10000.0 / per_ref if per_ref and name != "analyzer" else None
         if name == "analyzer":
             goal, ok = "<= 10% of a CPU", e["cpu_pct"] <= 10.0
+        elif d is db:
+            # Fewer samples, so not judged per sample: against the same node without it.
+            plain = pair.get(name, {}).get("cpu_pct")
+            per = None
+            goal = "below the pair without it (%s)" % ("%.1f" % plain if plain else "n/a")
+            ok = plain is not None and e["cpu_pct"] < plain
         else:
             goal, ok = "<= 1.5 x ddsperf per sample", (per is not None and per <= 1.5)
         verdicts["%s: %s" % (run, name)] = ok
@@ -547,6 +561,6 @@ print(text)
 with open(os.path.join(out, "timing.md"), "a") as f:
     f.write(text)
 with open(os.path.join(out, "cpu.json"), "w") as f:
-    json.dump(dict(pair=pair, analyzer_run=an, ddsperf=dp, ddsperf_mean_pct=ref,
+    json.dump(dict(pair=pair, deadband_run=db, analyzer_run=an, ddsperf=dp, ddsperf_mean_pct=ref,
                    ddsperf_round_trips_per_s=dp_rate, verdicts=verdicts), f, indent=1)
 PY

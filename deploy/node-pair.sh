@@ -13,13 +13,13 @@ trap cleanup_children EXIT
 # run_pair TAG SECONDS NODE-OPTIONS...: starts the slave, then the master, with the loopback
 # configs and NODE-OPTIONS; their statistics go to $out/{master,slave}-TAG.json and their output
 # to $out/{master,slave}-TAG.log. Waits for both; either is interrupted SECONDS + 20 s after it
-# started.
+# started. $pair_config_suffix picks other configs (-deadband: deploy/config/*-deadband.yaml).
 run_pair() {
   local tag=$1 seconds=$2 side
   shift 2
   local -A pid=()
   for side in slave master; do
-    timeout -s INT $((seconds + 20)) "$bin/hapnet-$side" -c "deploy/config/$side.yaml" "$@" \
+    timeout -s INT $((seconds + 20)) "$bin/hapnet-$side" -c "deploy/config/$side${pair_config_suffix:-}.yaml" "$@" \
       --stats-file "$out/$side-$tag.json" >"$out/$side-$tag.log" 2>&1 &
     pid[$side]=$!
     pids+=("${pid[$side]}")

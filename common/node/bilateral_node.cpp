@@ -293,6 +293,13 @@ void BilateralNode::Run(const std::atomic<bool>& stop) {
   RealtimeConfig io = m.config.realtime;
   io.lock_memory = false;
   io.priority = io.priority > 2 ? io.priority - 2 : 0;
+  if (m.config.deadband.enabled && m.config.realtime.priority > 0) {
+    // With a deadband they sleep between a few hundred samples a second, and below the loop a
+    // woken one waited up to 51 ms on this VM (peer timeouts in 4 of 9 runs); above it, at most
+    // 11 ms (1 of 11). At 10 kHz without a deadband, above the loop overran a third of the
+    // cycles (docs/deadband.md).
+    io.priority = std::min(m.config.realtime.priority + 2, 99);
+  }
   auto raise_cyclone = [&] {
     if (io.priority <= 0) return;
     for (const auto& w : ApplyRealtimeToThreads(CycloneSamplePathThreads(), io)) {
