@@ -159,7 +159,8 @@ LiveStats RunLive(const LiveOptions& o, const std::atomic<bool>& stop, PhaseSumm
                                  {"generator", "hapnet-analyzer live"},
                                  {"dds_domain", std::to_string(o.dds.domain)},
                                  {"topic_prefix", o.dds.topic_prefix}},
-                n, with_phase, std::vector<std::string>{"m_seq", "s_seq", "pair_skew_s", "m_sent", "s_sent"});
+                n, with_phase,
+                std::vector<std::string>{"m_seq", "s_seq", "pair_skew_s", "m_sent", "s_sent"});
   }
   std::optional<ModesCsvWriter> modes;
   if (!o.modes.empty()) modes.emplace(o.modes, analyzer.transform().mode_names(), with_phase);

@@ -73,8 +73,8 @@ BilateralCycle::BilateralCycle(const CycleConfig& config)
   }
   const DeadbandSettings& d = config.deadband;
   if (d.enabled) {
-    for (const auto& [name, t] : {std::pair{"position", d.position}, std::pair{"velocity", d.velocity},
-                                  std::pair{"force", d.force}}) {
+    for (const auto& [name, t] : {std::pair{"position", d.position},
+                                  std::pair{"velocity", d.velocity}, std::pair{"force", d.force}}) {
       RequireNonNegative((std::string("link.deadband.") + name + " fraction").c_str(), t.fraction);
       RequireNonNegative((std::string("link.deadband.") + name + " floor").c_str(), t.floor);
     }
@@ -480,8 +480,8 @@ bool BilateralCycle::Transmit(double sample_time_s) noexcept {
   }
   const SideState& s = controller_.state();
   // What the peer acts on at once goes out at once: a safe entry, a reason, a coupling state.
-  bool must = !sent_any_ || result_.sample_status != sent_status_ ||
-              supervisor_.state() != sent_state_;
+  bool must =
+      !sent_any_ || result_.sample_status != sent_status_ || supervisor_.state() != sent_state_;
   if (compensation_ == DelayCompensation::kMmt) {
     // The model (slave) and the hand-over weight (master) are not in the deadband's signals.
     const int n = config_.axes;
@@ -491,9 +491,8 @@ bool BilateralCycle::Transmit(double sample_time_s) noexcept {
       const double x = s.position_m(i);
       const double now = ContactModelForce(
           {s.model_position_m(i), s.model_force_N(i), s.model_stiffness_N_per_m(i)}, x);
-      const double sent = ContactModelForce({sent_model_position_m_(i), sent_model_force_N_(i),
-                                             sent_model_stiffness_N_per_m_(i)},
-                                            x);
+      const double sent = ContactModelForce(
+          {sent_model_position_m_(i), sent_model_force_N_(i), sent_model_stiffness_N_per_m_(i)}, x);
       must = std::abs(now - sent) > std::max(d.force.fraction * sent, d.force.floor);
     }
     must = must || (s.model_position_m.size() == n) != (sent_model_position_m_.size() == n) ||

@@ -147,11 +147,11 @@ void ReadDeadband(MapReader m, DeadbandSettings& d, const WatchdogConfig& watchd
                          : DeadbandReconstruction::kHold;
   d.keepalive_hz = m.Number("keepalive_hz", d.keepalive_hz, Range{0.0, 1e5, true});
   if (d.enabled && !(2.0 / d.keepalive_hz <= watchdog.peer_timeout_s)) {
-    m.Fail("keepalive_hz",
-           "value " + Text(d.keepalive_hz) + " Hz is too slow: a keep-alive every " +
-               Text(1e3 / d.keepalive_hz) + " ms does not come twice within watchdog.peer_timeout_s " +
-               Text(watchdog.peer_timeout_s * 1e3) +
-               " ms (the watchdog judges the peer's liveness on the keep-alives)");
+    m.Fail("keepalive_hz", "value " + Text(d.keepalive_hz) +
+                               " Hz is too slow: a keep-alive every " + Text(1e3 / d.keepalive_hz) +
+                               " ms does not come twice within watchdog.peer_timeout_s " +
+                               Text(watchdog.peer_timeout_s * 1e3) +
+                               " ms (the watchdog judges the peer's liveness on the keep-alives)");
   }
   m.Finish();
 }

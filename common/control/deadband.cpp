@@ -25,7 +25,8 @@ bool DeadbandChannels::Outside(const double* values, int n, double t_s,
   if (transmissions_ == 0 || n != n_ || !threshold.coded()) return true;
   for (int i = 0; i < n; ++i) {
     const double shown = Reconstruct(i, t_s);
-    const double floor = floor_scale != nullptr ? threshold.floor * floor_scale[i] : threshold.floor;
+    const double floor =
+        floor_scale != nullptr ? threshold.floor * floor_scale[i] : threshold.floor;
     const double band = std::max(threshold.fraction * std::abs(shown), floor);
     // Not "<=": a NaN is outside every band, so it is sent and the receiver refuses it.
     if (!(std::abs(values[i] - shown) <= band)) return true;

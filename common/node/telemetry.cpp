@@ -15,7 +15,6 @@ double PerSecond(std::uint64_t samples, std::uint64_t cycles, double rate_hz) {
          10.0;
 }
 
-
 using nlohmann::json;
 
 double Us(std::int64_t ns) { return std::round(static_cast<double>(ns) / 100.0) / 10.0; }
@@ -247,9 +246,8 @@ std::string Telemetry::Text(CouplingState final_state, SafeReason final_reason) 
     << "  sent " << s.link.sent << " (" << PerSecond(s.link.sent, s.cycles, info_.rate_hz)
     << " a second; received " << PerSecond(s.peer.accepted, s.cycles, info_.rate_hz)
     << " a second; deadband " << info_.deadband << "; errors " << s.link.send_errors
-    << "), safe entries "
-    << s.safe_entries << ", ramp-ins " << s.ramp_ins << ", stale cycles " << s.stale_cycles
-    << ", saturated cycles " << s.saturated_cycles << "\n";
+    << "), safe entries " << s.safe_entries << ", ramp-ins " << s.ramp_ins << ", stale cycles "
+    << s.stale_cycles << ", saturated cycles " << s.saturated_cycles << "\n";
   if (s.has_telemetry) {
     t << "  telemetry: offered " << s.telemetry.offered << ", written " << s.telemetry.written
       << " in " << s.telemetry.batches << " batches, dropped " << s.telemetry.dropped

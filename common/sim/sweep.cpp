@@ -156,7 +156,8 @@ std::vector<SweepPoint> RunSweep(const Scenario& scenario, const std::vector<dou
         }
         if (s.stats().non_finite_cycles > 0 || s.stats().safe_entries > 0) p.stable = false;
         p.safe_entries = s.stats().safe_entries;
-        const double run_s = static_cast<double>(std::max<std::uint64_t>(k, 1)) * scenario.period_s();
+        const double run_s =
+            static_cast<double>(std::max<std::uint64_t>(k, 1)) * scenario.period_s();
         p.sent_per_s_master_to_slave =
             static_cast<double>(s.stats().master_to_slave.sent - sent0_m2s) / run_s;
         p.sent_per_s_slave_to_master =

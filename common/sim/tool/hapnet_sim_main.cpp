@@ -68,17 +68,17 @@ int Run(const std::string& scenario_path, const std::string& output, double reco
                static_cast<unsigned long long>(st.slave_to_master.sent), output.c_str());
   // Per direction, as the nodes count them: what the deadband (link.deadband) let through.
   const double run_s = static_cast<double>(st.cycles) / scenario.rate_hz;
-  std::fprintf(stderr,
-               "hapnet-sim: samples sent a second: master->slave %.0f, slave->master %.0f, of "
-               "%.0f cycles a second (deadband %s)\n",
-               static_cast<double>(st.master_to_slave.sent - sent0_m2s) / run_s,
-               static_cast<double>(st.slave_to_master.sent - sent0_s2m) / run_s, scenario.rate_hz,
-               scenario.deadband.enabled
-                   ? (std::string(hapnet::control::DeadbandSpaceName(scenario.deadband.space)) +
-                      ", " +
-                      hapnet::control::DeadbandReconstructionName(scenario.deadband.reconstruction))
-                         .c_str()
-                   : "off");
+  std::fprintf(
+      stderr,
+      "hapnet-sim: samples sent a second: master->slave %.0f, slave->master %.0f, of "
+      "%.0f cycles a second (deadband %s)\n",
+      static_cast<double>(st.master_to_slave.sent - sent0_m2s) / run_s,
+      static_cast<double>(st.slave_to_master.sent - sent0_s2m) / run_s, scenario.rate_hz,
+      scenario.deadband.enabled
+          ? (std::string(hapnet::control::DeadbandSpaceName(scenario.deadband.space)) + ", " +
+             hapnet::control::DeadbandReconstructionName(scenario.deadband.reconstruction))
+                .c_str()
+          : "off");
   return (status_any & hapnet::control::kNonFiniteCommand) ? 3 : 0;
 }
 
