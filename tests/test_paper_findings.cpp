@@ -170,3 +170,24 @@ TEST_F(PaperFindings, ManipulationContentRatesStayNearTheGraspValues) {
   EXPECT_LT(h[1], 1.3 * g[1]);          // ...but by less than 30%
   EXPECT_NEAR(v[2], g[2], 0.3 * g[2]);  // b1 in the vertical one within 30% of the grasp
 }
+
+TEST(PaperFindingsVerdict, TheSummaryJudgesTheFourFindings) {
+  const analysis::PhaseSummary summary = Simulate(Load("paper.yaml"));
+  const analysis::PaperFindings f = summary.Findings();
+  ASSERT_TRUE(f.labelled);
+  EXPECT_TRUE(f.grasp_thd_over_free);
+  EXPECT_TRUE(f.a0_leads_grasp);
+  EXPECT_TRUE(f.a1_in_horizontal);
+  EXPECT_TRUE(f.b1_in_vertical);
+  const auto labels = ByLabel(summary);
+  EXPECT_EQ(f.thd_x_grasp_slave, labels.at("grasp").slave.mean_thd_x);
+  EXPECT_EQ(f.thd_x_free_slave, labels.at("free").slave.mean_thd_x);
+  EXPECT_NE(
+      summary.Markdown().find("Section 5.2 findings (Shimono, Hatta and Motoi 2013): all hold"),
+      std::string::npos);
+  // A run without the paper's labels is not judged.
+  const analysis::PhaseSummary none({"a0", "a1", "b1"});
+  EXPECT_FALSE(none.Findings().labelled);
+  EXPECT_FALSE(none.Findings().hold());
+  EXPECT_EQ(none.Markdown().find("Section 5.2"), std::string::npos);
+}

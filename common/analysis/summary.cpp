@@ -205,7 +205,48 @@ std::string PhaseSummary::Markdown() const {
   const std::string waste = direction_.Markdown();
   if (!waste.empty())
     md << "\nWaste force at direction changes (slave force THD, eq. (17)):\n\n" << waste;
+  const PaperFindings f = Findings();
+  if (f.labelled) {
+    auto verdict = [](bool ok) { return ok ? "holds" : "does NOT hold"; };
+    md << "\nSection 5.2 findings (Shimono, Hatta and Motoi 2013): "
+       << (f.hold() ? "all hold" : "NOT all hold")
+       << "\n\n- slave position THD in the grasp more than twice that in free motion ("
+       << Fmt("%.4f", f.thd_x_grasp_slave) << " against " << Fmt("%.4f", f.thd_x_free_slave)
+       << "): " << verdict(f.grasp_thd_over_free)
+       << "\n- a0 first in the grasp (position, master and slave): " << verdict(f.a0_leads_grasp)
+       << "\n- a1 second in horizontal manipulation: " << verdict(f.a1_in_horizontal)
+       << "\n- b1 second in vertical manipulation: " << verdict(f.b1_in_vertical) << "\n";
+  }
   return md.str();
+}
+
+PaperFindings PhaseSummary::Findings() const {
+  PaperFindings f;
+  const auto name = [this](int mode) {
+    return mode < 0 || mode >= static_cast<int>(mode_names_.size()) ? std::string()
+                                                                    : mode_names_[mode];
+  };
+  int seen = 0;
+  for (const PhaseStats& ph : ByLabel()) {
+    if (ph.label == "grasp") {
+      ++seen;
+      f.thd_x_grasp_slave = ph.slave.mean_thd_x;
+      f.a0_leads_grasp = name(ph.slave.top_x[0]) == "a0" && name(ph.master.top_x[0]) == "a0";
+    } else if (ph.label == "free") {
+      ++seen;
+      f.thd_x_free_slave = ph.slave.mean_thd_x;
+    } else if (ph.label == "horizontal") {
+      ++seen;
+      f.a1_in_horizontal = name(ph.slave.top_x[1]) == "a1" && name(ph.master.top_x[1]) == "a1";
+    } else if (ph.label == "vertical") {
+      ++seen;
+      f.b1_in_vertical = name(ph.slave.top_x[1]) == "b1" && name(ph.master.top_x[1]) == "b1";
+    }
+  }
+  f.labelled = seen == 4;
+  f.grasp_thd_over_free = std::isfinite(f.thd_x_grasp_slave) && std::isfinite(f.thd_x_free_slave) &&
+                          f.thd_x_grasp_slave > 2.0 * f.thd_x_free_slave;
+  return f;
 }
 
 }  // namespace hapnet::analysis

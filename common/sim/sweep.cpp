@@ -174,28 +174,15 @@ std::vector<SweepPoint> RunSweep(const Scenario& scenario, const std::vector<dou
         const double n = samples ? static_cast<double>(samples) : 1.0;
         p.rms_position_error_m = std::sqrt(sq_x / n);
         p.rms_force_sum_N = std::sqrt(sq_f / n);
-        p.mean_thd_x_slave = modal::kUndefined;
-        p.thd_x_free_slave = modal::kUndefined;
-        const auto name = [](int mode) { return mode < 0 ? std::string() : modal::ModeName(mode); };
         const bool whole = k == cycles;
-        for (const analysis::PhaseStats& ph : summary.ByLabel()) {
-          if (ph.label == "grasp") {
-            p.mean_thd_x_slave = ph.slave.mean_thd_x;
-            p.a0_leads_grasp =
-                whole && name(ph.slave.top_x[0]) == "a0" && name(ph.master.top_x[0]) == "a0";
-          } else if (ph.label == "free") {
-            p.thd_x_free_slave = ph.slave.mean_thd_x;
-          } else if (ph.label == "horizontal") {
-            p.a1_in_horizontal =
-                whole && name(ph.slave.top_x[1]) == "a1" && name(ph.master.top_x[1]) == "a1";
-          } else if (ph.label == "vertical") {
-            p.b1_in_vertical =
-                whole && name(ph.slave.top_x[1]) == "b1" && name(ph.master.top_x[1]) == "b1";
-          }
-        }
-        p.grasp_thd_over_free = whole && std::isfinite(p.mean_thd_x_slave) &&
-                                std::isfinite(p.thd_x_free_slave) &&
-                                p.mean_thd_x_slave > 2.0 * p.thd_x_free_slave;
+        const analysis::PaperFindings found = summary.Findings();
+        p.mean_thd_x_slave = found.thd_x_grasp_slave;
+        p.thd_x_free_slave = found.thd_x_free_slave;
+        // The findings need the whole scenario: a run cut short holds none.
+        p.a0_leads_grasp = whole && found.a0_leads_grasp;
+        p.a1_in_horizontal = whole && found.a1_in_horizontal;
+        p.b1_in_vertical = whole && found.b1_in_vertical;
+        p.grasp_thd_over_free = whole && found.grasp_thd_over_free;
         out.push_back(p);
       }
     }

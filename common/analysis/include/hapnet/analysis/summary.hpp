@@ -43,6 +43,25 @@ struct PhaseStats {
   double max_position_error_m = 0;  ///< Max |x_m - x_s| (eq. (1)). Unit: [m].
 };
 
+/// The findings of Section 5.2 of Shimono, Hatta and Motoi (2013) on a run of the paper
+/// scenario's phases (labels free, grasp, horizontal, vertical), from the means of each label's
+/// segments: the slave's position THD (eq. (17)) in the grasp more than twice that in free
+/// motion; a0 first in the grasp; a1 second in horizontal and b1 second in vertical manipulation
+/// (position content rates, eq. (18)-(20), master and slave).
+struct PaperFindings {
+  bool labelled = false;  ///< The run has the four labels (otherwise nothing was judged).
+  double thd_x_grasp_slave = modal::kUndefined;  ///< Dimensionless.
+  double thd_x_free_slave = modal::kUndefined;   ///< Dimensionless.
+  bool grasp_thd_over_free = false;
+  bool a0_leads_grasp = false;
+  bool a1_in_horizontal = false;
+  bool b1_in_vertical = false;
+  /// All four hold.
+  bool hold() const noexcept {
+    return grasp_thd_over_free && a0_leads_grasp && a1_in_horizontal && b1_in_vertical;
+  }
+};
+
 /// Accumulates rows into phase segments. No equation of the paper (see the file comment).
 class PhaseSummary {
  public:
@@ -59,8 +78,11 @@ class PhaseSummary {
   std::vector<PhaseStats> ByLabel() const;
   /// The summary as markdown: a table with one row per segment; then, where the run has them,
   /// the slave's force content rates of a0, a1 and b1 while grasping and manipulating, and the
-  /// force THD at the manipulation's direction changes (DirectionChangeSummary).
+  /// force THD at the manipulation's direction changes (DirectionChangeSummary); and the
+  /// Section 5.2 findings (Findings()) where the run has the paper's labels.
   std::string Markdown() const;
+  /// The Section 5.2 findings on the labels so far (PaperFindings).
+  PaperFindings Findings() const;
   /// The waste force at direction changes of the manipulation phases.
   const DirectionChangeSummary& direction_changes() const noexcept { return direction_; }
   /// The mode names given at construction.
