@@ -10,11 +10,11 @@ Usage: deploy/sweep-deadband.py [--build build] [--out out/deadband-sweep] [--jo
 Needs Debian's python3-matplotlib for the figure (run with /usr/bin/python3). About 2 min."""
 import argparse
 import concurrent.futures
-import csv
 import os
-import subprocess
 import sys
 import tempfile
+
+import sweeplib
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 FRACTIONS = (0.0, 0.025, 0.05, 0.10, 0.15, 0.20)
@@ -34,15 +34,9 @@ def point(sim, tmp, delay_ms, method, scheme, k):
     else:
         deadband = ("{enabled: true, space: %s, reconstruction: %s, "
                     "fraction: {velocity: %g, force: %g}}" % (scheme[0], scheme[1], k, k))
-    scenario = os.path.join(tmp, name + ".yaml")
-    with open(scenario, "w") as f:
-        f.write("base: %s\ncontrol: {delay_compensation: %s}\nlink: {deadband: %s}\n"
-                % (os.path.join(ROOT, "deploy", "scenarios", "paper.yaml"), method, deadband))
-    out = os.path.join(tmp, name + ".csv")
-    subprocess.run([sim, "-s", scenario, "-q", "--sweep-output", out, "--sweep-delays-ms",
-                    str(delay_ms), "--sweep-losses", "0"], check=True, stdout=subprocess.DEVNULL)
-    with open(out) as f:
-        row = list(csv.DictReader(line for line in f if not line.startswith("#")))[0]
+    row = sweeplib.run_sim(sim, tmp, name,
+                           "control: {delay_compensation: %s}\nlink: {deadband: %s}\n"
+                           % (method, deadband), (delay_ms,))[0]
     row["method"] = method
     row["scheme"] = scheme if isinstance(scheme, str) else "%s %s" % scheme
     row["k"] = k
@@ -135,17 +129,8 @@ def main():
     with tempfile.TemporaryDirectory() as tmp:
         with concurrent.futures.ThreadPoolExecutor(max_workers=a.jobs) as pool:
             rows = list(pool.map(lambda j: point(sim, tmp, *j), jobs))
-    keys = ["method", "scheme", "k"] + [k for k in rows[0] if k not in ("method", "scheme", "k")]
-    with open(os.path.join(a.out, "sweep.csv"), "w", newline="") as f:
-        w = csv.DictWriter(f, fieldnames=keys)
-        w.writeheader()
-        w.writerows(rows)
-    t = table(rows)
-    with open(os.path.join(a.out, "table.md"), "w") as f:
-        f.write(t)
-    print(t)
-    if figure(rows, os.path.join(a.out, "deadband-sweep.png")):
-        print("figure: %s" % os.path.join(a.out, "deadband-sweep.png"))
+    sweeplib.write_outputs(a.out, rows, ["method", "scheme", "k"], table(rows), figure,
+                           "deadband-sweep.png")
     return 0
 
 

@@ -8,12 +8,11 @@ Usage: deploy/sweep-delay.py [--build build] [--out out/delay-sweep] [--quick]
   --quick: 13 s of the scenario instead of all 23 s (the Section 5.2 findings need all of it).
 Needs Debian's python3-matplotlib for the figure (run with /usr/bin/python3). About 1 min."""
 import argparse
-import csv
-import io
 import os
-import subprocess
 import sys
 import tempfile
+
+import sweeplib
 
 ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
 METHODS = ("none", "tdpa", "mmt")
@@ -23,20 +22,9 @@ LOSSES = (0, 0.2)
 
 
 def sweep(sim, method, tmp, quick):
-    scenario = os.path.join(tmp, "paper-%s.yaml" % method)
-    with open(scenario, "w") as f:
-        f.write("base: %s\ncontrol: {delay_compensation: %s}\n"
-                % (os.path.join(ROOT, "deploy", "scenarios", "paper.yaml"), method))
-    out = os.path.join(tmp, "sweep-%s.csv" % method)
-    cmd = [sim, "-s", scenario, "-q", "--sweep-output", out,
-           "--sweep-delays-ms", ",".join(str(d) for d in DELAYS_MS),
-           "--sweep-jitters-ms", ",".join(str(j) for j in JITTERS_MS),
-           "--sweep-losses", ",".join(str(l) for l in LOSSES)]
-    if quick:
-        cmd += ["--duration", "13"]
-    subprocess.run(cmd, check=True, stdout=subprocess.DEVNULL)
-    with open(out) as f:
-        rows = list(csv.DictReader(line for line in f if not line.startswith("#")))
+    rows = sweeplib.run_sim(sim, tmp, "paper-%s" % method,
+                            "control: {delay_compensation: %s}\n" % method, DELAYS_MS,
+                            JITTERS_MS, LOSSES, 13 if quick else None)
     for r in rows:
         r["method"] = method
     return rows
@@ -141,17 +129,7 @@ def main():
             print("== %s: %d points" % (m, len(DELAYS_MS) * len(JITTERS_MS) * len(LOSSES)),
                   flush=True)
             rows += sweep(sim, m, tmp, a.quick)
-    keys = ["method"] + [k for k in rows[0] if k != "method"]
-    with open(os.path.join(a.out, "sweep.csv"), "w", newline="") as f:
-        w = csv.DictWriter(f, fieldnames=keys)
-        w.writeheader()
-        w.writerows(rows)
-    t = table(rows)
-    with open(os.path.join(a.out, "table.md"), "w") as f:
-        f.write(t)
-    print(t)
-    if figure(rows, os.path.join(a.out, "delay-sweep.png")):
-        print("figure: %s" % os.path.join(a.out, "delay-sweep.png"))
+    sweeplib.write_outputs(a.out, rows, ["method"], table(rows), figure, "delay-sweep.png")
     return 0
 
 

@@ -1,0 +1,43 @@
+"""What the lockstep sweep scripts (sweep-delay.py, sweep-deadband.py) share: a run of
+hapnet-sim's sweep on a variant of the paper scenario, and writing the rows, the table and the
+figure. Not a script of its own."""
+import csv
+import os
+import subprocess
+
+ROOT = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+PAPER = os.path.join(ROOT, "deploy", "scenarios", "paper.yaml")
+
+
+def run_sim(sim, tmp, name, overlay, delays_ms, jitters_ms=(0,), losses=(0,), duration_s=None):
+    """hapnet-sim --sweep on deploy/scenarios/paper.yaml with the YAML @overlay on top (written
+    to tmp/name.yaml); returns the sweep CSV's rows as dicts."""
+    scenario = os.path.join(tmp, name + ".yaml")
+    with open(scenario, "w") as f:
+        f.write("base: %s\n%s" % (PAPER, overlay))
+    out = os.path.join(tmp, name + ".csv")
+    cmd = [sim, "-s", scenario, "-q", "--sweep-output", out,
+           "--sweep-delays-ms", ",".join(str(d) for d in delays_ms),
+           "--sweep-jitters-ms", ",".join(str(j) for j in jitters_ms),
+           "--sweep-losses", ",".join(str(l) for l in losses)]
+    if duration_s:
+        cmd += ["--duration", str(duration_s)]
+    subprocess.run(cmd, check=True, stdout=subprocess.DEVNULL)
+    with open(out) as f:
+        return list(csv.DictReader(line for line in f if not line.startswith("#")))
+
+
+def write_outputs(out_dir, rows, lead_keys, table_text, figure, png_name):
+    """OUT/sweep.csv (the @lead_keys first), OUT/table.md, and the figure by @figure(rows, path)
+    (which returns False without matplotlib); prints the table."""
+    keys = list(lead_keys) + [k for k in rows[0] if k not in lead_keys]
+    with open(os.path.join(out_dir, "sweep.csv"), "w", newline="") as f:
+        w = csv.DictWriter(f, fieldnames=keys)
+        w.writeheader()
+        w.writerows(rows)
+    with open(os.path.join(out_dir, "table.md"), "w") as f:
+        f.write(table_text)
+    print(table_text)
+    png = os.path.join(out_dir, png_name)
+    if figure(rows, png):
+        print("figure: %s" % png)
