@@ -688,6 +688,18 @@ TEST(NodeConfig, LoadsTheShippedConfigs) {
   EXPECT_DOUBLE_EQ(m.watchdog.max_delay_s, 0.3);
   const NodeConfig s = app::LoadNodeConfig(kConfigDir + "/slave.yaml", control::Side::kSlave);
   EXPECT_FALSE(s.stop_at_scenario_end);
+  EXPECT_FALSE(m.deadband.enabled);  // off by default
+  for (auto [file, side] : {std::pair{"/master-deadband.yaml", control::Side::kMaster},
+                            std::pair{"/slave-deadband.yaml", control::Side::kSlave}}) {
+    const NodeConfig d = app::LoadNodeConfig(kConfigDir + file, side);
+    EXPECT_TRUE(d.deadband.enabled) << file;
+    EXPECT_EQ(d.deadband.reconstruction, control::DeadbandReconstruction::kPredict);
+    EXPECT_EQ(d.deadband.space, control::DeadbandSpace::kAxes);
+    EXPECT_DOUBLE_EQ(d.deadband.force.fraction, 0.1);
+    EXPECT_DOUBLE_EQ(d.deadband.force.floor, 0.05);
+    EXPECT_DOUBLE_EQ(d.deadband.keepalive_hz, 200.0);
+    EXPECT_DOUBLE_EQ(d.rate_hz, 10000.0);  // the rest from its base
+  }
 }
 
 TEST(NodeConfig, RefusesBadFilesNamingFileKeyAndValue) {
@@ -743,6 +755,18 @@ TEST(NodeConfig, RefusesBadFilesNamingFileKeyAndValue) {
          {"key 'telemetry.batch_s'", "above the 1000 a batch holds"});
   refuse("telemetry: {enabled: maybe}\n", control::Side::kMaster, {"telemetry.enabled"});
   refuse("telemetry: {depth: 3}\n", control::Side::kMaster, {"unknown key 'telemetry.depth'"});
+  refuse("link: {deadband: {enabled: true, keepalive_hz: 30}}\n", control::Side::kMaster,
+         {":2:48", "key 'link.deadband.keepalive_hz'", "30 Hz is too slow",
+          "watchdog.peer_timeout_s 50 ms"});
+  refuse("link: {deadband: {fraction: {force: 1.5}}}\n", control::Side::kSlave,
+         {"key 'link.deadband.fraction.force'", "out of range"});
+  refuse("link: {deadband: {space: joints}}\n", control::Side::kSlave,
+         {"link.deadband.space", "'joints' is not one of: axes, modes"});
+  refuse("link: {deadband: {reconstruction: linear}}\n", control::Side::kSlave,
+         {"link.deadband.reconstruction", "'linear' is not one of: hold, predict"});
+  refuse("link: {deadband: {floor: {force: 0.1}}}\n", control::Side::kSlave,
+         {"unknown key 'link.deadband.floor.force'"});
+  refuse("link: {delay_s: 0.01}\n", control::Side::kSlave, {"unknown key 'link.delay_s'"});
   const std::string f = dir.Write("m.yaml", "drive: {scenario: missing.yaml}\n");
   EXPECT_THROW(app::LoadNodeConfig(f, control::Side::kMaster), config::ConfigError);
 }

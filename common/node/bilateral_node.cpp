@@ -117,6 +117,11 @@ struct BilateralNode::Impl {
       throw std::runtime_error("the drives have " + std::to_string(drive->axes()) +
                                " axes, the config " + std::to_string(c.axes()));
     }
+    if (c.standalone && c.deadband.enabled) {
+      throw std::runtime_error(
+          "--standalone measures every sample's round trip: turn link.deadband off for a latency "
+          "run");
+    }
     if (c.payload_bytes > 0 && !c.standalone) {
       throw std::runtime_error("--payload-bytes needs --standalone (probe samples carry no state)");
     }
