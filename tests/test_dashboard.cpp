@@ -133,7 +133,8 @@ TEST_F(DashboardServer, FramesCarryTheNewestPairAndEventsAndTheCsvIsARecording) 
     row.master_force_N = hapnet::AxisVector::LinSpaced(kAxes, 0.1, 0.5);
     row.slave_force_N = -row.master_force_N;
     Analyze(row, pm);
-    const double extras[3] = {static_cast<double>(k + 1), static_cast<double>(k + 1), 0.0};
+    const double extras[hapnet::record::kPairExtraColumns] = {
+        static_cast<double>(k + 1), static_cast<double>(k + 1), 0.0, 1.0, 1.0};
     dash_->FeedPair(row, k < 8500 ? "free" : "grasp", pm, extras);
   }
   dash_->FlushPending();  // as the analyzer does once per wakeup
@@ -164,7 +165,7 @@ TEST_F(DashboardServer, FramesCarryTheNewestPairAndEventsAndTheCsvIsARecording) 
   EXPECT_EQ(line, "# angles_deg: -100,25,70,110,150");
   std::getline(in, line);
   EXPECT_EQ(line.rfind("t,m_x1,m_x2", 0), 0u) << line;
-  EXPECT_NE(line.find(",phase,m_seq,s_seq,pair_skew_s"), std::string::npos) << line;
+  EXPECT_NE(line.find(",phase,m_seq,s_seq,pair_skew_s,m_sent,s_sent"), std::string::npos) << line;
   int rows = 0;
   std::string last;
   while (std::getline(in, line)) {
@@ -196,7 +197,8 @@ TEST_F(DashboardServer, AStalledBrowserCostsFramesNotData) {
     for (int i = 0; i < n; ++i, ++k) {
       if (paced) std::this_thread::sleep_until(start + std::chrono::milliseconds(i));
       row.t_s = static_cast<double>(k) * 1e-3;
-      const double extras[3] = {static_cast<double>(k + 1), static_cast<double>(k + 1), 0.0};
+      const double extras[hapnet::record::kPairExtraColumns] = {
+          static_cast<double>(k + 1), static_cast<double>(k + 1), 0.0, 1.0, 1.0};
       const auto t0 = std::chrono::steady_clock::now();
       dash_->FeedPair(row, "grasp", pm, extras);
       const double call_s =
@@ -297,7 +299,7 @@ TEST(DashboardLayout, SixteenActuatorsGiveSixteenModes) {
   hapnet::analysis::PairModes pm;
   an.Analyze(row.master_position_m, row.master_force_N, pm.master);
   an.Analyze(row.slave_position_m, row.slave_force_N, pm.slave);
-  const double extras[3] = {1, 1, 0};
+  const double extras[hapnet::record::kPairExtraColumns] = {1, 1, 0, 1, 1};
   dash.FeedPair(row, "", pm, extras);
   const std::string url = dash.url();
   httplib::Client c("127.0.0.1", std::stoi(url.substr(url.rfind(':') + 1)));

@@ -806,37 +806,18 @@ TEST(BilateralNode, ADeadbandNodeSendsItsKeepalivesOnly) {
   };
   InProcessLink wire(4096);
   BilateralNode node(c, make_drive(), std::make_unique<LinkEnd>(wire.slave()));
-  // The keep-alives run on the sample's CLOCK_MONOTONIC: one per 5 ms of the time the cycles
-  // took (stepped by hand here, each 0.2 ms apart or more), each at the first cycle after its
-  // 5 ms, so at most one gap between cycles late.
-  const auto t0 = std::chrono::steady_clock::now();
-  node.Cycle(0.0, 0);
+  // The keep-alives run on the cycles' deadlines (node time here, stepped by hand 1 ms apart
+  // and much faster than that): one every 5 cycles.
+  for (int k = 0; k < 10; ++k) node.Cycle(k * 1e-3, 0);
   const auto before = test::AllocationCount();
-  auto last = std::chrono::steady_clock::now();
-  double max_gap_s = 0.0;
-  for (int k = 1; k < 1000; ++k) {
-    const timespec pause{0, 200'000};
-    nanosleep(&pause, nullptr);
-    const auto now = std::chrono::steady_clock::now();
-    max_gap_s = std::max(max_gap_s, std::chrono::duration<double>(now - last).count());
-    last = now;
-    node.Cycle(k * 1e-3, 1000);
-  }
+  for (int k = 10; k < 1000; ++k) node.Cycle(k * 1e-3, 1000);
   EXPECT_EQ(test::AllocationCount(), before);
-  const double elapsed_s =
-      std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   node.Finish();
-  const auto sent = node.stats().link.sent;
-  EXPECT_GE(static_cast<double>(sent), std::floor(elapsed_s / (0.005 + max_gap_s)) - 1.0)
-      << elapsed_s << " s, largest gap " << max_gap_s << " s";
-  EXPECT_LE(static_cast<double>(sent), std::ceil(elapsed_s / 0.005) + 1.0)
-      << elapsed_s;            // + the first
-  EXPECT_LT(sent, 1000u / 2);  // far fewer than the cycles
+  EXPECT_EQ(node.stats().link.sent, 200u);
   const std::string json = node.StatsJson();
   EXPECT_NE(json.find("\"deadband\": \"axes, predict\""), std::string::npos) << json;
   // 1000 cycles at 1 kHz: one second of the node's time.
-  EXPECT_NE(json.find("\"samples_sent_per_s\": " + std::to_string(sent) + ".0"), std::string::npos)
-      << json;
+  EXPECT_NE(json.find("\"samples_sent_per_s\": 200.0"), std::string::npos) << json;
   c.standalone = true;
   try {
     BilateralNode latency(c, make_drive(), std::make_unique<LinkEnd>(wire.slave()));

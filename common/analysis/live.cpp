@@ -159,8 +159,7 @@ LiveStats RunLive(const LiveOptions& o, const std::atomic<bool>& stop, PhaseSumm
                                  {"generator", "hapnet-analyzer live"},
                                  {"dds_domain", std::to_string(o.dds.domain)},
                                  {"topic_prefix", o.dds.topic_prefix}},
-                n, with_phase,
-                std::vector<std::string>{"m_seq", "s_seq", "pair_skew_s", "m_sent", "s_sent"});
+                n, with_phase, record::PairExtraColumns());
   }
   std::optional<ModesCsvWriter> modes;
   if (!o.modes.empty()) modes.emplace(o.modes, analyzer.transform().mode_names(), with_phase);
@@ -221,10 +220,10 @@ LiveStats RunLive(const LiveOptions& o, const std::atomic<bool>& stop, PhaseSumm
                                                                : kNoPhase;
     const double skew = static_cast<double>(m.t_ns - s.t_ns) * 1e-9;
     skew_sum += std::abs(skew);
-    // The first three are also the dashboard's; m_sent and s_sent mark the rows whose sample
-    // went to the peer (all of them without a deadband).
-    const double extras[5] = {static_cast<double>(m.sequence), static_cast<double>(s.sequence),
-                              skew, m.transmitted ? 1.0 : 0.0, s.transmitted ? 1.0 : 0.0};
+    // m_sent and s_sent mark the rows whose sample went to the peer (all without a deadband).
+    const double extras[record::kPairExtraColumns] = {
+        static_cast<double>(m.sequence), static_cast<double>(s.sequence), skew,
+        m.transmitted ? 1.0 : 0.0, s.transmitted ? 1.0 : 0.0};
     if (rec) rec->Write(row, label, extras);
     if (modes) modes->Write(row.t_s, label, pm);
     if (summary) summary->Add(row, label, pm);

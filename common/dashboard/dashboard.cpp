@@ -185,12 +185,13 @@ struct Dashboard::Impl {
   record::RecordingRow last_row;
   std::string last_label;
   analysis::PairModes last_modes;
-  std::array<double, 3> last_extras{};
+  std::array<double, record::kPairExtraColumns> last_extras{};
   std::array<std::uint64_t, 2> rate_count{};
   std::array<Clock::time_point, 2> rate_since{};
   std::array<double, 2> rate_hz{};
 
-  // History for the CSV, rows of [t, x_m, x_s, f_m, f_s, label index, m_seq, s_seq, skew]: the
+  // History for the CSV, rows of [t, x_m, x_s, f_m, f_s, label index, the pair's extra columns
+  // (record::PairExtraColumns)]: the
   // analyzer appends under a try-lock, else to pending.
   std::size_t stride = 0;
   std::mutex history_mu;
@@ -254,7 +255,7 @@ struct Dashboard::Impl {
     }
     const bool with_phase = !layout.phase_labels.empty();
     std::string out = record::RecordingHeader(layout.recording_metadata, n, with_phase,
-                                              {"m_seq", "s_seq", "pair_skew_s"});
+                                              record::PairExtraColumns());
     out.reserve(out.size() + flat.size() * 14);
     record::RecordingRow row;
     row.master_position_m.resize(n);
@@ -273,7 +274,8 @@ struct Dashboard::Impl {
       const auto label_index = static_cast<std::size_t>(r[1 + 4 * n]);
       const std::string_view label =
           label_index < names.size() ? std::string_view(names[label_index]) : std::string_view();
-      record::AppendRow(out, row, n, with_phase ? &label : nullptr, r + 2 + 4 * n, 3);
+      record::AppendRow(out, row, n, with_phase ? &label : nullptr, r + 2 + 4 * n,
+                        record::kPairExtraColumns);
     }
     return out;
   }
@@ -433,7 +435,7 @@ Dashboard::Dashboard(const DashboardOptions& options, Layout layout)
   m.o = options;
   m.layout = std::move(layout);
   m.n = static_cast<int>(m.layout.angles_deg.size());
-  m.stride = static_cast<std::size_t>(1 + 4 * m.n + 4);
+  m.stride = static_cast<std::size_t>(1 + 4 * m.n + 1 + record::kPairExtraColumns);
   // Rows for history_s at up to 20 kHz, within kHistoryMaxBytes, allocated as they come.
   m.history = std::make_unique<RowBlocks>(
       m.stride, std::min(static_cast<std::size_t>(options.history_s * 20000.0),
@@ -521,7 +523,8 @@ void Dashboard::FeedNode(int side, const NodeView& view) {
 constexpr std::size_t kFlushRows = 512;
 
 void Dashboard::FeedPair(const record::RecordingRow& row, const std::string& label,
-                         const analysis::PairModes& pm, const double extras[3]) {
+                         const analysis::PairModes& pm,
+                         const double extras[record::kPairExtraColumns]) {
   Impl& m = *impl_;
   ++m.rows;
   double* r = m.scratch.data();
@@ -533,7 +536,7 @@ void Dashboard::FeedPair(const record::RecordingRow& row, const std::string& lab
     r[1 + 3 * m.n + i] = row.slave_force_N(i);
   }
   r[1 + 4 * m.n] = static_cast<double>(m.LabelIndex(label));
-  std::copy(extras, extras + 3, r + 2 + 4 * m.n);
+  std::copy(extras, extras + record::kPairExtraColumns, r + 2 + 4 * m.n);
   m.pending.insert(m.pending.end(), r, r + m.stride);
   // Into the history in blocks (the caller flushes the rest once per wakeup): a lock per row
   // was a sixth of the analyzer's time at 10 kHz.
@@ -542,7 +545,7 @@ void Dashboard::FeedPair(const record::RecordingRow& row, const std::string& lab
   m.last_row = row;
   m.last_label = label;
   m.last_modes = pm;
-  m.last_extras = {extras[0], extras[1], extras[2]};
+  std::copy(extras, extras + record::kPairExtraColumns, m.last_extras.begin());
   m.Publish(Clock::now());
 }
 

@@ -157,6 +157,8 @@ struct BilateralNode::Impl {
   link::Arrival arrivals[kMaxArrivals];
   std::uint64_t sequence = 0;  // samples sent to the peer
   std::uint64_t cycles = 0;    // cycles run (the telemetry records' sequence)
+  std::int64_t loop_origin_ns = 0;  // CLOCK_MONOTONIC of node time 0 (the first deadline less t)
+  bool origin_known = false;
   bool coupled_once = false;
   double tdpa_min_margin_J = 0.0;
 };
@@ -185,7 +187,14 @@ bool BilateralNode::Impl::Cycle(double t_s, std::int64_t wake_latency_ns,
   out.phase = phase < 0 ? link::kNoPhase : static_cast<std::uint8_t>(phase);
   out.coupling_state = static_cast<std::uint8_t>(r.supervisor.state);
   out.status = r.sample_status;
-  out.monotonic_time_ns = start;
+  // The instant the sample stands for is the cycle's deadline: after a stall the catch-up
+  // cycles come microseconds apart, but their drive readings one period apart, and so must the
+  // deadband's clock on both ends (else every catch-up cycle leaves the predicted band).
+  if (!origin_known) {
+    loop_origin_ns = start - wake_latency_ns - std::llround(t_s * 1e9);
+    origin_known = true;
+  }
+  out.monotonic_time_ns = loop_origin_ns + std::llround(t_s * 1e9);
   link::FromSideState(cycle.local(), out);
   out.coupling = r.supervisor.bilateral_weight;
   out.last_round_trip_ns = inbox.last_round_trip_ns();
@@ -195,7 +204,7 @@ bool BilateralNode::Impl::Cycle(double t_s, std::int64_t wake_latency_ns,
   const bool echo = inbox.have_peer();
   out.echo_sequence = echo ? inbox.newest().sample.sequence : 0;
   out.echo_hold_ns = echo ? now - inbox.newest().rx_monotonic_ns : 0;
-  const bool transmit = cycle.Transmit(static_cast<double>(start) * 1e-9);
+  const bool transmit = cycle.Transmit(static_cast<double>(out.monotonic_time_ns) * 1e-9);
   if (transmit) {
     out.sequence = ++sequence;
     inbox.NoteSent(out.sequence, now, now_realtime);

@@ -422,4 +422,9 @@ RecordingWriter::~RecordingWriter() {
   }
 }
 
+const std::vector<std::string>& PairExtraColumns() {
+  static const std::vector<std::string> names{"m_seq", "s_seq", "pair_skew_s", "m_sent", "s_sent"};
+  return names;
+}
+
 }  // namespace hapnet::record

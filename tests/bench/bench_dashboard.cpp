@@ -39,7 +39,7 @@ void BM_FeedPairAndNode(benchmark::State& state) {
   for (auto _ : state) {
     t += 1e-4;
     row.t_s = t;
-    const double extras[3] = {t, t, 0.0};
+    const double extras[hapnet::record::kPairExtraColumns] = {t, t, 0.0, 1.0, 1.0};
     dash.FeedNode(0, node);
     dash.FeedNode(1, node);
     dash.FeedPair(row, label, pm, extras);

@@ -84,7 +84,7 @@ def test_recording_survives_kill(options, exe, work, processes, check):
                         "--summary"], capture_output=True, text=True, timeout=60)
     check(r.returncode == 0, "hapnet-analyzer offline reads the killed recording (exit %d: %s)"
           % (r.returncode, r.stderr.strip()[-300:]))
-    _, _, rows = itest.read_recording(rec)
+    _, header, rows = itest.read_recording(rec)
     recorded_s = t_kill - t_first
     print("  measured: %d rows in the file, %.2f s recorded before the kill (%.0f rows/s); the "
           "analyzer had made %d rows %.1f s before the kill" % (
@@ -93,7 +93,9 @@ def test_recording_survives_kill(options, exe, work, processes, check):
           % (made, MIN_ROWS))
     check(len(rows) >= made, "every row made %.1f s before the kill is in the file (%d >= %d)"
           % (MAX_LOST_S, len(rows), made))
-    seq = [int(float(row[-3])) for row in rows]
+    check("m_seq" in header, "the recording has an m_seq column")
+    col = header.index("m_seq") if "m_seq" in header else 0
+    seq = [int(float(row[col])) for row in rows]
     check(all(b > a for a, b in zip(seq, seq[1:])),
           "the rows' master sequence numbers rise from row to row (no row twice or torn)")
 

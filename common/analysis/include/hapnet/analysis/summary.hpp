@@ -52,10 +52,10 @@ struct PaperFindings {
   bool labelled = false;  ///< The run has the four labels (otherwise nothing was judged).
   double thd_x_grasp_slave = modal::kUndefined;  ///< Dimensionless.
   double thd_x_free_slave = modal::kUndefined;   ///< Dimensionless.
-  bool grasp_thd_over_free = false;
-  bool a0_leads_grasp = false;
-  bool a1_in_horizontal = false;
-  bool b1_in_vertical = false;
+  bool grasp_thd_over_free = false;  ///< Slave position THD in the grasp > 2x in free motion.
+  bool a0_leads_grasp = false;       ///< a0 has the top position content rate in the grasp.
+  bool a1_in_horizontal = false;     ///< a1 second in horizontal manipulation.
+  bool b1_in_vertical = false;       ///< b1 second in vertical manipulation.
   /// All four hold.
   bool hold() const noexcept {
     return grasp_thd_over_free && a0_leads_grasp && a1_in_horizontal && b1_in_vertical;

@@ -58,8 +58,8 @@ struct DeadbandSettings {
   /// Floor in [N]: above the RFOB estimate's cycle-to-cycle noise (about 0.015 N RMS on the
   /// simulated drives at 10 kHz), which would otherwise trigger most cycles.
   DeadbandThreshold force{0.1, 0.05};
-  DeadbandReconstruction reconstruction = DeadbandReconstruction::kPredict;
-  DeadbandSpace space = DeadbandSpace::kAxes;
+  DeadbandReconstruction reconstruction = DeadbandReconstruction::kPredict;  ///< Hold or predict.
+  DeadbandSpace space = DeadbandSpace::kAxes;  ///< Judged per actuator or on the DFS modes.
   /// A sample is sent at least this often, whatever the signals do; the watchdog's
   /// peer_timeout_s must hold at least two periods. 200 Hz gives ten in the default 50 ms
   /// timeout, so that 20% loss trips it by chance once in 0.2^10 timeouts. Unit: [Hz].
@@ -107,6 +107,7 @@ class DeadbandChannels {
 /// The sender's decision and both ends' reconstruction of a state stream.
 class DeadbandCoder {
  public:
+  /// @param settings the deadband (copied).
   /// @param modes T_N (actuators to modes) when settings.space is kModes; ignored otherwise
   ///   (and then may be nullptr). Copied.
   explicit DeadbandCoder(const DeadbandSettings& settings = {},

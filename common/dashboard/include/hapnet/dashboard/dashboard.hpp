@@ -82,10 +82,10 @@ class Dashboard {
   /// One sample of a node (side 0 master, 1 slave), accepted by the analyzer.
   void FeedNode(int side, const NodeView& view);
   /// One analysed pair: the recording row, its phase label, the modes and indices, and the
-  /// recording's extra columns (m_seq, s_seq, pair_skew_s). The row joins the download history
+  /// recording's extra columns (record::PairExtraColumns). The row joins the download history
   /// in blocks of 512, or at the next FlushPending().
   void FeedPair(const record::RecordingRow& row, const std::string& label,
-                const analysis::PairModes& modes, const double extras[3]);
+                const analysis::PairModes& modes, const double extras[record::kPairExtraColumns]);
   /// Adds the pairs that FeedPair() has kept back (a block not full yet, or a download held the
   /// history) to the history, unless a download holds it now. The live analyzer calls this once
   /// per wakeup (every 10 ms), so that the download is never more than that behind.

@@ -24,7 +24,8 @@ struct PeerSample {
   std::uint32_t session_id = 0;        ///< Random per publisher run: a restart is a new session.
   std::uint64_t sequence = 0;          ///< 1, 2, 3, ... per session.
   std::int64_t sample_time_ns = 0;     ///< CLOCK_REALTIME at the sample. Unit: [ns].
-  std::int64_t monotonic_time_ns = 0;  ///< CLOCK_MONOTONIC at the sample. Unit: [ns].
+  /// CLOCK_MONOTONIC of the instant the sample stands for: the cycle's deadline. Unit: [ns].
+  std::int64_t monotonic_time_ns = 0;
   double position_m[kMaxAxes]{};       ///< Unit: [m].
   double velocity_m_per_s[kMaxAxes]{};  ///< Unit: [m/s].
   double force_N[kMaxAxes]{};           ///< RFOB reaction force estimate. Unit: [N].

@@ -21,7 +21,7 @@ struct CycleRecord {
   /// state sample of the same cycle).
   std::uint64_t sequence = 0;
   std::int64_t sample_time_ns = 0;      ///< CLOCK_REALTIME at the sample. Unit: [ns].
-  std::int64_t monotonic_time_ns = 0;   ///< CLOCK_MONOTONIC at the sample. Unit: [ns].
+  std::int64_t monotonic_time_ns = 0;   ///< CLOCK_MONOTONIC of the cycle's deadline. Unit: [ns].
   std::uint32_t status = 0;             ///< control::SampleStatus bits.
   std::uint8_t phase = 255;             ///< Scenario phase index, 255: none.
   std::uint8_t coupling_state = 0;      ///< control::CouplingState.

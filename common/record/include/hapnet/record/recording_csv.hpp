@@ -30,6 +30,14 @@ class RecordingError : public std::runtime_error {
   using std::runtime_error::runtime_error;
 };
 
+/// Number of extra columns of a live pair recording (hapnet-analyzer live, and its dashboard's
+/// download): PairExtraColumns().
+inline constexpr int kPairExtraColumns = 5;
+/// The extra columns of a live pair recording, in order: m_seq and s_seq (the paired cycles'
+/// numbers), pair_skew_s (master time less slave time [s]), m_sent and s_sent (1 where the
+/// cycle's sample went to the peer, 0 where a deadband kept it back).
+const std::vector<std::string>& PairExtraColumns();
+
 /// One sample of both sides.
 struct RecordingRow {
   double t_s = 0.0;              ///< Unit: [s].
