@@ -47,7 +47,8 @@ set_tests_properties(recording_survives_kill PROPERTIES RUN_SERIAL TRUE LABELS i
                      TIMEOUT 120)
 # Deadband coding over DDS: 95% fewer samples counted by the receiving nodes, the findings hold.
 hapnet_integration_test(deadband_dds test_deadband.py)
-set_tests_properties(deadband_dds PROPERTIES RUN_SERIAL TRUE LABELS integration TIMEOUT 120)
+# The whole paper scenario (29 s): left to CI with the other long ones (label long).
+set_tests_properties(deadband_dds PROPERTIES RUN_SERIAL TRUE LABELS "integration;long" TIMEOUT 120)
 # The telemetry path: a late analyzer, stopped for 1 s, still records every cycle.
 hapnet_integration_test(telemetry_lossless test_telemetry.py)
 set_tests_properties(telemetry_lossless PROPERTIES RUN_SERIAL TRUE LABELS integration TIMEOUT 120
