@@ -43,8 +43,7 @@ def point(sim, tmp, delay_ms, method, scheme, k):
     return row
 
 
-def num(r, key):
-    return float(r[key])
+num = sweeplib.num
 
 
 def table(rows):
@@ -70,12 +69,8 @@ def table(rows):
 
 
 def figure(rows, path):
-    try:
-        import matplotlib
-        matplotlib.use("Agg")
-        import matplotlib.pyplot as plt
-    except ImportError:
-        print("sweep-deadband: matplotlib missing (apt install python3-matplotlib): no figure")
+    plt = sweeplib.pyplot("sweep-deadband")
+    if plt is None:
         return False
     fig, grid = plt.subplots(2, 3, figsize=(14, 7.6))
     styles = {"axes hold": ("tab:orange", "o", "--"), "axes predict": ("tab:orange", "o", "-"),

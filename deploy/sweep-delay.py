@@ -30,8 +30,7 @@ def sweep(sim, method, tmp, quick):
     return rows
 
 
-def num(r, k):
-    return float(r[k])
+num = sweeplib.num
 
 
 def table(rows):
@@ -69,12 +68,8 @@ def table(rows):
 
 
 def figure(rows, path):
-    try:
-        import matplotlib
-        matplotlib.use("Agg")
-        import matplotlib.pyplot as plt
-    except ImportError:
-        print("sweep-delay: matplotlib missing (apt install python3-matplotlib): no figure")
+    plt = sweeplib.pyplot("sweep-delay")
+    if plt is None:
         return False
     fig, grid = plt.subplots(2, 2, figsize=(11, 7.6))
     styles = {"none": ("tab:red", "o"), "tdpa": ("tab:blue", "s"), "mmt": ("tab:green", "^"),

@@ -41,3 +41,21 @@ def write_outputs(out_dir, rows, lead_keys, table_text, figure, png_name):
     png = os.path.join(out_dir, png_name)
     if figure(rows, png):
         print("figure: %s" % png)
+
+
+def num(row, key):
+    """A CSV cell as a float."""
+    return float(row[key])
+
+
+def pyplot(script):
+    """matplotlib's pyplot with the Agg backend, or None (saying so) without Debian's
+    python3-matplotlib."""
+    try:
+        import matplotlib
+        matplotlib.use("Agg")
+        import matplotlib.pyplot as plt
+        return plt
+    except ImportError:
+        print("%s: matplotlib missing (apt install python3-matplotlib): no figure" % script)
+        return None

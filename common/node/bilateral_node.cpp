@@ -155,8 +155,8 @@ struct BilateralNode::Impl {
   // Per cycle, so that a backlog after a stall drains in a few cycles; the rest waits.
   static constexpr int kMaxArrivals = 256;
   link::Arrival arrivals[kMaxArrivals];
-  std::uint64_t sequence = 0;  // samples sent to the peer
-  std::uint64_t cycles = 0;    // cycles run (the telemetry records' sequence)
+  std::uint64_t sequence = 0;       // samples sent to the peer
+  std::uint64_t cycles = 0;         // cycles run (the telemetry records' sequence)
   std::int64_t loop_origin_ns = 0;  // CLOCK_MONOTONIC of node time 0 (the first deadline less t)
   bool origin_known = false;
   bool coupled_once = false;

@@ -16,17 +16,17 @@ inline constexpr std::uint8_t kNoPhase = 255;
 
 /// One published sample. Entries beyond `axes` are 0.
 struct PeerSample {
-  std::uint8_t side = 0;               ///< 0 master, 1 slave.
-  std::uint8_t axes = 0;               ///< N, 1..kMaxAxes.
-  std::uint8_t phase = kNoPhase;       ///< Scenario phase index (simulated master), kNoPhase: none.
-  std::uint8_t coupling_state = 0;     ///< control::CouplingState.
-  std::uint32_t status = 0;            ///< control::SampleStatus bits.
-  std::uint32_t session_id = 0;        ///< Random per publisher run: a restart is a new session.
-  std::uint64_t sequence = 0;          ///< 1, 2, 3, ... per session.
-  std::int64_t sample_time_ns = 0;     ///< CLOCK_REALTIME at the sample. Unit: [ns].
+  std::uint8_t side = 0;            ///< 0 master, 1 slave.
+  std::uint8_t axes = 0;            ///< N, 1..kMaxAxes.
+  std::uint8_t phase = kNoPhase;    ///< Scenario phase index (simulated master), kNoPhase: none.
+  std::uint8_t coupling_state = 0;  ///< control::CouplingState.
+  std::uint32_t status = 0;         ///< control::SampleStatus bits.
+  std::uint32_t session_id = 0;     ///< Random per publisher run: a restart is a new session.
+  std::uint64_t sequence = 0;       ///< 1, 2, 3, ... per session.
+  std::int64_t sample_time_ns = 0;  ///< CLOCK_REALTIME at the sample. Unit: [ns].
   /// CLOCK_MONOTONIC of the instant the sample stands for: the cycle's deadline. Unit: [ns].
   std::int64_t monotonic_time_ns = 0;
-  double position_m[kMaxAxes]{};       ///< Unit: [m].
+  double position_m[kMaxAxes]{};        ///< Unit: [m].
   double velocity_m_per_s[kMaxAxes]{};  ///< Unit: [m/s].
   double force_N[kMaxAxes]{};           ///< RFOB reaction force estimate. Unit: [N].
   double current_A[kMaxAxes]{};         ///< Current reference applied. Unit: [A].
