@@ -125,7 +125,6 @@ void BilateralCycle::Reset(const AxisVector& position_m) noexcept {
   incoming_.Reset();
   incoming_epoch_ = 0;
   peer_used_ = nullptr;
-  sent_any_ = false;
 }
 
 void BilateralCycle::SafeCurrent(AxisVector& current) noexcept {
@@ -480,8 +479,8 @@ bool BilateralCycle::Transmit(double sample_time_s) noexcept {
   }
   const SideState& s = controller_.state();
   // What the peer acts on at once goes out at once: a safe entry, a reason, a coupling state.
-  bool must =
-      !sent_any_ || result_.sample_status != sent_status_ || supervisor_.state() != sent_state_;
+  bool must = !outgoing_.started() || result_.sample_status != sent_status_ ||
+              supervisor_.state() != sent_state_;
   if (compensation_ == DelayCompensation::kMmt) {
     // The model (slave) and the hand-over weight (master) are not in the deadband's signals.
     const int n = config_.axes;
@@ -502,7 +501,6 @@ bool BilateralCycle::Transmit(double sample_time_s) noexcept {
   if (!outgoing_.Decide(sample_time_s, s.position_m, s.velocity_m_per_s, s.force_N, must)) {
     return false;
   }
-  sent_any_ = true;
   sent_status_ = result_.sample_status;
   sent_state_ = supervisor_.state();
   sent_model_position_m_ = s.model_position_m;

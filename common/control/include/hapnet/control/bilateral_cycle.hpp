@@ -234,7 +234,6 @@ class BilateralCycle {
   CouplingState sent_state_ = CouplingState::kWaiting;
   AxisVector sent_model_position_m_, sent_model_force_N_, sent_model_stiffness_N_per_m_;
   double sent_mediation_ = 0.0;
-  bool sent_any_ = false;
   std::uint64_t transmitted_ = 0;
 };
 
