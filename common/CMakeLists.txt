@@ -14,7 +14,7 @@ hapnet_library(config SOURCES config/yaml_reader.cpp config/files.cpp DEPS yaml-
 hapnet_library(modal SOURCES modal/dfs.cpp modal/indices.cpp DEPS Eigen3::Eigen)
 hapnet_library(control SOURCES control/observers.cpp control/bilateral.cpp control/side_controller.cpp
                control/supervisor.cpp control/bilateral_cycle.cpp control/delay_compensation.cpp
-               control/model_mediation.cpp control/deadband.cpp
+               control/model_mediation.cpp control/deadband.cpp control/modal_control.cpp
                DEPS hapnet::modal)
 # The YAML readers of the control settings (headers beside control's); control itself stays
 # free of YAML.

@@ -298,3 +298,55 @@ TEST(Scenario, RefusesModelMediationSettingsThatCannotWork) {
   const auto s = hapnet::sim::LoadScenario(kPaper);
   EXPECT_DOUBLE_EQ(s.control.mmt.engage_delay_s, 0.025);
 }
+
+TEST(Scenario, ReadsTheModalSpacePerModeByName) {
+  hapnet::test::TempDir dir;
+  using hapnet::control::ModeRole;
+  EXPECT_FALSE(hapnet::sim::LoadScenario(dir.Write("min.yaml", kMinimal)).control.modal.enabled);
+  const auto s = hapnet::sim::LoadScenario(dir.Write(
+      "modal.yaml", kMinimal +
+                        "control:\n"
+                        "  kp_per_s2: 2.0e4\n"
+                        "  modal_space:\n"
+                        "    a0: {role: force, kf_m_per_s2_N: 2.5}\n"
+                        "    b1: {kp_per_s2: 3.6e4, kv_per_s: 380, position_scale: 0.5,\n"
+                        "         force_scale: 2}\n"));
+  const auto& m = s.control.modal;
+  EXPECT_TRUE(m.enabled);
+  EXPECT_TRUE(m.named[0] && m.named[2] && !m.named[1]);
+  EXPECT_EQ(m.modes[0].role, ModeRole::kForce);
+  EXPECT_DOUBLE_EQ(m.modes[0].kf_m_per_s2_N, 2.5);
+  EXPECT_FALSE(std::isfinite(m.modes[0].kp_per_s2));  // the per-axis default
+  EXPECT_EQ(m.modes[2].role, ModeRole::kBilateral);
+  EXPECT_DOUBLE_EQ(m.modes[2].kp_per_s2, 3.6e4);
+  EXPECT_DOUBLE_EQ(m.modes[2].position_scale, 0.5);
+  EXPECT_DOUBLE_EQ(m.modes[2].force_scale, 2.0);
+  EXPECT_EQ(m.modes[1].role, ModeRole::kBilateral);
+  EXPECT_DOUBLE_EQ(m.modes[1].position_scale, 1.0);
+}
+
+TEST(Scenario, RefusesModalSettingsThatAreUnstableOrMeaningless) {
+  // Three actuators: a0, a1, b1 only.
+  ExpectRefused(kMinimal + "control:\n  modal_space:\n    b2: {role: free}\n",
+                {":6:", "control.modal_space.b2", "no mode 'b2' with 3 actuators", "a0, a1, b1"});
+  ExpectRefused(kMinimal + "control:\n  modal_space:\n    a1: {role: position, force_scale: 2}\n",
+                {":6:", "control.modal_space.a1.force_scale", "mode a1",
+                 "force_scale means nothing"});
+  ExpectRefused(kMinimal + "control:\n  modal_space:\n    a0: {role: position, kp_per_s2: 0}\n",
+                {":6:", "control.modal_space.a0.kp_per_s2", "mode a0", "not asymptotically"});
+  // A zero per-axis position gain makes a position mode that names no gain unstable.
+  ExpectRefused(kMinimal + "control:\n  kv_per_s: 0\n  modal_space:\n    b1: {role: position}\n",
+                {":7:", "control.modal_space.b1.role", "mode b1", "kv_per_s 0"});
+  ExpectRefused(kMinimal + "control:\n  modal_space:\n    a0: {role: force, position_scale: 0.5}\n",
+                {":6:", "a0.position_scale", "position_scale means nothing"});
+  ExpectRefused(kMinimal + "control:\n  modal_space:\n    a0: {role: free, kv_per_s: 100}\n",
+                {":6:", "a0.kv_per_s", "mean nothing"});
+  ExpectRefused(kMinimal + "control:\n  modal_space:\n    a0: {kp_per_s2: 1.0e6}\n",
+                {":6:", "a0.kp_per_s2", "faster than the DOB"});
+  ExpectRefused(kMinimal + "control:\n  modal_space:\n    a0: {role: grasp}\n",
+                {":6:", "a0.role", "grasp", "bilateral"});
+  ExpectRefused(kMinimal + "control:\n  modal_space:\n    a0: {position_scale: 0}\n",
+                {":6:", "a0.position_scale"});
+  ExpectRefused(kMinimal + "control:\n  modal_space:\n    a0: {kp: 1}\n",
+                {":6:", "unknown key 'control.modal_space.a0.kp'"});
+}

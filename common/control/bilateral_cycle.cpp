@@ -40,10 +40,10 @@ void RequireNonNegative(const char* name, double v) {
 
 BilateralCycle::BilateralCycle(const CycleConfig& config)
     : config_(config),
-      controller_(config.side, config.axes, config.control),
+      controller_(config.side, config.axes, config.control, config.angles_rad),
       supervisor_(config.watchdog),
       compensation_(static_cast<DelayCompensation>(config.control.delay_compensation)),
-      passivity_(config.axes, config.control.period_s),
+      passivity_(config.axes, config.control.period_s, config.control.modal.enabled),
       estimators_(static_cast<std::size_t>(std::max(config.axes, 0)),
                   ContactEstimator(config.control.mmt, config.control.period_s)),
       renderer_(config.axes, config.control.period_s, config.control.mmt.damping_N_s_per_m,
@@ -266,11 +266,20 @@ std::uint32_t BilateralCycle::MediatedCommand(const SideState& seen, const SideS
     }
     const AxisVector& f =
         renderer_.Step(seen_models_, st.position_m, st.velocity_m_per_s, beta * coupling);
+    if (ModalLaw& modal = controller_.modal_law(); modal.Active()) {
+      a = law;
+      modal.MediateMaster(f, beta, a);
+      return controller_.CurrentReference(a, current);
+    }
     // The common mode's force servo against the model instead of the delayed slave force:
     // x''_m = -Kf (f_m + f_model) / 2, eq. (5)-(6) with the model standing in for f_s.
     for (int i = 0; i < n; ++i) {
       a(i) = (1.0 - beta) * law(i) - 0.5 * c.gains.kf_m_per_s2_N * (beta * st.force_N(i) + f(i));
     }
+  } else if (ModalLaw& modal = controller_.modal_law(); modal.Active()) {
+    // The servo per mode with position coupling, on the modes of the law's view of the master.
+    a = law;
+    modal.MediateSlave(beta, coupling, a);
   } else {
     // The slave's own position loop on the master's delayed position (the paper's Kp, Kv).
     for (int i = 0; i < n; ++i) {
@@ -419,13 +428,9 @@ const CycleResult& BilateralCycle::Step(double t_s, const AxisVector& position_m
       if (compensation_ == DelayCompensation::kTdpa) {
         // The channel's force at this port: what the peer's data adds to the law. The local
         // force term (-Kf f_local / 2, the common mode's mass reduction) and the DOB's share are
-        // this side's own, not the network's.
+        // this side's own, not the network's: the law at coupling 0.
         const ControlConfig& cc = config_.control;
-        local_only_ = seen;
-        local_only_.position_m = local.position_m;
-        local_only_.velocity_m_per_s = local.velocity_m_per_s;
-        local_only_.force_N.setZero(n);
-        controller_.LawAcceleration(local_only_, w, local_acceleration_);
+        controller_.LawAcceleration(seen, 0.0, local_acceleration_);
         coupling_force_ =
             cc.nominal_mass_kg * (controller_.acceleration_reference() - local_acceleration_);
         const AxisVector& limited =

@@ -3,6 +3,8 @@
 #include <cstdio>
 #include <string>
 
+#include "hapnet/modal/dfs.hpp"
+
 namespace hapnet::control {
 namespace {
 
@@ -20,7 +22,53 @@ std::string Text(double v) {
 
 }  // namespace
 
-void ReadControlConfig(MapReader m, ControlConfig& c) {
+void ReadModalSpace(MapReader ms, ControlConfig& c, int axes) {
+  if (!ms.node().IsMap()) return;
+  std::string names;
+  for (int j = 0; j < axes; ++j) names += (j ? ", " : "") + modal::ModeName(j);
+  for (const auto& entry : ms.node()) {
+    const std::string name = entry.first.as<std::string>();
+    int j = 0;
+    while (j < axes && modal::ModeName(j) != name) ++j;
+    if (j == axes) {
+      ms.Fail(name, "no mode '" + name + "' with " + std::to_string(axes) +
+                        " actuators (the modes are " + names + ")");
+    }
+    MapReader e = ms.Map(name);
+    ModeSetting& st = c.modal.modes[static_cast<std::size_t>(j)];
+    const std::string role = e.String("role", ModeRoleName(st.role),
+                                      {"bilateral", "position", "force", "free"});
+    st.role = role == "position" ? ModeRole::kPosition
+              : role == "force"  ? ModeRole::kForce
+              : role == "free"   ? ModeRole::kFree
+                                 : ModeRole::kBilateral;
+    const Range gain{0.0, 1e12, false};
+    if (e.Has("kp_per_s2")) st.kp_per_s2 = e.Number("kp_per_s2", 0.0, gain);
+    if (e.Has("kv_per_s")) st.kv_per_s = e.Number("kv_per_s", 0.0, gain);
+    if (e.Has("kf_m_per_s2_N")) st.kf_m_per_s2_N = e.Number("kf_m_per_s2_N", 0.0, gain);
+    const Range scale{0.0, 100.0, true};
+    st.position_scale = e.Number("position_scale", st.position_scale, scale);
+    st.force_scale = e.Number("force_scale", st.force_scale, scale);
+    e.Finish();
+    c.modal.named[static_cast<std::size_t>(j)] = true;
+    c.modal.enabled = true;
+    if (const std::string why = ModeSettingProblem(st, c.gains, c.dob_cutoff_rad_s);
+        !why.empty()) {
+      // At the key the problem is about, where the user wrote one.
+      const char* key = "role";
+      for (const char* k : {"force_scale", "position_scale", "kp_per_s2", "kv_per_s",
+                            "kf_m_per_s2_N"}) {
+        if (e.Has(k) && why.find(k) != std::string::npos) {
+          key = k;
+          break;
+        }
+      }
+      e.Fail(e.Has(key) ? key : "", "mode " + name + ": " + why);
+    }
+  }
+}
+
+void ReadControlConfig(MapReader m, ControlConfig& c, int axes) {
   c.nominal_mass_kg = m.Number("nominal_mass_kg", c.nominal_mass_kg, kPositive);
   c.nominal_force_constant_N_per_A =
       m.Number("nominal_force_constant_N_per_A", c.nominal_force_constant_N_per_A, kPositive);
@@ -67,6 +115,7 @@ void ReadControlConfig(MapReader m, ControlConfig& c) {
   x.damping_N_s_per_m = mm.Number("damping_N_s_per_m", x.damping_N_s_per_m, Range{0.0, 1e4, false});
   x.initial_energy_J = mm.Number("initial_energy_J", x.initial_energy_J, Range{0.0, 100.0, false});
   mm.Finish();
+  ReadModalSpace(m.Map("modal_space"), c, axes);
   m.Finish();
 }
 

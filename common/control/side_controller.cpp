@@ -4,6 +4,8 @@
 #include <stdexcept>
 #include <string>
 
+#include "hapnet/modal/dfs.hpp"
+
 namespace hapnet::control {
 namespace {
 
@@ -47,19 +49,37 @@ void ValidateControlConfig(const ControlConfig& c) {
                                 std::to_string(static_cast<int>(c.peer_signals)));
   }
   ValidateModelMediationConfig(c.mmt);
+  for (int j = 0; j < kMaxAxes; ++j) {
+    if (!c.modal.named[static_cast<std::size_t>(j)]) continue;
+    const std::string why =
+        ModeSettingProblem(c.modal.modes[static_cast<std::size_t>(j)], c.gains, c.dob_cutoff_rad_s);
+    if (!why.empty()) {
+      throw std::invalid_argument("control.modal_space." + modal::ModeName(j) + ": " + why);
+    }
+  }
   RequireNonNegative("rfob_friction.coulomb_N", c.rfob_friction.coulomb_N);
   RequireNonNegative("rfob_friction.viscous_N_s_per_m", c.rfob_friction.viscous_N_s_per_m);
   RequirePositive("rfob_friction.stiction_velocity_m_per_s",
                   c.rfob_friction.stiction_velocity_m_per_s);
 }
 
-SideController::SideController(Side side, int axes, const ControlConfig& config)
+SideController::SideController(Side side, int axes, const ControlConfig& config,
+                               std::span<const double> angles_rad)
     : side_(side), axes_(axes), config_(config) {
   if (axes < 1 || axes > kMaxAxes) {
     throw std::invalid_argument("a side needs 1 to " + std::to_string(kMaxAxes) + " axes, got " +
                                 std::to_string(axes));
   }
   ValidateControlConfig(config);
+  if (config.modal.enabled) {
+    if (angles_rad.size() != static_cast<std::size_t>(axes)) {
+      throw std::invalid_argument("control.modal_space needs the angles of the " +
+                                  std::to_string(axes) + " actuators, got " +
+                                  std::to_string(angles_rad.size()));
+    }
+    modal_law_ =
+        ModalLaw(angles_rad, config.modal, config.gains, config.dob_cutoff_rad_s);
+  }
   ObserverParameters dob{config.nominal_mass_kg, config.nominal_force_constant_N_per_A,
                          config.dob_cutoff_rad_s, config.period_s};
   ObserverParameters rfob = dob;
@@ -108,6 +128,10 @@ const SideState& SideController::Observe(const AxisVector& position_m) noexcept 
 void SideController::LawAcceleration(const SideState& peer, double coupling,
                                      AxisVector& acceleration_m_per_s2) const noexcept {
   acceleration_m_per_s2.resize(axes_);
+  if (modal_law_.Active()) {
+    modal_law_.Acceleration(side_, state_, peer, coupling, acceleration_m_per_s2);
+    return;
+  }
   for (int i = 0; i < axes_; ++i) {
     const AxisSample local{state_.position_m(i), state_.velocity_m_per_s(i), state_.force_N(i)};
     const AxisSample remote{peer.position_m(i), peer.velocity_m_per_s(i), peer.force_N(i)};

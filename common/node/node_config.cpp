@@ -140,7 +140,7 @@ NodeConfig Parse(MapReader& root, const std::string& path, control::Side side,
   // Controller: the backend's defaults (Table 1 for real drives, the scenario's for simulated
   // ones), then this file's overrides, at this node's rate.
   c.control = defaults.control;
-  control::ReadControlConfig(root.Map("control"), c.control);
+  control::ReadControlConfig(root.Map("control"), c.control, c.axes());
   c.control.period_s = 1.0 / c.rate_hz;
 
   MapReader lim = root.Map("limits");

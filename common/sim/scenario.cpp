@@ -81,7 +81,7 @@ Scenario Parse(MapReader& root, const std::string& path) {
   }
   const std::size_t n = s.angles_deg.size();
   s.control.period_s = 1.0 / s.rate_hz;
-  control::ReadControlConfig(root.Map("control"), s.control);
+  control::ReadControlConfig(root.Map("control"), s.control, static_cast<int>(n));
   ReadMotor(root.Map("motor"), s.motor);
   MapReader hand = root.Map("hand");
   s.hand.stiffness_N_per_m = hand.NumberOrList("stiffness_N_per_m", 300.0, n, kPositive);

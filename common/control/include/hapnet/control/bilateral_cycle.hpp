@@ -209,7 +209,6 @@ class BilateralCycle {
   double mediation_weight_ = 0.0;             ///< Its smoothstep: the weight used.
   bool mediation_engaged_ = false;            ///< The master's decision (with hysteresis).
   AxisVector coupling_force_, local_acceleration_;
-  SideState local_only_;
   CycleResult result_;
   AxisVector bilateral_current_, safe_current_, entry_current_, last_current_;
   AxisVector hold_position_, alignment_offset_, start_position_;

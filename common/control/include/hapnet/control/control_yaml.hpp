@@ -12,8 +12,10 @@
 
 namespace hapnet::control {
 
-/// Reads the `control:` mapping (keys as in docs/scenarios.md) over the values in @p c.
-void ReadControlConfig(config::MapReader m, ControlConfig& c);
+/// Reads the `control:` mapping (keys as in docs/scenarios.md) over the values in @p c, for
+/// @p axes actuators: `modal_space:` names modes a0, a1, b1, ... of N = @p axes, each checked
+/// with the per-axis gains read before it (ModeSettingProblem). @throws config::ConfigError.
+void ReadControlConfig(config::MapReader m, ControlConfig& c, int axes);
 
 /// Reads a `watchdog:` section (peer_timeout_s, max_delay_s, ramp_in_s, safe_ramp_s,
 /// safe_action, recouple_after_samples, hold_kp_per_s2, hold_kv_per_s) over the given defaults,

@@ -32,7 +32,9 @@ const char* DelayCompensationName(DelayCompensation m) noexcept;
 class PassivityController {
  public:
   /// A controller for @p axes axes stepped every @p period_s ([s]); all energies zero.
-  explicit PassivityController(int axes, double period_s) noexcept;
+  /// @p pooled: one energy account over all axes (the law couples the axes, as the modal law
+  /// does: energy that enters at one axis may leave at another), instead of one per axis.
+  explicit PassivityController(int axes, double period_s, bool pooled = false) noexcept;
   /// Starts the accounting afresh (at every start of a coupling), taking @p peer_energy_in_J as
   /// the peer's baseline. Unit: [J].
   void Reset(const AxisVector& peer_energy_in_J) noexcept;
@@ -51,12 +53,19 @@ class PassivityController {
   /// Energy dissipated by the controller so far (all axes). Unit: [J].
   double dissipated_J() const noexcept { return dissipated_; }
   /// The observer's margin per axis: peer input since the reset minus this port's output.
-  /// Never below zero with the controller on. Unit: [J].
+  /// Never below zero with the controller on. Pooled: every entry is the one account's margin.
+  /// Unit: [J].
   const AxisVector& margin_J() const noexcept { return margin_; }
+  /// Whether the axes share one energy account.
+  bool pooled() const noexcept { return pooled_; }
 
  private:
+  const AxisVector& PooledStep(const AxisVector& force_N, const AxisVector& velocity_m_per_s,
+                               const AxisVector& peer_energy_in_J) noexcept;
+
   int axes_;
   double dt_;
+  bool pooled_;
   AxisVector in_, out_, peer_base_, margin_, force_;
   double dissipated_ = 0.0;
 };

@@ -7,9 +7,11 @@
 
 #include <cmath>
 #include <cstdint>
+#include <span>
 #include <vector>
 
 #include "hapnet/control/bilateral.hpp"
+#include "hapnet/control/modal_control.hpp"
 #include "hapnet/control/model_mediation.hpp"
 #include "hapnet/control/observers.hpp"
 #include "hapnet/modal/types.hpp"
@@ -53,6 +55,9 @@ struct ControlConfig {
   ModelMediationConfig mmt;
   /// How the peer's velocity and force enter eq. (4)-(5) (PeerSignals).
   PeerSignals peer_signals = PeerSignals::kIntegral;
+  /// The law per DFS mode (`control.modal_space`, hapnet/control/modal_control.hpp); off: the
+  /// law per axis with `gains`.
+  ModalControlConfig modal;
 };
 
 /// Status bits of one control step.
@@ -104,12 +109,16 @@ inline double LimitCurrent(double current_A, double limit_A, std::uint32_t& stat
   return current_A;
 }
 
-/// Controller of one side with N axes: eq. (3)-(6) of Shimono, Hatta and Motoi (2013) per axis.
+/// Controller of one side with N axes: eq. (3)-(6) of Shimono, Hatta and Motoi (2013) per axis,
+/// or per DFS mode when config.modal is enabled (ModalLaw).
 class SideController {
  public:
-  /// @throws std::invalid_argument if @p axes is outside 1..kMaxAxes or a parameter of
-  ///   @p config is out of range (ValidateControlConfig).
-  SideController(Side side, int axes, const ControlConfig& config);
+  /// @p angles_rad ([rad], one per axis) are needed only by the modal law (config.modal).
+  /// @throws std::invalid_argument if @p axes is outside 1..kMaxAxes, a parameter of
+  ///   @p config is out of range (ValidateControlConfig), or the modal law is on without one
+  ///   valid angle per axis.
+  SideController(Side side, int axes, const ControlConfig& config,
+                 std::span<const double> angles_rad = {});
 
   /// Starts at rest at @p position_m ([m]): velocity, estimates and current zero.
   void Reset(const AxisVector& position_m) noexcept;
@@ -169,11 +178,16 @@ class SideController {
   int axes() const noexcept { return axes_; }
   /// The parameters given at construction.
   const ControlConfig& config() const noexcept { return config_; }
+  /// The modal law (Active() false: the law runs per axis).
+  const ModalLaw& modal_law() const noexcept { return modal_law_; }
+  /// The modal law, for model mediation's change of its output.
+  ModalLaw& modal_law() noexcept { return modal_law_; }
 
  private:
   Side side_;
   int axes_;
   ControlConfig config_;
+  mutable ModalLaw modal_law_;  // its scratch changes in the const LawAcceleration()
   std::vector<PseudoDifferentiator> velocity_;
   std::vector<DisturbanceObserver> dob_;
   std::vector<ReactionForceObserver> rfob_;
