@@ -77,6 +77,7 @@ hapnet_test(test_dds DEPS hapnet::dds LABELS unit)
 hapnet_test(test_telemetry DEPS hapnet::dds LABELS unit)
 hapnet_test(test_deadband DEPS hapnet::control LABELS unit)
 hapnet_test(test_modal_control DEPS hapnet::control hapnet_alloc_counter LABELS unit)
+hapnet_test(test_modal_paper DEPS hapnet::sim hapnet::analysis LABELS physics)
 hapnet_test(test_deadband_cycle DEPS hapnet::control hapnet::sim hapnet_alloc_counter LABELS physics)
 target_compile_definitions(test_dds PRIVATE
   HAPNET_LOOPBACK_XML="${PROJECT_SOURCE_DIR}/deploy/dds/cyclonedds-loopback.xml")

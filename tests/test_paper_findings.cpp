@@ -6,37 +6,17 @@
 
 #include "hapnet/analysis/offline.hpp"
 #include "hapnet/sim/lockstep.hpp"
+#include "paper_run.hpp"
 
 using namespace hapnet;
 
 namespace {
 
-// Simulates a scenario and summarises it, analysing every 10th cycle (1 kHz).
 analysis::PhaseSummary Simulate(const sim::Scenario& scenario) {
-  sim::LockstepSimulation s(scenario);
-  analysis::PairAnalyzer analyzer(modal::DfsTransform::FromDegrees(scenario.angles_deg),
-                                  modal::IndexFloors{});
-  analysis::PhaseSummary summary(analyzer.transform().mode_names());
-  record::RecordingRow row;
-  analysis::PairModes modes;
-  const auto cycles = static_cast<std::uint64_t>(scenario.duration_s() * scenario.rate_hz);
-  for (std::uint64_t k = 0; k < cycles; ++k) {
-    s.Step();
-    if (k % 10 != 0) continue;
-    row.t_s = s.sample_time_s();
-    row.master_position_m = s.master_state().position_m;
-    row.slave_position_m = s.slave_state().position_m;
-    row.master_force_N = s.master_state().force_N;
-    row.slave_force_N = s.slave_state().force_N;
-    analyzer.Analyze(row, modes);
-    summary.Add(row, scenario.phases[s.phase_index()].label, modes);
-  }
-  return summary;
+  return test::SimulateAndSummarise(scenario);
 }
 
-sim::Scenario Load(const std::string& file) {
-  return sim::LoadScenario(std::string(HAPNET_SCENARIO_DIR) + "/" + file);
-}
+sim::Scenario Load(const std::string& file) { return test::PaperScenario(file); }
 
 std::map<std::string, analysis::PhaseStats> ByLabel(const analysis::PhaseSummary& summary) {
   std::map<std::string, analysis::PhaseStats> out;

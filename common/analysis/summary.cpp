@@ -63,6 +63,8 @@ void PhaseSummary::Add(const record::RecordingRow& row, const std::string& label
       s.cr_x.assign(mode_names_.size(), 0.0);
       s.cr_f.assign(mode_names_.size(), 0.0);
     }
+    a.sq_mode_x.assign(mode_names_.size(), 0.0);
+    a.sq_mode_f.assign(mode_names_.size(), 0.0);
     segments_.push_back(std::move(a));
   }
   Accum& a = segments_.back();
@@ -70,6 +72,21 @@ void PhaseSummary::Add(const record::RecordingRow& row, const std::string& label
   ++a.rows;
   AddSide(modes.master, a.side[0]);
   AddSide(modes.slave, a.side[1]);
+  const modal::SideModes& m = modes.master;
+  const modal::SideModes& sl = modes.slave;
+  const auto n_modes = static_cast<int>(a.sq_mode_x.size());
+  if (m.position_modes_m.size() == n_modes && sl.position_modes_m.size() == n_modes &&
+      m.force_modes_N.size() == n_modes && sl.force_modes_N.size() == n_modes &&
+      m.position_modes_m.allFinite() && sl.position_modes_m.allFinite() &&
+      m.force_modes_N.allFinite() && sl.force_modes_N.allFinite()) {
+    for (int j = 0; j < n_modes; ++j) {
+      const double ex = m.position_modes_m(j) - sl.position_modes_m(j);
+      const double ef = m.force_modes_N(j) + sl.force_modes_N(j);
+      a.sq_mode_x[static_cast<std::size_t>(j)] += ex * ex;
+      a.sq_mode_f[static_cast<std::size_t>(j)] += ef * ef;
+    }
+    ++a.mode_rows;
+  }
   for (int n = 0; n < row.master_position_m.size(); ++n) {
     const double ex = row.master_position_m(n) - row.slave_position_m(n);
     const double ef = row.master_force_N(n) + row.slave_force_N(n);
@@ -87,6 +104,11 @@ void PhaseSummary::Merge(Accum& into, const Accum& from) {
   into.sq_f += from.sq_f;
   into.max_x = std::max(into.max_x, from.max_x);
   into.samples += from.samples;
+  into.mode_rows += from.mode_rows;
+  for (std::size_t j = 0; j < into.sq_mode_x.size(); ++j) {
+    into.sq_mode_x[j] += from.sq_mode_x[j];
+    into.sq_mode_f[j] += from.sq_mode_f[j];
+  }
   for (int s = 0; s < 2; ++s) {
     SideAccum& d = into.side[s];
     const SideAccum& f = from.side[s];
@@ -131,6 +153,11 @@ PhaseStats PhaseSummary::Finish(const Accum& a, int segment) const {
   p.rms_position_error_m = std::sqrt(a.sq_x / samples);
   p.rms_force_sum_N = std::sqrt(a.sq_f / samples);
   p.max_position_error_m = a.max_x;
+  const double mode_rows = a.mode_rows ? static_cast<double>(a.mode_rows) : modal::kUndefined;
+  for (std::size_t j = 0; j < a.sq_mode_x.size(); ++j) {
+    p.rms_mode_position_error_m.push_back(std::sqrt(a.sq_mode_x[j] / mode_rows));
+    p.rms_mode_force_sum_N.push_back(std::sqrt(a.sq_mode_f[j] / mode_rows));
+  }
   return p;
 }
 
@@ -185,9 +212,27 @@ std::string PhaseSummary::Markdown() const {
   md << "\nTHD: eq. (17), mean over the samples where it is defined; an index is undefined "
         "(nan) while its modes' norm is below the floor (--floor-x-m, --floor-f-n). Content "
         "rates: |R_j| / sum |R_i|, the two modes with the highest mean. m = master, s = slave.\n";
+  const auto labels = ByLabel();
+  if (!mode_names_.empty() && !labels.empty()) {
+    // Per mode: what a per-mode setting (control.modal_space) changes.
+    md << "\n| phase |";
+    for (const auto& name : mode_names_) md << " " << name << " |";
+    md << "\n|---|";
+    for (std::size_t j = 0; j < mode_names_.size(); ++j) md << "---|";
+    md << "\n";
+    for (const auto& p : labels) {
+      md << "| " << (p.label.empty() ? "-" : p.label) << " |";
+      for (std::size_t j = 0; j < mode_names_.size(); ++j) {
+        md << " " << Fmt("%.2f", p.rms_mode_position_error_m[j] * 1e6) << " / "
+           << Fmt("%.3f", p.rms_mode_force_sum_N[j]) << " |";
+      }
+      md << "\n";
+    }
+    md << "\nPer-mode tracking, each label's segments merged: RMS X_m - X_s [um] / RMS F_m + F_s "
+          "[N], with X = T_N x and F = T_N f (eq. (9)-(10)) on both sides.\n";
+  }
   // The manipulation's modes against the pure grasp: how much of the slave's force goes into
   // moving the object (a1 horizontally, b1 vertically) rather than into holding it (a0).
-  const auto labels = ByLabel();
   const bool manipulated = std::any_of(labels.begin(), labels.end(), [](const PhaseStats& p) {
     return p.label == "horizontal" || p.label == "vertical";
   });

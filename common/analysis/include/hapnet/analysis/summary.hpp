@@ -41,6 +41,11 @@ struct PhaseStats {
   double rms_position_error_m = 0;  ///< RMS of x_m - x_s (eq. (1)), rows and axes. Unit: [m].
   double rms_force_sum_N = 0;       ///< RMS of f_m + f_s (eq. (2)), rows and axes. Unit: [N].
   double max_position_error_m = 0;  ///< Max |x_m - x_s| (eq. (1)). Unit: [m].
+  /// Per DFS mode (a0, a1, b1, ...): RMS of X_m - X_s over the rows, X = T_N x of eq. (9) on
+  /// both sides. Unit: [m].
+  std::vector<double> rms_mode_position_error_m;
+  /// Per DFS mode: RMS of F_m + F_s, F = T_N f of eq. (10). Unit: [N].
+  std::vector<double> rms_mode_force_sum_N;
 };
 
 /// The findings of Section 5.2 of Shimono, Hatta and Motoi (2013) on a run of the paper
@@ -76,7 +81,8 @@ class PhaseSummary {
   std::vector<PhaseStats> Segments() const;
   /// All segments with the same label merged, in order of first appearance.
   std::vector<PhaseStats> ByLabel() const;
-  /// The summary as markdown: a table with one row per segment; then, where the run has them,
+  /// The summary as markdown: a table with one row per segment; the per-mode tracking (RMS of
+  /// X_m - X_s and F_m + F_s per mode and label); then, where the run has them,
   /// the slave's force content rates of a0, a1 and b1 while grasping and manipulating, and the
   /// force THD at the manipulation's direction changes (DirectionChangeSummary); and the
   /// Section 5.2 findings (Findings()) where the run has the paper's labels.
@@ -102,6 +108,8 @@ class PhaseSummary {
     SideAccum side[2];
     double sq_x = 0, sq_f = 0, max_x = 0;
     long samples = 0;
+    std::vector<double> sq_mode_x, sq_mode_f;  // per mode, over the rows with finite modes
+    long mode_rows = 0;
   };
   static void Merge(Accum& into, const Accum& from);
   PhaseStats Finish(const Accum& a, int segment) const;
