@@ -172,8 +172,8 @@ TEST_F(Uniform4, RolePositionKeepsTheSlavesForceFromTheMaster) {
   const SideState master = State(zero, zero);
   const SideState slave = State(zero, Mode(0, 2.0) + Mode(2, 1.0));
   const AxisVector am = Run(cfg, Side::kMaster, master, slave);
-  EXPECT_NEAR(am(0), 0.0, 1e-12);          // a0: nothing of the slave's force
-  EXPECT_NEAR(am(2), -0.5 * 1.0, 1e-12);   // b1: -Kf F_s / 2, the paper's law
+  EXPECT_NEAR(am(0), 0.0, 1e-12);         // a0: nothing of the slave's force
+  EXPECT_NEAR(am(2), -0.5 * 1.0, 1e-12);  // b1: -Kf F_s / 2, the paper's law
   // The slave does not yield to its own a0 force either: it follows the master.
   const AxisVector as = Run(cfg, Side::kSlave, slave, master);
   EXPECT_NEAR(as(0), 0.0, 1e-12);
@@ -276,8 +276,7 @@ TEST(ModalControl, UnstableOrMeaninglessSettingsAreRefused) {
     ModalLaw law(Uniform(5), cfg, g, 600.0);
     FAIL() << "accepted";
   } catch (const std::invalid_argument& e) {
-    EXPECT_NE(std::string(e.what()).find("control.modal_space.b1"), std::string::npos)
-        << e.what();
+    EXPECT_NE(std::string(e.what()).find("control.modal_space.b1"), std::string::npos) << e.what();
   }
 }
 

@@ -32,18 +32,19 @@ ModalRun Simulate(const sim::Scenario& s) {
   ModalRun r;
   std::map<std::string, long> rows;
   std::map<std::string, double> sq_sx, sq_sf;
-  const auto summary = test::SimulateAndSummarise(s, 10, [&](const std::string& label,
-                                                             const analysis::PairModes& m) {
-    ++rows[label];
-    for (int j = 0; j < 5; ++j) {
-      r.master_force_N[label][j] += std::pow(m.master.force_modes_N(j), 2);
-      r.slave_force_N[label][j] += std::pow(m.slave.force_modes_N(j), 2);
-      r.master_x_m[label][j] += std::pow(m.master.position_modes_m(j), 2);
-      r.slave_x_m[label][j] += std::pow(m.slave.position_modes_m(j), 2);
-    }
-    sq_sx[label] += std::pow(0.5 * m.master.position_modes_m(kA1) - m.slave.position_modes_m(kA1), 2);
-    sq_sf[label] += std::pow(m.master.force_modes_N(kA1) + 2.0 * m.slave.force_modes_N(kA1), 2);
-  });
+  const auto summary = test::SimulateAndSummarise(
+      s, 10, [&](const std::string& label, const analysis::PairModes& m) {
+        ++rows[label];
+        for (int j = 0; j < 5; ++j) {
+          r.master_force_N[label][j] += std::pow(m.master.force_modes_N(j), 2);
+          r.slave_force_N[label][j] += std::pow(m.slave.force_modes_N(j), 2);
+          r.master_x_m[label][j] += std::pow(m.master.position_modes_m(j), 2);
+          r.slave_x_m[label][j] += std::pow(m.slave.position_modes_m(j), 2);
+        }
+        sq_sx[label] +=
+            std::pow(0.5 * m.master.position_modes_m(kA1) - m.slave.position_modes_m(kA1), 2);
+        sq_sf[label] += std::pow(m.master.force_modes_N(kA1) + 2.0 * m.slave.force_modes_N(kA1), 2);
+      });
   for (const auto& p : summary.ByLabel()) r.by_label[p.label] = p;
   r.findings = summary.Findings();
   for (auto& [label, n] : rows) {

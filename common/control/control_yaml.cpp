@@ -36,8 +36,8 @@ void ReadModalSpace(MapReader ms, ControlConfig& c, int axes) {
     }
     MapReader e = ms.Map(name);
     ModeSetting& st = c.modal.modes[static_cast<std::size_t>(j)];
-    const std::string role = e.String("role", ModeRoleName(st.role),
-                                      {"bilateral", "position", "force", "free"});
+    const std::string role =
+        e.String("role", ModeRoleName(st.role), {"bilateral", "position", "force", "free"});
     st.role = role == "position" ? ModeRole::kPosition
               : role == "force"  ? ModeRole::kForce
               : role == "free"   ? ModeRole::kFree
@@ -52,12 +52,11 @@ void ReadModalSpace(MapReader ms, ControlConfig& c, int axes) {
     e.Finish();
     c.modal.named[static_cast<std::size_t>(j)] = true;
     c.modal.enabled = true;
-    if (const std::string why = ModeSettingProblem(st, c.gains, c.dob_cutoff_rad_s);
-        !why.empty()) {
+    if (const std::string why = ModeSettingProblem(st, c.gains, c.dob_cutoff_rad_s); !why.empty()) {
       // At the key the problem is about, where the user wrote one.
       const char* key = "role";
-      for (const char* k : {"force_scale", "position_scale", "kp_per_s2", "kv_per_s",
-                            "kf_m_per_s2_N"}) {
+      for (const char* k :
+           {"force_scale", "position_scale", "kp_per_s2", "kv_per_s", "kf_m_per_s2_N"}) {
         if (e.Has(k) && why.find(k) != std::string::npos) {
           key = k;
           break;

@@ -16,6 +16,44 @@ std::string Text(double v) {
   return buf;
 }
 
+// The products on the zero-padded matrices (leading dimension kMaxAxes), with P a compile-time
+// size so that each output column stays in registers. Eigen's products for dynamic sizes (and
+// for fixed ones of this size) went through its blocked kernels, which cost more than the
+// arithmetic here: the modal cycle was 2.3 to 4 times the per-axis one. Built for AVX2 and FMA
+// as well, chosen at load time where the CPU has them.
+#if defined(__x86_64__) && defined(__GNUC__) && !defined(__clang__)
+#define HAPNET_AVX2_CLONES __attribute__((target_clones("default", "arch=x86-64-v3")))
+#else
+#define HAPNET_AVX2_CLONES
+#endif
+
+template <int P>
+HAPNET_AVX2_CLONES void MultiplyPadded(const double* t, const double* in, double* out,
+                                       int columns) noexcept {
+  using Column = Eigen::Matrix<double, P, 1>;
+  for (int c = 0; c < columns; ++c) {
+    const double* x = in + c * kMaxAxes;
+    Column acc = Column::Zero();
+    for (int k = 0; k < P; ++k) acc += Eigen::Map<const Column>(t + k * kMaxAxes) * x[k];
+    Eigen::Map<Column>(out + c * kMaxAxes) = acc;
+  }
+}
+
+void Multiply(int padded, const double* t, const double* in, double* out, int columns) noexcept {
+  switch (padded) {
+    case 4:
+      MultiplyPadded<4>(t, in, out, columns);
+      break;
+    case 8:
+      MultiplyPadded<8>(t, in, out, columns);
+      break;
+    default:
+      MultiplyPadded<kMaxAxes>(t, in, out, columns);
+  }
+}
+
+int PaddedSize(int n) { return n <= 4 ? 4 : (n <= 8 ? 8 : kMaxAxes); }
+
 double Or(double value, double fallback) { return std::isfinite(value) ? value : fallback; }
 
 bool HasPosition(ModeRole r) { return r == ModeRole::kBilateral || r == ModeRole::kPosition; }
@@ -57,8 +95,7 @@ std::string ModeSettingProblem(const ModeSetting& s, const BilateralGains& defau
   }
   if (HasPosition(s.role)) {
     if (g.kp_per_s2 == 0.0 || g.kv_per_s == 0.0) {
-      return role + " with kp_per_s2 " + Text(g.kp_per_s2) + " and kv_per_s " +
-             Text(g.kv_per_s) +
+      return role + " with kp_per_s2 " + Text(g.kp_per_s2) + " and kv_per_s " + Text(g.kv_per_s) +
              ": its position loop needs both gains above zero (with either at zero it is not "
              "asymptotically stable)";
     }
@@ -91,13 +128,20 @@ ModalLaw::ModalLaw(std::span<const double> angles_rad, const ModalControlConfig&
   const modal::DfsTransform dfs(angles_rad);
   t_ = dfs.matrix();
   t_inv_ = dfs.inverse_matrix();
+  padded_ = PaddedSize(n_);
+  t_padded_.setZero();
+  t_inv_padded_.setZero();
+  t_padded_.topLeftCorner(n_, n_) = t_;
+  t_inv_padded_.topLeftCorner(n_, n_) = t_inv_;
+  padded_in_.setZero();
+  padded_out_.setZero();
   const int n = n_;
-  for (AxisVector* v : {&kp_, &kv_, &kf_, &alpha_, &beta_, &p_, &dm_, &ds_, &master_u_,
-                        &master_s_, &slave_u_, &slave_s_, &modal_, &delta_}) {
+  for (AxisVector* v : {&kp_, &kv_, &kf_, &alpha_, &beta_, &p_, &dm_, &ds_, &master_u_, &master_s_,
+                        &slave_u_, &slave_s_, &modal_, &delta_}) {
     v->setZero(n);
   }
-  in_.setZero(n, 6);
-  modes_.setZero(n, 6);
+  in_.setZero();
+  modes_.setZero();
   for (int j = 0; j < n; ++j) {
     const ModeSetting& s = config.modes[static_cast<std::size_t>(j)];
     if (const std::string why = ModeSettingProblem(s, defaults, dob_cutoff_rad_s); !why.empty()) {
@@ -127,16 +171,17 @@ void ModalLaw::Acceleration(Side side, const SideState& local, const SideState& 
   const bool master = side == Side::kMaster;
   const SideState& m = master ? local : peer;
   const SideState& s = master ? peer : local;
-  in_.col(0) = m.position_m;
-  in_.col(1) = s.position_m;
-  in_.col(2) = m.velocity_m_per_s;
-  in_.col(3) = s.velocity_m_per_s;
-  in_.col(4) = m.force_N;
-  in_.col(5) = s.force_N;
-  modes_.noalias() = t_ * in_;
-  const auto xm = modes_.col(0).array(), xs = modes_.col(1).array();
-  const auto vm = modes_.col(2).array(), vs = modes_.col(3).array();
-  const auto fm = modes_.col(4).array(), fs = modes_.col(5).array();
+  const int n = n_;
+  in_.col(0).head(n) = m.position_m;
+  in_.col(1).head(n) = s.position_m;
+  in_.col(2).head(n) = m.velocity_m_per_s;
+  in_.col(3).head(n) = s.velocity_m_per_s;
+  in_.col(4).head(n) = m.force_N;
+  in_.col(5).head(n) = s.force_N;
+  Multiply(padded_, t_padded_.data(), in_.data(), modes_.data(), 6);
+  const auto xm = modes_.col(0).head(n).array(), xs = modes_.col(1).head(n).array();
+  const auto vm = modes_.col(2).head(n).array(), vs = modes_.col(3).head(n).array();
+  const auto fm = modes_.col(4).head(n).array(), fs = modes_.col(5).head(n).array();
   const auto al = alpha_.array();
   // D: the differential mode's reference, eq. (4), on the scaled error.
   delta_.array() =
@@ -152,19 +197,20 @@ void ModalLaw::Acceleration(Side side, const SideState& local, const SideState& 
             (coupling * slave_u_.array() * fm + slave_s_.array() * beta_.array() * fs) +
         ds_.array() * delta_.array();
   }
-  a.noalias() = t_inv_ * modal_;
+  Transform(t_inv_padded_, modal_, a);
 }
 
 void ModalLaw::MediateMaster(const AxisVector& model_force_N, double weight,
                              AxisVector& law) noexcept {
   // The models stand in for the slave's force: x''_m = -Kf (F_m + beta F_model) / 2 in the
   // modes that take the slave's force, blended with the law by the hand-over weight.
-  delta_.noalias() = t_ * model_force_N;
+  Transform(t_padded_, model_force_N, delta_);
   delta_.array() = master_s_.array() *
-                   (-0.5 * kf_.array() * (weight * modes_.col(4).array() +
-                                          beta_.array() * delta_.array()) -
+                   (-0.5 * kf_.array() *
+                        (weight * modes_.col(4).head(n_).array() + beta_.array() * delta_.array()) -
                     weight * modal_.array());
-  law.noalias() += t_inv_ * delta_;
+  Transform(t_inv_padded_, delta_, delta_);
+  law += delta_;
 }
 
 void ModalLaw::MediateSlave(double weight, double coupling, AxisVector& law) noexcept {
@@ -172,10 +218,17 @@ void ModalLaw::MediateSlave(double weight, double coupling, AxisVector& law) noe
   delta_.array() =
       p_.array() *
       (weight * coupling *
-           (kp_.array() * (al * modes_.col(0).array() - modes_.col(1).array()) +
-            kv_.array() * (al * modes_.col(2).array() - modes_.col(3).array())) -
+           (kp_.array() * (al * modes_.col(0).head(n_).array() - modes_.col(1).head(n_).array()) +
+            kv_.array() * (al * modes_.col(2).head(n_).array() - modes_.col(3).head(n_).array())) -
        weight * modal_.array());
-  law.noalias() += t_inv_ * delta_;
+  Transform(t_inv_padded_, delta_, delta_);
+  law += delta_;
+}
+
+void ModalLaw::Transform(const Square& m, const AxisVector& v, AxisVector& out) noexcept {
+  padded_in_.head(n_) = v;
+  Multiply(padded_, m.data(), padded_in_.data(), padded_out_.data(), 1);
+  out = padded_out_.head(n_);
 }
 
 }  // namespace hapnet::control

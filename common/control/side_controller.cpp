@@ -77,8 +77,7 @@ SideController::SideController(Side side, int axes, const ControlConfig& config,
                                   std::to_string(axes) + " actuators, got " +
                                   std::to_string(angles_rad.size()));
     }
-    modal_law_ =
-        ModalLaw(angles_rad, config.modal, config.gains, config.dob_cutoff_rad_s);
+    modal_law_ = ModalLaw(angles_rad, config.modal, config.gains, config.dob_cutoff_rad_s);
   }
   ObserverParameters dob{config.nominal_mass_kg, config.nominal_force_constant_N_per_A,
                          config.dob_cutoff_rad_s, config.period_s};

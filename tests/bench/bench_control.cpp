@@ -1,5 +1,7 @@
-// Benchmarks of the control path: one control cycle of both sides (N = 5), and one full
-// lockstep cycle of the simulation (controllers, links and plant substeps) on paper.yaml.
+// Benchmarks of the control path: one control cycle of both sides (N = 5 and 16); one bilateral
+// cycle of both sides (BilateralCycle::Step: observers, supervisor, law, limits) per axis and in
+// the modal space (control.modal_space, N = 5 and 16); and one full lockstep cycle of the
+// simulation (controllers, links and plant substeps) on paper.yaml.
 #include <benchmark/benchmark.h>
 
 #include <cmath>
@@ -9,6 +11,7 @@
 #include <string>
 #include <vector>
 
+#include "hapnet/control/bilateral_cycle.hpp"
 #include "hapnet/control/side_controller.hpp"
 #include "hapnet/modal/types.hpp"
 #include "hapnet/sim/lockstep.hpp"
@@ -85,6 +88,85 @@ void BM_ControlCycle(benchmark::State& state) {
   if (status & hapnet::control::kNonFiniteCommand) state.SkipWithError("non-finite command");
 }
 BENCHMARK(BM_ControlCycle)->Arg(5)->Arg(16);
+
+/// One bilateral cycle of both sides (BilateralCycle::Step, coupled), each against the other's
+/// state of the previous cycle: range(0) axes at uniform angles, range(1) 0 per axis, 1 in the
+/// modal space with every mode named (a0 soft, a1 and b1 stiff, the rest position only: every
+/// role's path runs).
+void BM_BilateralCycle(benchmark::State& state) {
+  using namespace hapnet::control;
+  const int axes = static_cast<int>(state.range(0));
+  const bool modal = state.range(1) != 0;
+  CycleConfig c;
+  c.axes = axes;
+  c.control.period_s = 1e-4;
+  c.watchdog.ramp_in_s = 0.01;
+  for (int i = 0; i < axes; ++i) c.angles_rad.push_back(2.0 * std::numbers::pi * i / axes);
+  if (modal) {
+    ModalControlConfig& m = c.control.modal;
+    m.enabled = true;
+    for (int j = 0; j < axes; ++j) {
+      m.named[static_cast<std::size_t>(j)] = true;
+      ModeSetting& s = m.modes[static_cast<std::size_t>(j)];
+      if (j == 0) {
+        s.kp_per_s2 = 2500.0;
+        s.kv_per_s = 100.0;
+        s.kf_m_per_s2_N = 2.0;
+      } else if (j <= 2) {
+        s.kp_per_s2 = 4e4;
+        s.kv_per_s = 400.0;
+      } else {
+        s.role = ModeRole::kPosition;
+      }
+    }
+  }
+  c.side = Side::kMaster;
+  BilateralCycle master(c);
+  c.side = Side::kSlave;
+  BilateralCycle slave(c);
+  const ControlInputs in = MakeControlInputs(axes);
+  master.Reset(in.master[0]);
+  slave.Reset(in.slave[0]);
+  SideState master_sent = master.local(), slave_sent = slave.local();
+  PeerView to_master, to_slave;
+  for (PeerView* v : {&to_master, &to_slave}) {
+    v->age_s = 1e-4;
+    v->new_sample = true;
+    v->since_arrival_s = 0.0;
+  }
+  to_master.state = &slave_sent;
+  to_slave.state = &master_sent;
+  std::size_t k = 0;
+  std::uint64_t cycle = 0;
+  std::uint32_t status = 0;
+  const auto step = [&] {
+    const double t_s = static_cast<double>(cycle) * 1e-4;
+    to_master.sequence = to_slave.sequence = ++cycle;
+    status |= master.Step(t_s, in.master[k], false, to_master).control_status;
+    status |= slave.Step(t_s, in.slave[k], false, to_slave).control_status;
+    master_sent = master.local();
+    slave_sent = slave.local();
+    if (++k == in.master.size()) k = 0;
+  };
+  for (int warm_up = 0; warm_up < 1000; ++warm_up) step();  // through the 10 ms ramp-in
+  for (auto _ : state) {
+    step();
+    benchmark::DoNotOptimize(master_sent.current_A.data());
+    benchmark::DoNotOptimize(slave_sent.current_A.data());
+    benchmark::ClobberMemory();
+  }
+  state.SetItemsProcessed(static_cast<std::int64_t>(state.iterations()));
+  state.SetLabel(std::string(modal ? "modal space" : "per axis") +
+                 ", both sides, N=" + std::to_string(axes));
+  if (status & kNonFiniteCommand) state.SkipWithError("non-finite command");
+  if (master.state() != CouplingState::kCoupled) {
+    state.SkipWithError((std::string("not coupled: ") + SafeReasonName(master.reason()) +
+                         " state " + std::to_string(static_cast<int>(master.state())) + " after " +
+                         std::to_string(cycle))
+                            .c_str());
+  }
+}
+BENCHMARK(BM_BilateralCycle)->ArgNames({"N", "modal"})->ArgsProduct({{5, 16}, {0, 1}});
 
 /// Builds the paper simulation and steps it (untimed) to @p start_s.
 void StartSimulation(std::optional<hapnet::sim::LockstepSimulation>& sim,

@@ -53,10 +53,10 @@ inline constexpr double kModeGainUnset = std::numeric_limits<double>::quiet_NaN(
 /// The setting of one mode. A gain that is not finite (the default, kModeGainUnset) takes the
 /// per-axis gain of the controller (`kp_per_s2`, `kv_per_s`, `kf_m_per_s2_N`).
 struct ModeSetting {
-  ModeRole role = ModeRole::kBilateral;  ///< The mode's coupling.
-  double kp_per_s2 = kModeGainUnset;             ///< Kp of eq. (4) for this mode. Unit: [1/s^2].
-  double kv_per_s = kModeGainUnset;              ///< Kv of eq. (4). Unit: [1/s].
-  double kf_m_per_s2_N = kModeGainUnset;         ///< Kf of eq. (5). Unit: [(m/s^2)/N].
+  ModeRole role = ModeRole::kBilateral;   ///< The mode's coupling.
+  double kp_per_s2 = kModeGainUnset;      ///< Kp of eq. (4) for this mode. Unit: [1/s^2].
+  double kv_per_s = kModeGainUnset;       ///< Kv of eq. (4). Unit: [1/s].
+  double kf_m_per_s2_N = kModeGainUnset;  ///< Kf of eq. (5). Unit: [(m/s^2)/N].
   /// alpha: the slave's mode follows alpha times the master's (0.5: the slave moves half as
   /// far). Dimensionless, > 0.
   double position_scale = 1.0;
@@ -133,14 +133,23 @@ class ModalLaw {
   BilateralGains gains(int j) const noexcept { return {kp_(j), kv_(j), kf_(j)}; }
 
  private:
+  using Square = Eigen::Matrix<double, kMaxAxes, kMaxAxes>;
+  using Columns = Eigen::Matrix<double, kMaxAxes, 6>;
+  using Padded = Eigen::Matrix<double, kMaxAxes, 1>;
+  // out.head(n) = m * v.head(n), with m and v zero beyond n.
+  void Transform(const Square& m, const AxisVector& v, AxisVector& out) noexcept;
+
   bool active_ = false;
   int n_ = 0;
+  int padded_ = 4;  // n rounded up to 4, 8 or 16: the size of the fixed-size products
   AxisMatrix t_, t_inv_;
+  Square t_padded_, t_inv_padded_;  // zero beyond n
   // Per mode: gains, scales and the role's factors (see the file comment).
   AxisVector kp_, kv_, kf_, alpha_, beta_, p_, dm_, ds_;
   AxisVector master_u_, master_s_, slave_u_, slave_s_;  // u and s as each side uses them
-  // Columns x_m, x_s, v_m, v_s, f_m, f_s in the actuators, then in the modes.
-  Eigen::Matrix<double, Eigen::Dynamic, 6, Eigen::ColMajor, kMaxAxes, 6> in_, modes_;
+  // Columns x_m, x_s, v_m, v_s, f_m, f_s in the actuators, then in the modes (zero beyond n).
+  Columns in_, modes_;
+  Padded padded_in_, padded_out_;
   AxisVector modal_, delta_;
 };
 
