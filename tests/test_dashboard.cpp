@@ -177,6 +177,44 @@ TEST_F(DashboardServer, FramesCarryTheNewestPairAndEventsAndTheCsvIsARecording) 
   EXPECT_NE(last.find(",grasp,10000,10000,0"), std::string::npos) << last;
 }
 
+// The frame's per-mode tracking: RMS of X_m - X_s and F_m + F_s per mode since the current
+// phase began, against the modes computed here (an a1 error of 2 um, an a0 force sum of 0.3 N).
+TEST_F(DashboardServer, FramesCarryThePerModeTrackingOfThePhase) {
+  const hapnet::modal::DfsTransform dfs =
+      hapnet::modal::DfsTransform::FromDegrees(std::vector<double>{-100, 25, 70, 110, 150});
+  hapnet::AxisVector a1 = hapnet::AxisVector::Zero(kAxes), a0 = a1;
+  a1(1) = 2e-6;  // modes
+  a0(0) = 0.3;
+  hapnet::record::RecordingRow row;
+  hapnet::analysis::PairModes pm;
+  for (int k = 0; k < 300; ++k) {
+    row.t_s = k * 1e-3;
+    row.slave_position_m = hapnet::AxisVector::Constant(kAxes, 0.01);
+    // Before the grasp a large error that must not count once the grasp begins.
+    row.master_position_m =
+        row.slave_position_m + dfs.inverse_matrix() * (k < 100 ? (1e3 * a1).eval() : a1);
+    row.slave_force_N = hapnet::AxisVector::LinSpaced(kAxes, 0.5, 1.0);
+    row.master_force_N = -row.slave_force_N + dfs.inverse_matrix() * a0;
+    Analyze(row, pm);
+    const double extras[hapnet::record::kPairExtraColumns] = {
+        static_cast<double>(k + 1), static_cast<double>(k + 1), 0.0, 1.0, 1.0};
+    dash_->FeedPair(row, k < 100 ? "free" : "grasp", pm, extras);
+  }
+  hapnet::dashboard::NodeView master;
+  master.coupling_state = 2;
+  dash_->FeedNode(0, master);  // an event: a frame of the newest pair at once
+  auto c = Client();
+  const auto f = nlohmann::json::parse(c.Get("/frame?token=tok")->body);
+  const auto& t = f["tracking"];
+  EXPECT_EQ(t["phase"], "grasp");
+  EXPECT_EQ(t["rows"], 200);
+  ASSERT_EQ(t["rms_x_m"].size(), static_cast<std::size_t>(kAxes));
+  EXPECT_NEAR(t["rms_x_m"][1].get<double>(), 2e-6, 1e-12);
+  EXPECT_NEAR(t["rms_x_m"][0].get<double>(), 0.0, 1e-12);
+  EXPECT_NEAR(t["rms_f_N"][0].get<double>(), 0.3, 1e-9);
+  EXPECT_NEAR(t["rms_f_N"][2].get<double>(), 0.0, 1e-9);
+}
+
 // A browser that stops reading (a stalled tab, a slow link) costs frames, never data: with an
 // /events stream that is never read and CSV downloads running all the while, feeding pairs goes
 // on at the speed it has without clients, and the history keeps every row.

@@ -6,6 +6,7 @@
 #include <array>
 #include <atomic>
 #include <chrono>
+#include <cmath>
 #include <condition_variable>
 #include <deque>
 #include <fstream>
@@ -186,6 +187,10 @@ struct Dashboard::Impl {
   std::string last_label;
   analysis::PairModes last_modes;
   std::array<double, record::kPairExtraColumns> last_extras{};
+  // Per-mode tracking over the current phase segment: sums of (X_m - X_s)^2 and (F_m + F_s)^2.
+  std::string segment_label;
+  std::vector<double> segment_sq_x, segment_sq_f;
+  long segment_rows = 0;
   std::array<std::uint64_t, 2> rate_count{};
   std::array<Clock::time_point, 2> rate_since{};
   std::array<double, 2> rate_hz{};
@@ -413,7 +418,45 @@ struct Dashboard::Impl {
                 {"mf", Vector(last_row.master_force_N, n)},
                 {"sf", Vector(last_row.slave_force_N, n)},
                 {"master", side(last_modes.master)},
-                {"slave", side(last_modes.slave)}};
+                {"slave", side(last_modes.slave)},
+                {"tracking", TrackingJson()}};
+  }
+
+  // RMS per mode of X_m - X_s [m] and F_m + F_s [N] since the current phase began.
+  json TrackingJson() const {
+    json x = json::array(), f = json::array();
+    const double count = segment_rows > 0 ? static_cast<double>(segment_rows) : 1.0;
+    for (int j = 0; j < n; ++j) {
+      x.push_back(segment_rows > 0 ? json(std::sqrt(segment_sq_x[j] / count)) : json(nullptr));
+      f.push_back(segment_rows > 0 ? json(std::sqrt(segment_sq_f[j] / count)) : json(nullptr));
+    }
+    return json{{"phase", segment_label},
+                {"rows", segment_rows},
+                {"rms_x_m", std::move(x)},
+                {"rms_f_N", std::move(f)}};
+  }
+
+  void AddTracking(const std::string& label, const analysis::PairModes& pm) {
+    if (label != segment_label || segment_sq_x.size() != static_cast<std::size_t>(n)) {
+      segment_label = label;
+      segment_sq_x.assign(static_cast<std::size_t>(n), 0.0);
+      segment_sq_f.assign(static_cast<std::size_t>(n), 0.0);
+      segment_rows = 0;
+    }
+    const modal::SideModes &ms = pm.master, &ss = pm.slave;
+    if (ms.position_modes_m.size() != n || ss.position_modes_m.size() != n ||
+        ms.force_modes_N.size() != n || ss.force_modes_N.size() != n ||
+        !ms.position_modes_m.allFinite() || !ss.position_modes_m.allFinite() ||
+        !ms.force_modes_N.allFinite() || !ss.force_modes_N.allFinite()) {
+      return;
+    }
+    for (int j = 0; j < n; ++j) {
+      const double ex = ms.position_modes_m(j) - ss.position_modes_m(j);
+      const double ef = ms.force_modes_N(j) + ss.force_modes_N(j);
+      segment_sq_x[static_cast<std::size_t>(j)] += ex * ex;
+      segment_sq_f[static_cast<std::size_t>(j)] += ef * ef;
+    }
+    ++segment_rows;
   }
 
   void AddEvent(int side, const NodeView& v, double t_s) {
@@ -541,6 +584,7 @@ void Dashboard::FeedPair(const record::RecordingRow& row, const std::string& lab
   // Into the history in blocks (the caller flushes the rest once per wakeup): a lock per row
   // was a sixth of the analyzer's time at 10 kHz.
   if (m.pending.size() >= kFlushRows * m.stride) FlushPending();
+  m.AddTracking(label, pm);
   m.have_pair = true;
   m.last_row = row;
   m.last_label = label;

@@ -170,6 +170,15 @@ def test_dashboard_browser(options, exe, work, processes, check):
             "document.getElementById('phase').textContent]")
         print("  page: slave force THD %s at master sequence %s (phase %s)"
               % (shown_thd, shown_seq, shown_phase))
+        tracked = js("Array.from(document.querySelectorAll('#tracking tr')).slice(1).map("
+                     "r => [r.cells[0].textContent, r.cells[1].textContent, "
+                     "r.cells[2].textContent])")
+        print("  per-mode tracking: %s" % tracked)
+        check([r[0] for r in tracked] == ["a0", "a1", "b1", "a2", "b2"] and
+              all(float(r[1]) >= 0 and float(r[2]) >= 0 for r in tracked
+                  if r[1] != "-" and r[2] != "-") and
+              sum(1 for r in tracked if r[1] != "-" and r[2] != "-") == 5,
+              "the per-mode tracking table shows RMS X_m - X_s and F_m + F_s for every mode")
 
         print("== freeze")
         driver.find_element("id", "freeze").click()

@@ -108,6 +108,13 @@
       series(m, AXIS_COLOURS[k], false)), "content rate", { min: 0, max: 1 });
     state.charts.content = lineChart("content", modes.map((m, k) =>
       series(m, AXIS_COLOURS[k], false)), "content rate", { min: 0, max: 1 });
+    const table = $("tracking");
+    modes.forEach((m) => {
+      const row = table.insertRow();
+      row.insertCell().textContent = m;
+      row.insertCell().id = "track-x-" + m;
+      row.insertCell().id = "track-f-" + m;
+    });
     $("download").href = q("history.csv?seconds=" + layout.history_s);
     $("download").textContent = "Download the last " + layout.history_s + " s (CSV)";
   }
@@ -160,6 +167,15 @@
     $("thd-slave-x").textContent = sig(f.slave.thd_x);
     $("thd-slave-f").textContent = sig(f.slave.thd_f);
     $("thd-mseq").textContent = f.m_seq;
+    if (f.tracking) {
+      state.layout.mode_names.forEach((m, k) => {
+        const x = f.tracking.rms_x_m[k];
+        $("track-x-" + m).textContent = fmt(x === null ? NaN : x * 1e6, 2);
+        $("track-f-" + m).textContent = fmt(f.tracking.rms_f_N[k], 3);
+      });
+      $("tracking-phase").textContent = f.tracking.phase || "-";
+      $("tracking-rows").textContent = f.tracking.rows;
+    }
     $("thd-slave-f").dataset.mseq = f.m_seq;
     state.dirty = true;
   }
