@@ -9,6 +9,8 @@
 # taken; "off": none); HAPNET_DASHBOARD_LINGER_S: keep it up this long after the run (default 0).
 # HAPNET_DEADBAND=1: the nodes run deploy/config/{master,slave}-deadband.yaml (link.deadband on,
 # docs/deadband.md); the demo then prints the samples each node sent and received a second.
+# HAPNET_MODAL=grasp-soft|manipulation-stiff: the nodes run deploy/config/{master,slave}-<that>.yaml
+# (control.modal_space, docs/control.md); the summary's per-mode table shows what it changes.
 set -euo pipefail
 root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 cd "$root"
@@ -29,6 +31,17 @@ configs=(deploy/config/master.yaml deploy/config/slave.yaml)
 if [ "${HAPNET_DEADBAND:-0}" = 1 ]; then
   configs=(deploy/config/master-deadband.yaml deploy/config/slave-deadband.yaml)
   echo "== deadband coding on: ${configs[*]}"
+fi
+if [ -n "${HAPNET_MODAL:-}" ]; then
+  if [ "${HAPNET_DEADBAND:-0}" = 1 ]; then
+    echo "HAPNET_MODAL and HAPNET_DEADBAND: one at a time (each picks the node configs)" >&2
+    exit 2
+  fi
+  configs=("deploy/config/master-$HAPNET_MODAL.yaml" "deploy/config/slave-$HAPNET_MODAL.yaml")
+  for c in "${configs[@]}"; do
+    [ -f "$c" ] || { echo "HAPNET_MODAL=$HAPNET_MODAL: no $c" >&2; exit 2; }
+  done
+  echo "== control in the modal space: ${configs[*]}"
 fi
 pids=()
 cleanup() {
@@ -92,9 +105,9 @@ echo "== recording complete: every cycle of both nodes (lost 0 / 0, dropped by t
 import json, sys
 for path in sys.argv[1:]:
     s = json.load(open(path))
-    print("== %s: sent %.0f, received %.0f samples a second of %.0f cycles (deadband %s)"
-          % (s["side"], s["samples_sent_per_s"], s["samples_received_per_s"], s["rate_hz"],
-             s["deadband"]))
+    print("== %s: sent %.0f, received %.0f samples a second of %.0f cycles (deadband %s); "
+          "control law: %s" % (s["side"], s["samples_sent_per_s"], s["samples_received_per_s"],
+                               s["rate_hz"], s["deadband"], s.get("control_law", "?")))
 PY
 echo "== offline analysis of the live recording"
 # The modes CSV comes from the recording, by the same per-sample code as live: writing its 46

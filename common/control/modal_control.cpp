@@ -1,5 +1,6 @@
 #include "hapnet/control/modal_control.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <stdexcept>
@@ -119,6 +120,25 @@ std::string ModeSettingProblem(const ModeSetting& s, const BilateralGains& defau
     return role + " with kf_m_per_s2_N 0 controls nothing (use role free)";
   }
   return "";
+}
+
+std::string DescribeModalControl(const ModalControlConfig& config, const BilateralGains& defaults,
+                                 int axes) {
+  if (!config.enabled) return "per axis";
+  std::string out = "modal space:";
+  const char* sep = " ";
+  for (int j = 0; j < std::min(axes, kMaxAxes); ++j) {
+    if (!config.named[static_cast<std::size_t>(j)]) continue;
+    const ModeSetting& s = config.modes[static_cast<std::size_t>(j)];
+    const BilateralGains g = ResolvedGains(s, defaults);
+    out += sep + modal::ModeName(j) + " " + ModeRoleName(s.role);
+    if (HasPosition(s.role)) out += " kp " + Text(g.kp_per_s2) + " kv " + Text(g.kv_per_s);
+    out += " kf " + Text(g.kf_m_per_s2_N);
+    if (s.position_scale != 1.0) out += " position_scale " + Text(s.position_scale);
+    if (s.force_scale != 1.0) out += " force_scale " + Text(s.force_scale);
+    sep = "; ";
+  }
+  return out;
 }
 
 ModalLaw::ModalLaw(std::span<const double> angles_rad, const ModalControlConfig& config,

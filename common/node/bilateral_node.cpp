@@ -111,7 +111,9 @@ struct BilateralNode::Impl {
                           c.deadband.enabled
                               ? std::string(control::DeadbandSpaceName(c.deadband.space)) + ", " +
                                     control::DeadbandReconstructionName(c.deadband.reconstruction)
-                              : "off"}),
+                              : "off",
+                          control::DescribeModalControl(c.control.modal, c.control.gains,
+                                                        c.axes())}),
         session_id(NewSessionId()) {
     if (drive->axes() != c.axes()) {
       throw std::runtime_error("the drives have " + std::to_string(drive->axes()) +

@@ -172,6 +172,7 @@ std::string Telemetry::Json(CouplingState final_state, SafeReason final_reason,
                   {"samples_sent_per_s", PerSecond(s.link.sent, s.cycles, info_.rate_hz)},
                   {"samples_received_per_s", PerSecond(s.peer.accepted, s.cycles, info_.rate_hz)},
                   {"deadband", info_.deadband},
+                  {"control_law", info_.control_law},
                   {"send_errors", s.link.send_errors},
                   {"receive_overflow", s.link.receive_overflow},
                   {"received_before_start", s.link.before_start},
@@ -247,7 +248,8 @@ std::string Telemetry::Text(CouplingState final_state, SafeReason final_reason) 
     << " a second; received " << PerSecond(s.peer.accepted, s.cycles, info_.rate_hz)
     << " a second; deadband " << info_.deadband << "; errors " << s.link.send_errors
     << "), safe entries " << s.safe_entries << ", ramp-ins " << s.ramp_ins << ", stale cycles "
-    << s.stale_cycles << ", saturated cycles " << s.saturated_cycles << "\n";
+    << s.stale_cycles << ", saturated cycles " << s.saturated_cycles << "\n"
+    << "  control law: " << info_.control_law << "\n";
   if (s.has_telemetry) {
     t << "  telemetry: offered " << s.telemetry.offered << ", written " << s.telemetry.written
       << " in " << s.telemetry.batches << " batches, dropped " << s.telemetry.dropped

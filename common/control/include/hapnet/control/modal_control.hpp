@@ -86,6 +86,12 @@ BilateralGains ResolvedGains(const ModeSetting& s, const BilateralGains& default
 std::string ModeSettingProblem(const ModeSetting& s, const BilateralGains& defaults,
                                double dob_cutoff_rad_s);
 
+/// A one-line description of the law for @p axes modes with per-axis gains @p defaults:
+/// "per axis", or "modal space: " and each named mode with its role, resolved gains and scales
+/// ("a0 bilateral kp 2500 kv 100 kf 2", "a1 ... position_scale 0.5"). For statistics and logs.
+std::string DescribeModalControl(const ModalControlConfig& config, const BilateralGains& defaults,
+                                 int axes);
+
 /// The modal law of one side for N actuators at given angles.
 class ModalLaw {
  public:

@@ -100,6 +100,9 @@ struct RunInfo {
   bool security = false;
   /// `link.deadband`: "off", or its space and reconstruction ("axes, predict").
   std::string deadband = "off";
+  /// The bilateral law: "per axis" or the named modes of `control.modal_space`
+  /// (control::DescribeModalControl).
+  std::string control_law = "per axis";
 };
 
 class Telemetry {
