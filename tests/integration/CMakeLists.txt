@@ -49,6 +49,8 @@ set_tests_properties(recording_survives_kill PROPERTIES RUN_SERIAL TRUE LABELS i
 hapnet_integration_test(deadband_dds test_deadband.py)
 # The whole paper scenario (29 s): left to CI with the other long ones (label long).
 set_tests_properties(deadband_dds PROPERTIES RUN_SERIAL TRUE LABELS "integration;long" TIMEOUT 120)
+hapnet_integration_test(modal_dds test_modal_dds.py)
+set_tests_properties(modal_dds PROPERTIES RUN_SERIAL TRUE LABELS "integration;long" TIMEOUT 120)
 # The telemetry path: a late analyzer, stopped for 1 s, still records every cycle.
 hapnet_integration_test(telemetry_lossless test_telemetry.py)
 set_tests_properties(telemetry_lossless PROPERTIES RUN_SERIAL TRUE LABELS integration TIMEOUT 120
@@ -82,5 +84,5 @@ set_tests_properties(long_steady_link PROPERTIES RUN_SERIAL TRUE
 set_property(TEST loopback_three_processes watchdog_kill_and_restart can_system link_emulator
                   latency_run two_host_netns pair_10khz pair_under_load delay_compensation
                   recording_survives_kill faults_below_hapnet dashboard_browser network_delay
-                  long_steady_link telemetry_lossless deadband_dds
+                  long_steady_link telemetry_lossless deadband_dds modal_dds
              APPEND PROPERTY LABELS timing)

@@ -538,6 +538,25 @@ def paper_findings(analyzer, recording, summary_path):
     return out
 
 
+def per_mode_tracking(summary_path):
+    """The summary's per-mode tracking table (hapnet-analyzer offline --summary): per label,
+    per mode, (RMS X_m - X_s [um], RMS F_m + F_s [N]). {} if the summary has none."""
+    out, modes = {}, None
+    with open(summary_path) as md:
+        for line in md:
+            cells = [c.strip() for c in line.strip().strip("|").split("|")]
+            if modes is None and len(cells) > 1 and cells[0] == "phase" and cells[1] == "a0":
+                modes = cells[1:]
+            elif modes is not None and line.startswith("|") and len(cells) == len(modes) + 1:
+                if cells[0].startswith("---"):
+                    continue
+                out[cells[0]] = {m: tuple(float(v) for v in c.split(" / "))
+                                 for m, c in zip(modes, cells[1:])}
+            elif modes is not None and out:
+                break
+    return out
+
+
 def run_fault_case(exe, source, work, tag, domain, prefix, rate_hz, duration_s, internal=""):
     """Master, slave and the live analyzer (grasp-short scenario, tests/integration/config) at
     rate_hz for duration_s, both nodes on a Cyclone XML with @p internal (cyclone_xml_with).
