@@ -48,11 +48,11 @@ if [ "$what" = asan ] || [ "$what" = all ]; then
   export ASAN_OPTIONS=detect_leaks=1:abort_on_error=1:detect_stack_use_after_return=0
   export UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1
   # The two whole-scenario model-mediation sweeps (8 paper runs, 150 s under ASan) and the
-  # deadband's three 50 ms paper runs (22 s) and the modal control's four (7 s in the release
-  # build) are left to the release build: the same cycle runs under ASan in the shorter mmt,
-  # deadband and modal tests.
+  # deadband's three 50 ms paper runs (22 s) and the modal control's paper runs (12 s in the
+  # release build) are left to the release build: the same cycle runs under ASan in the shorter
+  # mmt, deadband and modal tests.
   (cd build-asan && ctest --output-on-failure --timeout 300 -LE "integration|socketcan|bench" \
-    -E "^(DelayCompensation\.ModelMediation(TracksTheDelayedMasterAt50ms|StaysBoundedAt200ms)|DeadbandPaper\.WorksWithTheDelayCompensationAt50ms|ModalPaperDelay\..*)$") ||
+    -E "^(DelayCompensation\.ModelMediation(TracksTheDelayedMasterAt50ms|StaysBoundedAt200ms)|DeadbandPaper\.WorksWithTheDelayCompensationAt50ms|ModalPaper.*\..*)$") ||
     status=1
   (cd build-asan && ctest --output-on-failure --timeout 300 --repeat until-pass:2 \
     -R "^(latency_run|dds_security|delay_compensation)$") ||

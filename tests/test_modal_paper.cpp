@@ -64,38 +64,36 @@ double F(const ModalRun& r, const std::string& label, int mode) {
   return r.by_label.at(label).rms_mode_force_sum_N.at(static_cast<std::size_t>(mode));
 }
 
+// Each run once per process, when a test first needs it (ctest runs every test in a process of
+// its own).
 class ModalPaper : public ::testing::Test {
  protected:
-  static void SetUpTestSuite() {
-    per_axis_ = new ModalRun(Simulate(test::PaperScenario("paper.yaml")));
-    modal_defaults_ = new ModalRun(Simulate(test::PaperScenario("paper-modal-per-axis.yaml")));
-    grasp_soft_ = new ModalRun(Simulate(test::PaperScenario("paper-grasp-soft.yaml")));
-    stiff_ = new ModalRun(Simulate(test::PaperScenario("paper-manipulation-stiff.yaml")));
+  static const ModalRun& Of(const std::string& file) {
+    static std::map<std::string, ModalRun> runs;
+    auto it = runs.find(file);
+    if (it == runs.end()) it = runs.emplace(file, Simulate(test::PaperScenario(file))).first;
+    return it->second;
   }
-  static void TearDownTestSuite() {
-    for (ModalRun* r : {per_axis_, modal_defaults_, grasp_soft_, stiff_}) delete r;
-  }
-  static ModalRun *per_axis_, *modal_defaults_, *grasp_soft_, *stiff_;
+  const ModalRun& per_axis() const { return Of("paper.yaml"); }
+  const ModalRun& modal_defaults() const { return Of("paper-modal-per-axis.yaml"); }
+  const ModalRun& grasp_soft() const { return Of("paper-grasp-soft.yaml"); }
+  const ModalRun& stiff() const { return Of("paper-manipulation-stiff.yaml"); }
 };
-ModalRun* ModalPaper::per_axis_ = nullptr;
-ModalRun* ModalPaper::modal_defaults_ = nullptr;
-ModalRun* ModalPaper::grasp_soft_ = nullptr;
-ModalRun* ModalPaper::stiff_ = nullptr;
 
 const char* const kLabels[] = {"free", "grasp", "horizontal", "vertical", "release"};
 
 TEST_F(ModalPaper, ThePerAxisGainsInTheModalSpaceReproducePaperYaml) {
-  ASSERT_TRUE(per_axis_->findings.hold());
-  EXPECT_TRUE(modal_defaults_->findings.hold());
+  ASSERT_TRUE(per_axis().findings.hold());
+  EXPECT_TRUE(modal_defaults().findings.hold());
   for (const char* label : kLabels) {
     for (int j = 0; j < 5; ++j) {
       // The closed loop carries the rounding of the two products along 23 s, through the ball's
       // contact and the stand's friction: measured up to 1.5% in the smallest force modes.
-      EXPECT_NEAR(X(*modal_defaults_, label, j), X(*per_axis_, label, j),
-                  0.03 * X(*per_axis_, label, j) + 1e-9)
+      EXPECT_NEAR(X(modal_defaults(), label, j), X(per_axis(), label, j),
+                  0.03 * X(per_axis(), label, j) + 1e-9)
           << label << " mode " << j;
-      EXPECT_NEAR(F(*modal_defaults_, label, j), F(*per_axis_, label, j),
-                  0.03 * F(*per_axis_, label, j) + 1e-4)
+      EXPECT_NEAR(F(modal_defaults(), label, j), F(per_axis(), label, j),
+                  0.03 * F(per_axis(), label, j) + 1e-4)
           << label << " mode " << j;
     }
   }
@@ -104,28 +102,28 @@ TEST_F(ModalPaper, ThePerAxisGainsInTheModalSpaceReproducePaperYaml) {
 TEST_F(ModalPaper, ASoftGraspIsForceFaithfulAndGivesWayInA0Only) {
   // Measured: a0's F_m + F_s in the grasp 0.076 N against 0.186 N, its X_m - X_s 3.0 against
   // 0.86 um: the slave yields to the ball, and the operator feels the grasp more truly.
-  EXPECT_LE(F(*grasp_soft_, "grasp", kA0), 0.5 * F(*per_axis_, "grasp", kA0));
-  EXPECT_GE(X(*grasp_soft_, "grasp", kA0), 2.0 * X(*per_axis_, "grasp", kA0));
+  EXPECT_LE(F(grasp_soft(), "grasp", kA0), 0.5 * F(per_axis(), "grasp", kA0));
+  EXPECT_GE(X(grasp_soft(), "grasp", kA0), 2.0 * X(per_axis(), "grasp", kA0));
   // The manipulation modes keep their tracking (within 20%).
   for (const int j : {kA1, kB1}) {
-    EXPECT_LE(X(*grasp_soft_, "horizontal", j), 1.2 * X(*per_axis_, "horizontal", j)) << j;
-    EXPECT_LE(X(*grasp_soft_, "vertical", j), 1.2 * X(*per_axis_, "vertical", j)) << j;
+    EXPECT_LE(X(grasp_soft(), "horizontal", j), 1.2 * X(per_axis(), "horizontal", j)) << j;
+    EXPECT_LE(X(grasp_soft(), "vertical", j), 1.2 * X(per_axis(), "vertical", j)) << j;
   }
-  EXPECT_TRUE(grasp_soft_->findings.hold());
+  EXPECT_TRUE(grasp_soft().findings.hold());
 }
 
 TEST_F(ModalPaper, StiffManipulationKeepsTheDeformationForceFromTheMaster) {
   // b1 four times stiffer: half the error or less in vertical manipulation (0.16 against
   // 0.38 um measured).
-  EXPECT_LE(X(*stiff_, "vertical", kB1), 0.5 * X(*per_axis_, "vertical", kB1));
+  EXPECT_LE(X(stiff(), "vertical", kB1), 0.5 * X(per_axis(), "vertical", kB1));
   // a2 and b2 position only: the operator's fingers feel a fifth of the deformation force or
   // less (b2: 0.08 against 0.97 N measured, a2 0.035 against 0.17 N), while the slave's ball
   // pushes back in full.
   for (const char* label : {"grasp", "horizontal", "vertical"}) {
     for (const int j : {kA2, kB2}) {
-      EXPECT_LE(stiff_->master_force_N.at(label)[j], 0.25 * per_axis_->master_force_N.at(label)[j])
+      EXPECT_LE(stiff().master_force_N.at(label)[j], 0.25 * per_axis().master_force_N.at(label)[j])
           << label << " mode " << j;
-      EXPECT_GE(stiff_->slave_force_N.at(label)[j], 0.8 * per_axis_->slave_force_N.at(label)[j])
+      EXPECT_GE(stiff().slave_force_N.at(label)[j], 0.8 * per_axis().slave_force_N.at(label)[j])
           << label << " mode " << j;
     }
   }
