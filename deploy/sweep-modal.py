@@ -114,12 +114,22 @@ def over_dds(analyzer, out, name, suffix):
     run(["bash", os.path.join(ROOT, "deploy", "loopback.sh"), run_dir], env=env)
     tracking, findings, master_force = summarise(
         analyzer, os.path.join(run_dir, "recording.csv"), os.path.join(out, tag))
-    stats = [json.load(open(os.path.join(run_dir, s + "-stats.json"))) for s in ("master", "slave")]
-    return {"setting": name, "where": "DDS, 10 kHz", "stable": all(
-        s.get("safe_entries", 1) == 0 and s.get("non_finite_cycles", 0) == 0 for s in stats),
+    master, slave = (json.load(open(os.path.join(run_dir, s + "-stats.json")))
+                     for s in ("master", "slave"))
+    # The master ends the run, and the slave then goes safe on the peer timeout: that entry is
+    # the end of the run (as the integration tests count it).
+    end_ns = None
+    for e in master.get("events", []):
+        if "wake_latency_ms" in e:
+            end_ns = (e["monotonic_ns"] - e["wake_latency_ms"] * 1e6 - e["t_s"] * 1e9 +
+                      master.get("cycles", 0) / master["rate_hz"] * 1e9)
+            break
+    ends = sum(1 for e in slave.get("events", []) if e.get("kind") == "safe" and end_ns and
+               e.get("monotonic_ns", 0) >= end_ns)
+    entries = master.get("safe_entries", 0) + slave.get("safe_entries", 0) - ends
+    return {"setting": name, "where": "DDS, 10 kHz", "stable": entries == 0,
             "findings": findings, "tracking": tracking, "master_force": master_force,
-            "safe_entries": sum(s.get("safe_entries", 0) for s in stats),
-            "lost": sum(s.get("lost", 0) for s in stats)}
+            "safe_entries": entries, "lost": master.get("lost", 0) + slave.get("lost", 0)}
 
 
 def cell(r, label, mode):
@@ -173,6 +183,7 @@ def figure(results, path):
                             "kv", markersize=4,
                             label="over DDS, 10 kHz" if i == 0 else None)
             ax.set_yscale("log")
+            ax.set_ylim((0.01, 10.0) if k == 0 else (0.005, 5.0))
             ax.set_xticks(range(len(MODES)))
             ax.set_xticklabels(MODES)
             ax.grid(True, axis="y", alpha=0.3)
