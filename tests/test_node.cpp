@@ -700,6 +700,24 @@ TEST(NodeConfig, LoadsTheShippedConfigs) {
     EXPECT_DOUBLE_EQ(d.deadband.keepalive_hz, 200.0);
     EXPECT_DOUBLE_EQ(d.rate_hz, 10000.0);  // the rest from its base
   }
+  EXPECT_FALSE(m.control.modal.enabled);  // the per-axis law by default
+  for (auto [file, side] : {std::pair{"/master-grasp-soft.yaml", control::Side::kMaster},
+                            std::pair{"/slave-grasp-soft.yaml", control::Side::kSlave}}) {
+    const NodeConfig d = app::LoadNodeConfig(kConfigDir + file, side);
+    ASSERT_TRUE(d.control.modal.enabled) << file;
+    EXPECT_TRUE(d.control.modal.named[0] && !d.control.modal.named[1]);
+    EXPECT_DOUBLE_EQ(d.control.modal.modes[0].kp_per_s2, 2500.0);
+    EXPECT_DOUBLE_EQ(d.control.modal.modes[0].kf_m_per_s2_N, 2.0);
+  }
+  for (auto [file, side] :
+       {std::pair{"/master-manipulation-stiff.yaml", control::Side::kMaster},
+        std::pair{"/slave-manipulation-stiff.yaml", control::Side::kSlave}}) {
+    const NodeConfig d = app::LoadNodeConfig(kConfigDir + file, side);
+    ASSERT_TRUE(d.control.modal.enabled) << file;
+    EXPECT_EQ(d.control.modal.modes[3].role, control::ModeRole::kPosition);
+    EXPECT_EQ(d.control.modal.modes[4].role, control::ModeRole::kPosition);
+    EXPECT_DOUBLE_EQ(d.control.modal.modes[1].kp_per_s2, 4e4);
+  }
 }
 
 TEST(NodeConfig, RefusesBadFilesNamingFileKeyAndValue) {
@@ -767,6 +785,14 @@ TEST(NodeConfig, RefusesBadFilesNamingFileKeyAndValue) {
   refuse("link: {deadband: {floor: {force: 0.1}}}\n", control::Side::kSlave,
          {"unknown key 'link.deadband.floor.force'"});
   refuse("link: {delay_s: 0.01}\n", control::Side::kSlave, {"unknown key 'link.delay_s'"});
+  // control.modal_space: checked per mode, named with its file position.
+  refuse("control: {modal_space: {b3: {role: free}}}\n", control::Side::kMaster,
+         {":2:", "control.modal_space.b3", "no mode 'b3' with 5 actuators", "a0, a1, b1, a2, b2"});
+  refuse("control: {modal_space: {a2: {role: position, force_scale: 3}}}\n",
+         control::Side::kSlave,
+         {":2:", "control.modal_space.a2.force_scale", "mode a2", "force_scale means nothing"});
+  refuse("control:\n  modal_space:\n    a0: {role: position, kv_per_s: 0}\n",
+         control::Side::kMaster, {":4:", "control.modal_space.a0.kv_per_s", "not asymptotically"});
   const std::string f = dir.Write("m.yaml", "drive: {scenario: missing.yaml}\n");
   EXPECT_THROW(app::LoadNodeConfig(f, control::Side::kMaster), config::ConfigError);
 }
