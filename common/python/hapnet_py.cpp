@@ -92,6 +92,8 @@ py::list StatsList(const std::vector<hapnet::analysis::PhaseStats>& stats) {
     d["rms_position_error_m"] = p.rms_position_error_m;
     d["rms_force_sum_N"] = p.rms_force_sum_N;
     d["max_position_error_m"] = p.max_position_error_m;
+    d["rms_mode_position_error_m"] = p.rms_mode_position_error_m;
+    d["rms_mode_force_sum_N"] = p.rms_mode_force_sum_N;
     out.append(d);
   }
   return out;

@@ -155,6 +155,18 @@ def test_the_summary_is_the_analyzers(run):
     grasp = [p for p in s["by_label"] if p["label"] == "grasp"][0]
     free = [p for p in s["by_label"] if p["label"] == "free"][0]
     assert grasp["slave"]["mean_thd_x"] > 2 * free["slave"]["mean_thd_x"]  # Section 5.2
+    # Per mode: RMS X_m - X_s and F_m + F_s, against the modes computed here from the recording.
+    assert len(grasp["rms_mode_position_error_m"]) == len(s["mode_names"])
+    rec = hapnet.read_recording(run["rec"])
+    t = hapnet.DfsTransform([float(a) for a in rec["metadata"]["angles_deg"].split(",")])
+    rows = [k for k, label in enumerate(rec["phase"]) if label == "grasp"]
+    dx = t.modes(rec["master_position_m"][rows]) - t.modes(rec["slave_position_m"][rows])
+    df = t.modes(rec["master_force_N"][rows]) + t.modes(rec["slave_force_N"][rows])
+    for j in range(len(s["mode_names"])):
+        assert abs(grasp["rms_mode_position_error_m"][j] - (dx[:, j] ** 2).mean() ** 0.5) <= \
+            1e-9 + 1e-6 * grasp["rms_mode_position_error_m"][j]
+        assert abs(grasp["rms_mode_force_sum_N"][j] - (df[:, j] ** 2).mean() ** 0.5) <= \
+            1e-9 + 1e-6 * grasp["rms_mode_force_sum_N"][j]
 
 
 @pytest.mark.parametrize("angles", [[10.0, 370.0, 100.0, 1.0, 2.0],
