@@ -304,13 +304,12 @@ TEST(Scenario, ReadsTheModalSpacePerModeByName) {
   using hapnet::control::ModeRole;
   EXPECT_FALSE(hapnet::sim::LoadScenario(dir.Write("min.yaml", kMinimal)).control.modal.enabled);
   const auto s = hapnet::sim::LoadScenario(dir.Write(
-      "modal.yaml", kMinimal +
-                        "control:\n"
-                        "  kp_per_s2: 2.0e4\n"
-                        "  modal_space:\n"
-                        "    a0: {role: force, kf_m_per_s2_N: 2.5}\n"
-                        "    b1: {kp_per_s2: 3.6e4, kv_per_s: 380, position_scale: 0.5,\n"
-                        "         force_scale: 2}\n"));
+      "modal.yaml", kMinimal + "control:\n"
+                               "  kp_per_s2: 2.0e4\n"
+                               "  modal_space:\n"
+                               "    a0: {role: force, kf_m_per_s2_N: 2.5}\n"
+                               "    b1: {kp_per_s2: 3.6e4, kv_per_s: 380, position_scale: 0.5,\n"
+                               "         force_scale: 2}\n"));
   const auto& m = s.control.modal;
   EXPECT_TRUE(m.enabled);
   EXPECT_TRUE(m.named[0] && m.named[2] && !m.named[1]);
@@ -329,9 +328,9 @@ TEST(Scenario, RefusesModalSettingsThatAreUnstableOrMeaningless) {
   // Three actuators: a0, a1, b1 only.
   ExpectRefused(kMinimal + "control:\n  modal_space:\n    b2: {role: free}\n",
                 {":6:", "control.modal_space.b2", "no mode 'b2' with 3 actuators", "a0, a1, b1"});
-  ExpectRefused(kMinimal + "control:\n  modal_space:\n    a1: {role: position, force_scale: 2}\n",
-                {":6:", "control.modal_space.a1.force_scale", "mode a1",
-                 "force_scale means nothing"});
+  ExpectRefused(
+      kMinimal + "control:\n  modal_space:\n    a1: {role: position, force_scale: 2}\n",
+      {":6:", "control.modal_space.a1.force_scale", "mode a1", "force_scale means nothing"});
   ExpectRefused(kMinimal + "control:\n  modal_space:\n    a0: {role: position, kp_per_s2: 0}\n",
                 {":6:", "control.modal_space.a0.kp_per_s2", "mode a0", "not asymptotically"});
   // A zero per-axis position gain makes a position mode that names no gain unstable.

@@ -709,9 +709,8 @@ TEST(NodeConfig, LoadsTheShippedConfigs) {
     EXPECT_DOUBLE_EQ(d.control.modal.modes[0].kp_per_s2, 2500.0);
     EXPECT_DOUBLE_EQ(d.control.modal.modes[0].kf_m_per_s2_N, 2.0);
   }
-  for (auto [file, side] :
-       {std::pair{"/master-manipulation-stiff.yaml", control::Side::kMaster},
-        std::pair{"/slave-manipulation-stiff.yaml", control::Side::kSlave}}) {
+  for (auto [file, side] : {std::pair{"/master-manipulation-stiff.yaml", control::Side::kMaster},
+                            std::pair{"/slave-manipulation-stiff.yaml", control::Side::kSlave}}) {
     const NodeConfig d = app::LoadNodeConfig(kConfigDir + file, side);
     ASSERT_TRUE(d.control.modal.enabled) << file;
     EXPECT_EQ(d.control.modal.modes[3].role, control::ModeRole::kPosition);
@@ -788,8 +787,7 @@ TEST(NodeConfig, RefusesBadFilesNamingFileKeyAndValue) {
   // control.modal_space: checked per mode, named with its file position.
   refuse("control: {modal_space: {b3: {role: free}}}\n", control::Side::kMaster,
          {":2:", "control.modal_space.b3", "no mode 'b3' with 5 actuators", "a0, a1, b1, a2, b2"});
-  refuse("control: {modal_space: {a2: {role: position, force_scale: 3}}}\n",
-         control::Side::kSlave,
+  refuse("control: {modal_space: {a2: {role: position, force_scale: 3}}}\n", control::Side::kSlave,
          {":2:", "control.modal_space.a2.force_scale", "mode a2", "force_scale means nothing"});
   refuse("control:\n  modal_space:\n    a0: {role: position, kv_per_s: 0}\n",
          control::Side::kMaster, {":4:", "control.modal_space.a0.kv_per_s", "not asymptotically"});

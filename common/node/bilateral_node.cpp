@@ -106,14 +106,13 @@ struct BilateralNode::Impl {
                              1024,
                          4'000'000))),
         inbox(c.side, c.axes(), c.link_emulator, c.rate_hz, record.get()),
-        telemetry(RunInfo{control::SideName(c.side), c.rate_hz, c.axes(), c.watchdog.peer_timeout_s,
-                          c.watchdog.max_delay_s, c.dds.security.enabled,
-                          c.deadband.enabled
-                              ? std::string(control::DeadbandSpaceName(c.deadband.space)) + ", " +
-                                    control::DeadbandReconstructionName(c.deadband.reconstruction)
-                              : "off",
-                          control::DescribeModalControl(c.control.modal, c.control.gains,
-                                                        c.axes())}),
+        telemetry(RunInfo{
+            control::SideName(c.side), c.rate_hz, c.axes(), c.watchdog.peer_timeout_s,
+            c.watchdog.max_delay_s, c.dds.security.enabled,
+            c.deadband.enabled ? std::string(control::DeadbandSpaceName(c.deadband.space)) + ", " +
+                                     control::DeadbandReconstructionName(c.deadband.reconstruction)
+                               : "off",
+            control::DescribeModalControl(c.control.modal, c.control.gains, c.axes())}),
         session_id(NewSessionId()) {
     if (drive->axes() != c.axes()) {
       throw std::runtime_error("the drives have " + std::to_string(drive->axes()) +
