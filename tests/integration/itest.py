@@ -326,6 +326,31 @@ def run_pair(procs, exe, configs, tag, node_args, duration_s, stats, also_stop=(
     return rc
 
 
+def run_paper_pair(procs, exe, cfg_dir, master_yaml, slave_yaml, common, f, master_s=60.0):
+    """The live analyzer recording to f("rec.csv"), the slave, then (0.5 s later) the master with
+    cfg_dir/master_yaml and cfg_dir/slave_yaml and the options common, through the scenario
+    once (the master stops at its end, within master_s); then the slave and the analyzer get
+    SIGTERM. Statistics go to f("<side>-stats.json"). Returns {name: exit code}."""
+    rc = {}
+    procs.start("analyzer", [exe["analyzer"], "live", "-c",
+                             os.path.join(cfg_dir, "analyzer.yaml")] + common +
+                ["--recording", f("rec.csv"), "-q"])
+    procs.start("slave", [exe["slave"], "-c", os.path.join(cfg_dir, slave_yaml)] + common +
+                ["--stats-file", f("slave-stats.json"), "-q"])
+    time.sleep(0.5)
+    master = procs.start("master", [exe["master"], "-c", os.path.join(cfg_dir, master_yaml)] +
+                         common + ["--stats-file", f("master-stats.json"), "-q"])
+    try:
+        rc["master"] = master.wait(timeout=procs.remaining(master_s))
+    except subprocess.TimeoutExpired:
+        check(False, "master exits at the scenario's end")
+        master.kill()
+        rc["master"] = master.wait()
+    time.sleep(0.5)
+    rc.update(procs.stop_many(("slave", "analyzer")))
+    return rc
+
+
 def loss_percent(st):
     """Peer samples lost, in % of those the peer sent: lost / (accepted + lost); None without
     counters."""

@@ -34,25 +34,9 @@ def test_deadband_over_dds(options, exe, work, processes, check, stall_probe):
     env = dict(os.environ)
     env.pop("CYCLONEDDS_URI", None)
     procs = processes(env, deadline=t_begin + DEADLINE_S)
-    rc = {}
     try:
-        procs.start("analyzer", [exe["analyzer"], "live", "-c",
-                                 os.path.join(cfg, "analyzer.yaml")] + common +
-                    ["--recording", f("rec.csv"), "-q"])
-        procs.start("slave", [exe["slave"], "-c", os.path.join(cfg, "slave-deadband.yaml")] +
-                    common + ["--stats-file", f("slave-stats.json"), "-q"])
-        time.sleep(0.5)
-        master = procs.start("master", [exe["master"], "-c",
-                                        os.path.join(cfg, "master-deadband.yaml")] + common +
-                             ["--stats-file", f("master-stats.json"), "-q"])
-        try:
-            rc["master"] = master.wait(timeout=procs.remaining(60.0))
-        except subprocess.TimeoutExpired:
-            check(False, "master exits at the scenario's end")
-            master.kill()
-            rc["master"] = master.wait()
-        time.sleep(0.5)
-        rc.update(procs.stop_many(("slave", "analyzer")))
+        rc = itest.run_paper_pair(procs, exe, cfg, "master-deadband.yaml",
+                                  "slave-deadband.yaml", common, f)
     finally:
         procs.close()
     print("== exit codes:", rc)
