@@ -9,7 +9,7 @@ three shipped node configs (master.yaml, *-grasp-soft.yaml, *-manipulation-stiff
 DDS at 10 kHz by deploy/loopback.sh, and their live recordings are summarised the same way.
 Writes OUT/table.md (docs/control.md's tables), OUT/modal.csv and OUT/modal-comparison.png.
 
-Usage: deploy/sweep-modal.py [--build build] [--out out/modal-sweep] [--dds]
+Usage: deploy/sweep-modal.py [--build build] [--out out/modal-sweep] [--dds [--reuse-dds]]
 Needs Debian's python3-matplotlib for the figure (run with /usr/bin/python3). About 15 s
 (2 min with --dds)."""
 import argparse
@@ -53,7 +53,7 @@ def summarise(analyzer, recording, prefix):
     modes_csv = prefix + "-modes.csv"
     run([analyzer, "offline", "-i", recording, "-o", modes_csv, "--summary", "--summary-file",
          summary])
-    tracking, findings, names = {}, "", None
+    tracking, findings, names, thd = {}, "", None, ["nan", "nan"]
     with open(summary) as f:
         for line in f:
             cells = [c.strip() for c in line.strip().strip("|").split("|")]
@@ -67,6 +67,8 @@ def summarise(analyzer, recording, prefix):
                 names = "done"
             if line.startswith("Section 5.2 findings"):
                 findings = line.split(":", 1)[1].strip()
+            if line.startswith("- slave position THD in the grasp"):
+                thd = line.split("(", 1)[1].split(")", 1)[0].split(" against ")
     sums, rows = {}, {}
     with open(modes_csv) as f:
         for r in csv.DictReader(f):
@@ -77,7 +79,7 @@ def summarise(analyzer, recording, prefix):
                 acc[j] += float(r["m_F_" + m]) ** 2
     master_force = {label: [math.sqrt(v / rows[label]) for v in acc]
                     for label, acc in sums.items()}
-    return tracking, findings, master_force
+    return tracking, "%s (THD x_s %s / %s)" % (findings, thd[0], thd[1]), master_force
 
 
 def lockstep(sim, analyzer, out, name, source):
@@ -103,15 +105,17 @@ def lockstep(sim, analyzer, out, name, source):
             "safe_entries": int(float(row["safe_entries"]))}
 
 
-def over_dds(analyzer, out, name, suffix):
-    """One setting over DDS at 10 kHz (deploy/loopback.sh, no dashboard)."""
+def over_dds(analyzer, out, name, suffix, reuse):
+    """One setting over DDS at 10 kHz (deploy/loopback.sh, no dashboard); @reuse: summarise an
+    earlier run's recording in OUT again, where there is one."""
     tag = "dds" + (suffix or "-per-axis")
     run_dir = os.path.join(out, tag)
     env = dict(os.environ, HAPNET_HTTP="off", HAPNET_DOMAIN="58",
                HAPNET_PREFIX="sweep_modal_%d_" % os.getpid())
     if suffix:
         env["HAPNET_MODAL"] = suffix[1:]
-    run(["bash", os.path.join(ROOT, "deploy", "loopback.sh"), run_dir], env=env)
+    if not (reuse and os.path.exists(os.path.join(run_dir, "recording.csv"))):
+        run(["bash", os.path.join(ROOT, "deploy", "loopback.sh"), run_dir], env=env)
     tracking, findings, master_force = summarise(
         analyzer, os.path.join(run_dir, "recording.csv"), os.path.join(out, tag))
     master, slave = (json.load(open(os.path.join(run_dir, s + "-stats.json")))
@@ -205,13 +209,15 @@ def main():
     p.add_argument("--build", default=os.path.join(ROOT, "build"))
     p.add_argument("--out", default=os.path.join(ROOT, "out", "modal-sweep"))
     p.add_argument("--dds", action="store_true", help="also run the node configs over DDS")
+    p.add_argument("--reuse-dds", action="store_true",
+                   help="with --dds: summarise the DDS recordings already in OUT again")
     a = p.parse_args()
     os.makedirs(a.out, exist_ok=True)
     sim = os.path.join(a.build, "bin", "hapnet-sim")
     analyzer = os.path.join(a.build, "bin", "hapnet-analyzer")
     results = [lockstep(sim, analyzer, a.out, name, source) for name, source, _ in SETTINGS]
     if a.dds:
-        results += [over_dds(analyzer, a.out, name, suffix)
+        results += [over_dds(analyzer, a.out, name, suffix, a.reuse_dds)
                     for name, _, suffix in SETTINGS if suffix is not None]
     with open(os.path.join(a.out, "modal.csv"), "w", newline="") as f:
         w = csv.writer(f)
