@@ -22,7 +22,10 @@ std::string Text(double v) {
 // for fixed ones of this size) went through its blocked kernels, which cost more than the
 // arithmetic here: the modal cycle was 2.3 to 4 times the per-axis one. Built for AVX2 and FMA
 // as well, chosen at load time where the CPU has them.
-#if defined(__x86_64__) && defined(__GNUC__) && !defined(__clang__)
+// Not under the sanitizers: ThreadSanitizer crashes in the IFUNC resolver, which runs before its
+// runtime is up.
+#if defined(__x86_64__) && defined(__GNUC__) && !defined(__clang__) && \
+    !defined(__SANITIZE_THREAD__) && !defined(__SANITIZE_ADDRESS__)
 #define HAPNET_AVX2_CLONES __attribute__((target_clones("default", "arch=x86-64-v3")))
 #else
 #define HAPNET_AVX2_CLONES

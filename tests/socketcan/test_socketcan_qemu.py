@@ -36,7 +36,11 @@ DURATION_S = 6.0                # hapnet-slave --duration inside the VM
 RATE_HZ = 500                   # classic CAN, 5 axes: 1 kHz exceeds the bus (1205 us per cycle)
 DEADLINE_S = 180.0              # whole test (CTest TIMEOUT is 400 s)
 BUILD_TIMEOUT_S = 120.0         # first run downloads and unpacks the kernel (~70 MB)
-MIN_CYCLES = 500                # SYNCs required: the fault comes at 3 s of a 6 s run at 500 Hz
+# SYNCs required after NMT start: enough cycles on both sides of the fault (at 3 s of a 6 s run)
+# for the checks of the loop below. Not the rate: the guest runs under pure emulation (no KVM),
+# and its loop overruns by the host's speed. 500 Hz for 6 s is 3 000 cycles nominal; on a loaded
+# hour of this VM the guest managed 414-480 in three runs in a row (2026-12-21).
+MIN_CYCLES = 200
 FAULT_REACTION_CYCLES = 5       # the quick stop must come within this many cycles of the EMCY
 EMCY_INJECTED = 0x2310          # continuous over-current, what hapnet-drives sends
 
@@ -287,6 +291,8 @@ def main():
     check(all(len(s.data) == 0 for s in syncs), "every SYNC is 080# with no data (%d SYNCs)" % len(syncs))
     syncs = [s for s in syncs if s.pos > first_start]
     check(len(syncs) >= MIN_CYCLES, "%d SYNCs after NMT start (at least %d)" % (len(syncs), MIN_CYCLES))
+    print("        (information) the guest's loop: %d SYNCs in %.0f s at a nominal %d Hz (%.0f%%)"
+          % (len(syncs), DURATION_S, RATE_HZ, 100.0 * len(syncs) / (DURATION_S * RATE_HZ)))
     if len(syncs) < 2:
         return report(t0)
     # Activation: after NMT start the node sends SYNC (again every 5 ms) until every drive has
