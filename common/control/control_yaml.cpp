@@ -13,13 +13,6 @@ using config::kPositive;
 using config::MapReader;
 using config::Range;
 
-// A number as a user would write it (0.3, not 0.300000).
-std::string Text(double v) {
-  char buf[32];
-  std::snprintf(buf, sizeof buf, "%g", v);
-  return buf;
-}
-
 }  // namespace
 
 void ReadModalSpace(MapReader ms, ControlConfig& c, int axes) {
@@ -130,8 +123,9 @@ void ReadWatchdog(MapReader& w, WatchdogConfig& wd, double& hold_kp_per_s2, doub
   // the timeout and report a cut as samples too old.
   if (!(wd.max_delay_s > wd.peer_timeout_s)) {
     w.Fail(w.Has("max_delay_s") ? "max_delay_s" : "peer_timeout_s",
-           "max_delay_s " + Text(wd.max_delay_s) + " must be above peer_timeout_s " +
-               Text(wd.peer_timeout_s) + " (a sample's age includes the time since its arrival)");
+           "max_delay_s " + ShortNumber(wd.max_delay_s) + " must be above peer_timeout_s " +
+               ShortNumber(wd.peer_timeout_s) +
+               " (a sample's age includes the time since its arrival)");
   }
   wd.ramp_in_s = w.Number("ramp_in_s", wd.ramp_in_s, Range{0.0, 60.0, true});
   wd.safe_ramp_s = w.Number("safe_ramp_s", wd.safe_ramp_s, Range{0.0, 10.0, false});
@@ -195,10 +189,11 @@ void ReadDeadband(MapReader m, DeadbandSettings& d, const WatchdogConfig& watchd
                          : DeadbandReconstruction::kHold;
   d.keepalive_hz = m.Number("keepalive_hz", d.keepalive_hz, Range{0.0, 1e5, true});
   if (d.enabled && !(2.0 / d.keepalive_hz <= watchdog.peer_timeout_s)) {
-    m.Fail("keepalive_hz", "value " + Text(d.keepalive_hz) +
-                               " Hz is too slow: a keep-alive every " + Text(1e3 / d.keepalive_hz) +
+    m.Fail("keepalive_hz", "value " + ShortNumber(d.keepalive_hz) +
+                               " Hz is too slow: a keep-alive every " +
+                               ShortNumber(1e3 / d.keepalive_hz) +
                                " ms does not come twice within watchdog.peer_timeout_s " +
-                               Text(watchdog.peer_timeout_s * 1e3) +
+                               ShortNumber(watchdog.peer_timeout_s * 1e3) +
                                " ms (the watchdog judges the peer's liveness on the keep-alives)");
   }
   m.Finish();

@@ -2,20 +2,14 @@
 
 #include <algorithm>
 #include <cmath>
-#include <cstdio>
 #include <stdexcept>
+#include <utility>
 
 #include "hapnet/control/side_controller.hpp"
 #include "hapnet/modal/dfs.hpp"
 
 namespace hapnet::control {
 namespace {
-
-std::string Text(double v) {
-  char buf[32];
-  std::snprintf(buf, sizeof buf, "%g", v);
-  return buf;
-}
 
 // The products on the zero-padded matrices (leading dimension kMaxAxes), with P a compile-time
 // size so that each output column stays in registers. Eigen's products for dynamic sizes (and
@@ -85,42 +79,56 @@ BilateralGains ResolvedGains(const ModeSetting& s, const BilateralGains& d) noex
 }
 
 std::string ModeSettingProblem(const ModeSetting& s, const BilateralGains& defaults,
-                               double dob_cutoff_rad_s) {
+                               double dob_cutoff_rad_s, std::string* key) {
+  const auto problem = [key](const char* about, std::string message) {
+    if (key) *key = about;
+    return message;
+  };
   const BilateralGains g = ResolvedGains(s, defaults);
   const std::string role = std::string("role ") + ModeRoleName(s.role);
-  for (const double scale : {s.position_scale, s.force_scale}) {
+  for (const auto& [name, scale] :
+       {std::pair{"position_scale", s.position_scale}, std::pair{"force_scale", s.force_scale}}) {
     if (!(scale > 0.0 && scale <= 100.0)) {
-      return "a scale must be in (0, 100], got " + Text(scale);
+      return problem(name, "a scale must be in (0, 100], got " + ShortNumber(scale));
     }
   }
   if (!(g.kp_per_s2 >= 0.0 && g.kv_per_s >= 0.0 && g.kf_m_per_s2_N >= 0.0) ||
       !std::isfinite(g.kp_per_s2 + g.kv_per_s + g.kf_m_per_s2_N)) {
-    return "the gains must be finite and >= 0";
+    return problem("role", "the gains must be finite and >= 0");
   }
   if (HasPosition(s.role)) {
     if (g.kp_per_s2 == 0.0 || g.kv_per_s == 0.0) {
-      return role + " with kp_per_s2 " + Text(g.kp_per_s2) + " and kv_per_s " + Text(g.kv_per_s) +
-             ": its position loop needs both gains above zero (with either at zero it is not "
-             "asymptotically stable)";
+      return problem(g.kp_per_s2 == 0.0 ? "kp_per_s2" : "kv_per_s",
+                     role + " with kp_per_s2 " + ShortNumber(g.kp_per_s2) + " and kv_per_s " +
+                         ShortNumber(g.kv_per_s) +
+                         ": its position loop needs both gains above zero (with either at zero "
+                         "it is not asymptotically stable)");
     }
     if (std::sqrt(g.kp_per_s2) > dob_cutoff_rad_s || g.kv_per_s > dob_cutoff_rad_s) {
-      return role + ": a position loop of sqrt(kp_per_s2) " + Text(std::sqrt(g.kp_per_s2)) +
-             " rad/s and kv_per_s " + Text(g.kv_per_s) + " 1/s is faster than the DOB (" +
-             Text(dob_cutoff_rad_s) + " rad/s), which cannot render it";
+      return problem(std::sqrt(g.kp_per_s2) > dob_cutoff_rad_s ? "kp_per_s2" : "kv_per_s",
+                     role + ": a position loop of sqrt(kp_per_s2) " +
+                         ShortNumber(std::sqrt(g.kp_per_s2)) + " rad/s and kv_per_s " +
+                         ShortNumber(g.kv_per_s) + " 1/s is faster than the DOB (" +
+                         ShortNumber(dob_cutoff_rad_s) + " rad/s), which cannot render it");
     }
   } else {
     if (std::isfinite(s.kp_per_s2) || std::isfinite(s.kv_per_s)) {
-      return role + " has no position coupling: kp_per_s2 and kv_per_s mean nothing there";
+      return problem(std::isfinite(s.kp_per_s2) ? "kp_per_s2" : "kv_per_s",
+                     role + " has no position coupling: kp_per_s2 and kv_per_s mean nothing there");
     }
     if (s.position_scale != 1.0) {
-      return role + " has no position coupling: position_scale means nothing there";
+      return problem("position_scale",
+                     role + " has no position coupling: position_scale means nothing there");
     }
   }
   if (!HasSlaveForce(s.role) && s.force_scale != 1.0) {
-    return role + " keeps the slave's force from the master: force_scale means nothing there";
+    return problem("force_scale", role +
+                                      " keeps the slave's force from the master: force_scale "
+                                      "means nothing there");
   }
   if (s.role == ModeRole::kForce && g.kf_m_per_s2_N == 0.0) {
-    return role + " with kf_m_per_s2_N 0 controls nothing (use role free)";
+    return problem("kf_m_per_s2_N",
+                   role + " with kf_m_per_s2_N 0 controls nothing (use role free)");
   }
   return "";
 }
@@ -135,10 +143,11 @@ std::string DescribeModalControl(const ModalControlConfig& config, const Bilater
     const ModeSetting& s = config.modes[static_cast<std::size_t>(j)];
     const BilateralGains g = ResolvedGains(s, defaults);
     out += sep + modal::ModeName(j) + " " + ModeRoleName(s.role);
-    if (HasPosition(s.role)) out += " kp " + Text(g.kp_per_s2) + " kv " + Text(g.kv_per_s);
-    out += " kf " + Text(g.kf_m_per_s2_N);
-    if (s.position_scale != 1.0) out += " position_scale " + Text(s.position_scale);
-    if (s.force_scale != 1.0) out += " force_scale " + Text(s.force_scale);
+    if (HasPosition(s.role))
+      out += " kp " + ShortNumber(g.kp_per_s2) + " kv " + ShortNumber(g.kv_per_s);
+    out += " kf " + ShortNumber(g.kf_m_per_s2_N);
+    if (s.position_scale != 1.0) out += " position_scale " + ShortNumber(s.position_scale);
+    if (s.force_scale != 1.0) out += " force_scale " + ShortNumber(s.force_scale);
     sep = "; ";
   }
   return out;
@@ -149,13 +158,11 @@ ModalLaw::ModalLaw(std::span<const double> angles_rad, const ModalControlConfig&
     : active_(config.enabled), n_(static_cast<int>(angles_rad.size())) {
   if (!active_) return;
   const modal::DfsTransform dfs(angles_rad);
-  t_ = dfs.matrix();
-  t_inv_ = dfs.inverse_matrix();
   padded_ = PaddedSize(n_);
   t_padded_.setZero();
   t_inv_padded_.setZero();
-  t_padded_.topLeftCorner(n_, n_) = t_;
-  t_inv_padded_.topLeftCorner(n_, n_) = t_inv_;
+  t_padded_.topLeftCorner(n_, n_) = dfs.matrix();
+  t_inv_padded_.topLeftCorner(n_, n_) = dfs.inverse_matrix();
   padded_in_.setZero();
   padded_out_.setZero();
   const int n = n_;

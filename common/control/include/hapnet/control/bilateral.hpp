@@ -15,6 +15,8 @@
 ///   x''_m_ref = (x''_com_ref + x''_dif_ref) / 2        inverse Hadamard projection (6)
 ///   x''_s_ref = (x''_com_ref - x''_dif_ref) / 2
 
+#include <string>
+
 namespace hapnet::control {
 
 /// Which side of the bilateral pair.
@@ -22,6 +24,9 @@ enum class Side { kMaster, kSlave };
 
 /// "master" or "slave". No equation of the paper. Never throws.
 const char* SideName(Side side) noexcept;
+
+/// @p value as a user would write it in a config ("%g": 0.3, not 0.300000), for messages.
+std::string ShortNumber(double value);
 
 /// One axis of one side as exchanged with the peer.
 struct AxisSample {

@@ -82,9 +82,10 @@ BilateralGains ResolvedGains(const ModeSetting& s, const BilateralGains& default
 /// asymptotically stable) or a position loop faster than the DOB (sqrt(Kp) or Kv above the
 /// cut-off); a role `force` with a zero Kf; a force scale on a role without the slave's force
 /// (`position`, `free`); a position scale or position gain on a role without position coupling
-/// (`force`, `free`); a scale outside (0, 100]. Never throws.
+/// (`force`, `free`); a scale outside (0, 100]. With a problem, @p key (if given) gets the
+/// setting's key it is about (`kp_per_s2`, `force_scale`, ...; `role` where it is the role's).
 std::string ModeSettingProblem(const ModeSetting& s, const BilateralGains& defaults,
-                               double dob_cutoff_rad_s);
+                               double dob_cutoff_rad_s, std::string* key = nullptr);
 
 /// A one-line description of the law for @p axes modes with per-axis gains @p defaults:
 /// "per axis", or "modal space: " and each named mode with its role, resolved gains and scales
@@ -129,14 +130,8 @@ class ModalLaw {
   /// coupling @p coupling (dimensionless). Never throws.
   void MediateSlave(double weight, double coupling, AxisVector& law) noexcept;
 
-  /// T_N (actuators to modes).
-  const AxisMatrix& matrix() const noexcept { return t_; }
-  /// T_N^-1 (modes to actuators).
-  const AxisMatrix& inverse_matrix() const noexcept { return t_inv_; }
   /// The modal acceleration references of the last Acceleration(). Unit: [m/s^2].
   const AxisVector& modal_reference() const noexcept { return modal_; }
-  /// The resolved gains of mode @p j.
-  BilateralGains gains(int j) const noexcept { return {kp_(j), kv_(j), kf_(j)}; }
 
  private:
   using Square = Eigen::Matrix<double, kMaxAxes, kMaxAxes>;
@@ -148,8 +143,7 @@ class ModalLaw {
   bool active_ = false;
   int n_ = 0;
   int padded_ = 4;  // n rounded up to 4, 8 or 16: the size of the fixed-size products
-  AxisMatrix t_, t_inv_;
-  Square t_padded_, t_inv_padded_;  // zero beyond n
+  Square t_padded_, t_inv_padded_;  // T_N and T_N^-1, zero beyond n
   // Per mode: gains, scales and the role's factors (see the file comment).
   AxisVector kp_, kv_, kf_, alpha_, beta_, p_, dm_, ds_;
   AxisVector master_u_, master_s_, slave_u_, slave_s_;  // u and s as each side uses them
