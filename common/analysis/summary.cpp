@@ -49,6 +49,24 @@ std::string Fmt(const char* format, double v) {
 
 }  // namespace
 
+bool AddModeErrors(const PairModes& pm, std::vector<double>& sq_x,
+                   std::vector<double>& sq_f) noexcept {
+  const modal::SideModes &m = pm.master, &s = pm.slave;
+  const auto n = static_cast<Eigen::Index>(sq_x.size());
+  for (const AxisVector* v :
+       {&m.position_modes_m, &s.position_modes_m, &m.force_modes_N, &s.force_modes_N}) {
+    if (v->size() != n || !v->allFinite()) return false;
+  }
+  if (static_cast<Eigen::Index>(sq_f.size()) != n) return false;
+  for (Eigen::Index j = 0; j < n; ++j) {
+    const double ex = m.position_modes_m(j) - s.position_modes_m(j);
+    const double ef = m.force_modes_N(j) + s.force_modes_N(j);
+    sq_x[static_cast<std::size_t>(j)] += ex * ex;
+    sq_f[static_cast<std::size_t>(j)] += ef * ef;
+  }
+  return true;
+}
+
 PhaseSummary::PhaseSummary(std::vector<std::string> mode_names)
     : mode_names_(std::move(mode_names)), direction_(mode_names_) {}
 
@@ -72,21 +90,7 @@ void PhaseSummary::Add(const record::RecordingRow& row, const std::string& label
   ++a.rows;
   AddSide(modes.master, a.side[0]);
   AddSide(modes.slave, a.side[1]);
-  const modal::SideModes& m = modes.master;
-  const modal::SideModes& sl = modes.slave;
-  const auto n_modes = static_cast<int>(a.sq_mode_x.size());
-  if (m.position_modes_m.size() == n_modes && sl.position_modes_m.size() == n_modes &&
-      m.force_modes_N.size() == n_modes && sl.force_modes_N.size() == n_modes &&
-      m.position_modes_m.allFinite() && sl.position_modes_m.allFinite() &&
-      m.force_modes_N.allFinite() && sl.force_modes_N.allFinite()) {
-    for (int j = 0; j < n_modes; ++j) {
-      const double ex = m.position_modes_m(j) - sl.position_modes_m(j);
-      const double ef = m.force_modes_N(j) + sl.force_modes_N(j);
-      a.sq_mode_x[static_cast<std::size_t>(j)] += ex * ex;
-      a.sq_mode_f[static_cast<std::size_t>(j)] += ef * ef;
-    }
-    ++a.mode_rows;
-  }
+  if (AddModeErrors(modes, a.sq_mode_x, a.sq_mode_f)) ++a.mode_rows;
   for (int n = 0; n < row.master_position_m.size(); ++n) {
     const double ex = row.master_position_m(n) - row.slave_position_m(n);
     const double ef = row.master_force_N(n) + row.slave_force_N(n);

@@ -17,6 +17,7 @@
 #include <string_view>
 #include <thread>
 
+#include "hapnet/analysis/summary.hpp"
 #include "hapnet/config/files.hpp"
 #include "hapnet/control/supervisor.hpp"
 
@@ -443,20 +444,7 @@ struct Dashboard::Impl {
       segment_sq_f.assign(static_cast<std::size_t>(n), 0.0);
       segment_rows = 0;
     }
-    const modal::SideModes &ms = pm.master, &ss = pm.slave;
-    if (ms.position_modes_m.size() != n || ss.position_modes_m.size() != n ||
-        ms.force_modes_N.size() != n || ss.force_modes_N.size() != n ||
-        !ms.position_modes_m.allFinite() || !ss.position_modes_m.allFinite() ||
-        !ms.force_modes_N.allFinite() || !ss.force_modes_N.allFinite()) {
-      return;
-    }
-    for (int j = 0; j < n; ++j) {
-      const double ex = ms.position_modes_m(j) - ss.position_modes_m(j);
-      const double ef = ms.force_modes_N(j) + ss.force_modes_N(j);
-      segment_sq_x[static_cast<std::size_t>(j)] += ex * ex;
-      segment_sq_f[static_cast<std::size_t>(j)] += ef * ef;
-    }
-    ++segment_rows;
+    if (analysis::AddModeErrors(pm, segment_sq_x, segment_sq_f)) ++segment_rows;
   }
 
   void AddEvent(int side, const NodeView& v, double t_s) {

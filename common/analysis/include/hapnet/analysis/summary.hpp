@@ -67,6 +67,13 @@ struct PaperFindings {
   }
 };
 
+/// Adds each mode's (X_m - X_s)^2 and (F_m + F_s)^2 of @p pm (X = T x, F = T f of eq. (9)-(10)
+/// on both sides; [m^2], [N^2]) to @p sq_x and @p sq_f, one entry per mode. No equation of the
+/// paper: the sums of the per-mode tracking errors. @return false, adding nothing, when a side's
+/// modes are missing or not finite. Never throws.
+bool AddModeErrors(const PairModes& pm, std::vector<double>& sq_x,
+                   std::vector<double>& sq_f) noexcept;
+
 /// Accumulates rows into phase segments. No equation of the paper (see the file comment).
 class PhaseSummary {
  public:
