@@ -53,18 +53,10 @@ def summarise(analyzer, recording, prefix):
     modes_csv = prefix + "-modes.csv"
     run([analyzer, "offline", "-i", recording, "-o", modes_csv, "--summary", "--summary-file",
          summary])
-    tracking, findings, names, thd = {}, "", None, ["nan", "nan"]
+    tracking = sweeplib.per_mode_tracking(summary)
+    findings, thd = "", ["nan", "nan"]
     with open(summary) as f:
         for line in f:
-            cells = [c.strip() for c in line.strip().strip("|").split("|")]
-            if names is None and len(cells) > 1 and cells[:2] == ["phase", "a0"]:
-                names = cells[1:]
-            elif names is not None and line.startswith("|") and len(cells) == len(names) + 1:
-                if not cells[0].startswith("---"):
-                    tracking[cells[0]] = {m: [float(v) for v in c.split(" / ")]
-                                          for m, c in zip(names, cells[1:])}
-            elif names is not None and tracking and not line.startswith("|"):
-                names = "done"
             if line.startswith("Section 5.2 findings"):
                 findings = line.split(":", 1)[1].strip()
             if line.startswith("- slave position THD in the grasp"):

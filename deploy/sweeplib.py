@@ -1,6 +1,7 @@
-"""What the lockstep sweep scripts (sweep-delay.py, sweep-deadband.py) share: a run of
-hapnet-sim's sweep on a variant of the paper scenario, and writing the rows, the table and the
-figure. Not a script of its own."""
+"""What the lockstep sweep scripts (sweep-delay.py, sweep-deadband.py, sweep-modal.py) share: a
+run of hapnet-sim's sweep on a variant of the paper scenario, writing the rows, the table and the
+figure, and reading the analyzer summary's per-mode table (also for the integration tests). Not
+a script of its own."""
 import csv
 import os
 import subprocess
@@ -59,3 +60,22 @@ def pyplot(script):
     except ImportError:
         print("%s: matplotlib missing (apt install python3-matplotlib): no figure" % script)
         return None
+
+
+def per_mode_tracking(summary_path):
+    """The summary's per-mode tracking table (hapnet-analyzer offline --summary): per label,
+    per mode, (RMS X_m - X_s [um], RMS F_m + F_s [N]). {} if the summary has none."""
+    out, modes = {}, None
+    with open(summary_path) as md:
+        for line in md:
+            cells = [c.strip() for c in line.strip().strip("|").split("|")]
+            if modes is None and len(cells) > 1 and cells[0] == "phase" and cells[1] == "a0":
+                modes = cells[1:]
+            elif modes is not None and line.startswith("|") and len(cells) == len(modes) + 1:
+                if cells[0].startswith("---"):
+                    continue
+                out[cells[0]] = {m: tuple(float(v) for v in c.split(" / "))
+                                 for m, c in zip(modes, cells[1:])}
+            elif modes is not None and out:
+                break
+    return out

@@ -11,6 +11,9 @@ import subprocess
 import sys
 import time
 
+sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "..", "deploy"))
+import sweeplib  # noqa: E402
+
 
 class Checks:
     """Soft checks: each call prints one ok/FAIL line and remembers a failure, so that all checks
@@ -564,22 +567,8 @@ def paper_findings(analyzer, recording, summary_path):
 
 
 def per_mode_tracking(summary_path):
-    """The summary's per-mode tracking table (hapnet-analyzer offline --summary): per label,
-    per mode, (RMS X_m - X_s [um], RMS F_m + F_s [N]). {} if the summary has none."""
-    out, modes = {}, None
-    with open(summary_path) as md:
-        for line in md:
-            cells = [c.strip() for c in line.strip().strip("|").split("|")]
-            if modes is None and len(cells) > 1 and cells[0] == "phase" and cells[1] == "a0":
-                modes = cells[1:]
-            elif modes is not None and line.startswith("|") and len(cells) == len(modes) + 1:
-                if cells[0].startswith("---"):
-                    continue
-                out[cells[0]] = {m: tuple(float(v) for v in c.split(" / "))
-                                 for m, c in zip(modes, cells[1:])}
-            elif modes is not None and out:
-                break
-    return out
+    """The summary's per-mode tracking table: deploy/sweeplib.py's per_mode_tracking."""
+    return sweeplib.per_mode_tracking(summary_path)
 
 
 def run_fault_case(exe, source, work, tag, domain, prefix, rate_hz, duration_s, internal=""):
