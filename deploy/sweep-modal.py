@@ -114,15 +114,9 @@ def over_dds(analyzer, out, name, suffix, reuse):
                      for s in ("master", "slave"))
     # The master ends the run, and the slave then goes safe on the peer timeout: that entry is
     # the end of the run (as the integration tests count it).
-    end_ns = None
-    for e in master.get("events", []):
-        if "wake_latency_ms" in e:
-            end_ns = (e["monotonic_ns"] - e["wake_latency_ms"] * 1e6 - e["t_s"] * 1e9 +
-                      master.get("cycles", 0) / master["rate_hz"] * 1e9)
-            break
-    ends = sum(1 for e in slave.get("events", []) if e.get("kind") == "safe" and end_ns and
-               e.get("monotonic_ns", 0) >= end_ns)
-    entries = master.get("safe_entries", 0) + slave.get("safe_entries", 0) - ends
+    end_ns = sweeplib.loop_end_ns(master, master.get("cycles", 0) / master["rate_hz"])
+    entries = (sweeplib.safe_entries_before(master, None) +
+               sweeplib.safe_entries_before(slave, end_ns))
     return {"setting": name, "where": "DDS, 10 kHz", "stable": entries == 0,
             "findings": findings, "tracking": tracking, "master_force": master_force,
             "safe_entries": entries, "lost": master.get("lost", 0) + slave.get("lost", 0)}

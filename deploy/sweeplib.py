@@ -79,3 +79,28 @@ def per_mode_tracking(summary_path):
             elif modes is not None and out:
                 break
     return out
+
+
+def loop_end_ns(st, duration_s):
+    """When the loop of a node stopped by --duration duration_s ended, in CLOCK_MONOTONIC ns
+    (one clock for all processes on this host): its origin, from any listed event (the cycle's
+    monotonic_ns less its wakeup latency and its node time t_s), plus duration_s. None without
+    events (a node that never saw its peer)."""
+    for e in st.get("events", []):
+        try:
+            return (e["monotonic_ns"] - e["wake_latency_ms"] * 1e6 - e["t_s"] * 1e9 +
+                    duration_s * 1e9)
+        except (KeyError, TypeError):
+            continue
+    return None
+
+
+def safe_entries_before(st, end_ns):
+    """safe_entries, less the listed ones at or after end_ns: once the peer's loop has ended,
+    the node goes safe peer_timeout_s later, and that entry is the end of the run, not a fault.
+    All of them without end_ns; entries not listed (events_not_listed) always count."""
+    n = st.get("safe_entries", 0)
+    if end_ns is None:
+        return n
+    return n - sum(1 for e in st.get("events", [])
+                   if e.get("kind") == "safe" and e.get("monotonic_ns", 0) >= end_ns)

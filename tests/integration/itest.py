@@ -363,29 +363,10 @@ def loss_percent(st):
     return 100.0 * lost / (lost + accepted) if lost + accepted else 0.0
 
 
-def loop_end_ns(st, duration_s):
-    """When the loop of a node stopped by --duration duration_s ended, in CLOCK_MONOTONIC ns
-    (one clock for all processes on this host): its origin, from any listed event (the cycle's
-    monotonic_ns less its wakeup latency and its node time t_s), plus duration_s. None without
-    events (a node that never saw its peer)."""
-    for e in st.get("events", []):
-        try:
-            return (e["monotonic_ns"] - e["wake_latency_ms"] * 1e6 - e["t_s"] * 1e9 +
-                    duration_s * 1e9)
-        except (KeyError, TypeError):
-            continue
-    return None
-
-
-def safe_entries_before(st, end_ns):
-    """safe_entries, less the listed ones at or after end_ns: once the peer's loop has ended,
-    the node goes safe peer_timeout_s later, and that entry is the end of the run, not a fault.
-    All of them without end_ns; entries not listed (events_not_listed) always count."""
-    n = st.get("safe_entries", 0)
-    if end_ns is None:
-        return n
-    return n - sum(1 for e in st.get("events", [])
-                   if e.get("kind") == "safe" and e.get("monotonic_ns", 0) >= end_ns)
+# When a node's loop ended, and its safe entries before that: deploy/sweeplib.py's, shared with
+# the sweep scripts that run node pairs.
+loop_end_ns = sweeplib.loop_end_ns
+safe_entries_before = sweeplib.safe_entries_before
 
 
 def check_pair(stats, tag, duration_s, max_loss_pct):
