@@ -262,6 +262,16 @@ TEST(FormatG10, WritesExactlyWhatToCharsWrites) {
     expect(std::nextafter(v, 0.0));
     expect(std::nextafter(v, 1e300));
   }
+  // Whole numbers take a path of their own below 10^10 (sequences, flags, zero).
+  for (int i = 0; i < 200000; ++i) {
+    const double v = static_cast<double>(bits(gen) % (i % 2 ? 10000000000ULL : 1000000ULL));
+    expect(v);
+    expect(-v);
+  }
+  for (double v : {1.0, 9999999999.0, 10000000000.0, 10000000001.0, 1e12, 4503599627370496.0}) {
+    expect(v);
+    expect(-v);
+  }
   for (double v : {0.0, -0.0, 9999999999.5, 9999999999.4, 99999.999995, 0.000099999999995, 1e-5,
                    1e15, -1e15, 123456789012345.0, 0.1, 0.5, 1.5, 2.5e-5,
                    std::numeric_limits<double>::infinity(), std::numeric_limits<double>::min(),

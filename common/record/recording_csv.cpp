@@ -56,20 +56,30 @@ constexpr char kPairs[] =
     "40414243444546474849505152535455565758596061626364656667686970717273747576777879"
     "8081828384858687888990919293949596979899";
 
-// Writes the ten decimal digits of m (10^9 <= m < 10^10) to out[0..9], two at a time.
-void TenDigits(char* out, std::uint64_t m) noexcept {
-  for (int i = 8; i >= 0; i -= 2) {
-    const auto pair = static_cast<std::size_t>(m % 100) * 2;
-    m /= 100;
-    out[i] = kPairs[pair];
-    out[i + 1] = kPairs[pair + 1];
-  }
+// Writes the five decimal digits of x (x < 10^5) to out[0..4].
+inline void FiveDigits(char* out, std::uint32_t x) noexcept {
+  const std::uint32_t a = x / 1000, r = x % 1000, b = r / 10;
+  std::memcpy(out, kPairs + 2 * a, 2);
+  std::memcpy(out + 2, kPairs + 2 * b, 2);
+  out[4] = static_cast<char>('0' + r % 10);
+}
+
+// Writes the ten decimal digits of m (10^9 <= m < 10^10) to out[0..9]: two independent halves.
+inline void TenDigits(char* out, std::uint64_t m) noexcept {
+  const auto hi = static_cast<std::uint32_t>(m / 100000);
+  FiveDigits(out, hi);
+  FiveDigits(out + 5, static_cast<std::uint32_t>(m - std::uint64_t{hi} * 100000));
 }
 
 }  // namespace
 
 char* FormatG10(char* out, double value) noexcept {
   const double a = std::fabs(value);
+  // Whole numbers below 10^10 (sequences, flags, zero) print as integers under %.10g.
+  if (a < 1e10 && value == static_cast<double>(static_cast<std::int64_t>(value))) {
+    if (value == 0.0 && std::signbit(value)) *out++ = '-';
+    return std::to_chars(out, out + 32, static_cast<std::int64_t>(value)).ptr;
+  }
   // The fast path covers what recordings hold: finite, nonzero, 1e-13 <= |x| < 1e15 (so that
   // the scale 10^(9-e) is an exact double).
   if (!(a >= 1e-13 && a < 1e15)) {
@@ -100,37 +110,35 @@ char* FormatG10(char* out, double value) noexcept {
     m = 1000000000ULL;
     ++e;
   }
-  char digits[10];
+  // Copies are of fixed sizes (no memcpy calls); out has room for what lies past the end.
+  char digits[32];
   TenDigits(digits, m);
+  std::memset(digits + 10, '0', 16);
   int last = 9;  // %g drops trailing zeros
   while (last > 0 && digits[last] == '0') --last;
   char* p = out;
   if (value < 0) *p++ = '-';
   if (e < -4 || e >= 10) {
-    *p++ = digits[0];
-    if (last > 0) {
-      *p++ = '.';
-      std::memcpy(p, digits + 1, static_cast<std::size_t>(last));
-      p += last;
-    }
-    *p++ = 'e';
-    *p++ = e < 0 ? '-' : '+';
+    p[0] = digits[0];
+    p[1] = '.';
+    std::memcpy(p + 2, digits + 1, 9);
+    p += last > 0 ? last + 2 : 1;
+    p[0] = 'e';
+    p[1] = e < 0 ? '-' : '+';
     const int x = e < 0 ? -e : e;  // |e| <= 14 here
-    *p++ = static_cast<char>('0' + x / 10);
-    *p++ = static_cast<char>('0' + x % 10);
+    std::memcpy(p + 2, kPairs + 2 * x, 2);
+    p += 4;
   } else if (e >= 0) {
-    std::memcpy(p, digits, static_cast<std::size_t>(e + 1));
-    p += e + 1;
-    if (last > e) {
-      *p++ = '.';
-      std::memcpy(p, digits + e + 1, static_cast<std::size_t>(last - e));
-      p += last - e;
-    }
+    // The digits, then from digit e + 1 on again one place further, after the point.
+    std::memcpy(p, digits, 16);
+    std::memcpy(p + e + 2, digits + e + 1, 16);
+    p[e + 1] = '.';
+    p += last > e ? last + 2 : e + 1;
   } else {
     // 0.000ddd: at most four zeros after the point (e >= -4 here).
-    std::memcpy(p, "0.0000", static_cast<std::size_t>(1 - e));
+    std::memcpy(p, "0.000000", 8);
     p += 1 - e;
-    std::memcpy(p, digits, static_cast<std::size_t>(last + 1));
+    std::memcpy(p, digits, 16);
     p += last + 1;
   }
   return p;
@@ -142,7 +150,7 @@ void AppendNumber(std::string& out, double value) {
     return;
   }
   char buf[32];
-  out.append(buf, FormatG10(buf, value));
+  out.append(buf, static_cast<std::size_t>(FormatG10(buf, value) - buf));
 }
 
 bool RecordingReader::ReadLine(std::string_view& line) {
@@ -361,25 +369,66 @@ std::string RecordingHeader(const Metadata& metadata, int axes, bool with_phase,
   return head;
 }
 
+namespace {
+
+// Formats numbers into a block on the stack and appends the block in one piece: an append per
+// number cost more than the formatting.
+class RowText {
+ public:
+  explicit RowText(std::string& out) : out_(out) {}
+  ~RowText() { Flush(); }
+  void Number(double value) {
+    if (end_ - p_ < 40) Flush();
+    if (std::isnan(value)) {
+      std::memcpy(p_, "nan", 3);
+      p_ += 3;
+    } else {
+      p_ = FormatG10(p_, value);
+    }
+  }
+  void Char(char c) {
+    if (p_ == end_) Flush();
+    *p_++ = c;
+  }
+  void Text(std::string_view s) {
+    Flush();
+    out_ += s;
+  }
+  void Flush() {
+    out_.append(buf_, static_cast<std::size_t>(p_ - buf_));
+    p_ = buf_;
+  }
+
+ private:
+  std::string& out_;
+  char buf_[1024];
+  char* p_ = buf_;
+  char* const end_ = buf_ + sizeof buf_;
+};
+
+}  // namespace
+
 void AppendRow(std::string& out, const RecordingRow& row, int axes, const std::string_view* phase,
                const double* extras, std::size_t extra_count) {
-  AppendNumber(out, row.t_s);
+  RowText text(out);
+  text.Number(row.t_s);
   for (const AxisVector* v :
        {&row.master_position_m, &row.slave_position_m, &row.master_force_N, &row.slave_force_N}) {
+    const double* d = v->data();
     for (int n = 0; n < axes; ++n) {
-      out += ',';
-      AppendNumber(out, (*v)(n));
+      text.Char(',');
+      text.Number(d[n]);
     }
   }
   if (phase != nullptr) {
-    out += ',';
-    out += *phase;
+    text.Char(',');
+    text.Text(*phase);
   }
   for (std::size_t i = 0; i < extra_count; ++i) {
-    out += ',';
-    AppendNumber(out, extras[i]);
+    text.Char(',');
+    text.Number(extras[i]);
   }
-  out += '\n';
+  text.Char('\n');
 }
 
 void RecordingWriter::Write(const RecordingRow& row, std::string_view phase, const double* extras) {

@@ -17,6 +17,7 @@ hapnet_benchmark(bench_control DEPS hapnet::control hapnet::sim)
 hapnet_benchmark(bench_modal DEPS hapnet::modal)
 hapnet_benchmark(bench_sim DEPS hapnet::sim hapnet::record)
 hapnet_benchmark(bench_dashboard DEPS hapnet::dashboard hapnet::modal)
+hapnet_benchmark(bench_analyzer DEPS hapnet::analysis hapnet::dashboard hapnet::record)
 
 # A target to build just the benchmarks (plus the tools run_benchmarks.sh compares).
 add_custom_target(benchmarks DEPENDS ${HAPNET_BENCHMARKS} hapnet-sim hapnet-analyzer)
@@ -26,6 +27,7 @@ set(_smoke_filter_bench_control "BM_ControlCycle/5$|BM_LockstepStep/start_ms:0$"
 set(_smoke_filter_bench_modal "BM_ModalAnalyze/N:5$|BM_DfsForward/N:16$")
 set(_smoke_filter_bench_sim "BM_Sim/paper_first_1s")
 set(_smoke_filter_bench_dashboard "BM_FeedPairAndNode")
+set(_smoke_filter_bench_analyzer "BM_RecordingRow|BM_AnalyzerPair/what:7")
 set(_smoke_commands)
 foreach(b IN LISTS HAPNET_BENCHMARKS)
   list(APPEND _smoke_commands
