@@ -2,6 +2,7 @@
 
 #include <time.h>
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
@@ -19,19 +20,22 @@
 namespace hapnet::analysis {
 namespace {
 
-// What the pairing keeps of a cycle.
+// What the pairing keeps of a cycle. Trivial, so that a FIFO's storage stays untouched (not
+// resident) until used.
 struct Cycle {
-  std::uint64_t sequence = 0;
-  std::int64_t t_ns = 0;
-  std::int64_t last_round_trip_ns = 0;
-  std::uint8_t phase = 255;
-  bool transmitted = true;  // its sample went to the peer (control::kStatusTransmitted)
+  std::uint64_t sequence;
+  std::int64_t t_ns;
+  std::int64_t last_round_trip_ns;
+  std::uint8_t phase;
+  bool transmitted;  // its sample went to the peer (control::kStatusTransmitted)
   double position_m[kMaxAxes];
   double force_N[kMaxAxes];
 };
 
 // A fixed-capacity FIFO of cycles (a deque allocated a block per 290-byte cycle: 20 000
-// allocations a second at 10 kHz). Its storage is left untouched until used.
+// allocations a second at 10 kHz). It starts again at the front whenever it empties or holds
+// only a few cycles (Compact), so that a run reuses the same warm pages instead of walking
+// through all of its capacity (a page fault every 14 cycles); the capacity is for a backlog.
 class CycleFifo {
  public:
   explicit CycleFifo(std::size_t capacity) : size_(capacity + 1), items_(new Cycle[capacity + 1]) {}
@@ -50,7 +54,18 @@ class CycleFifo {
     head_ = head_ + 1 == size_ ? 0 : head_ + 1;
     return c;
   }
-  void pop_front() { tail_ = tail_ + 1 == size_ ? 0 : tail_ + 1; }
+  void pop_front() {
+    tail_ = tail_ + 1 == size_ ? 0 : tail_ + 1;
+    if (tail_ == head_) tail_ = head_ = 0;
+  }
+  // Moves a few waiting cycles to the front.
+  void Compact() {
+    constexpr std::size_t kFew = 256, kFar = 4096;
+    if (head_ < tail_ || tail_ < kFar || head_ - tail_ > kFew) return;
+    std::copy(items_.get() + tail_, items_.get() + head_, items_.get());
+    head_ -= tail_;
+    tail_ = 0;
+  }
 
  private:
   std::size_t size_;
@@ -334,6 +349,8 @@ LiveStats RunLive(const LiveOptions& o, const std::atomic<bool>& stop, PhaseSumm
         recent_slave.pop_front();
       }
     }
+    pending_master.Compact();
+    recent_slave.Compact();
     if (rec) rec->FlushIfDue();
     if (dash) dash->FlushPending();
     if (o.status_interval_s > 0 && now >= next_status) {

@@ -96,6 +96,11 @@ class RowBlocks {
 /// The history's memory limit: at most this much for the CSV download. [bytes]
 constexpr std::size_t kHistoryMaxBytes = std::size_t{512} << 20;
 
+/// Pairs that FeedPair gathers before it hands them to the history.
+constexpr std::size_t kFlushRows = 512;
+/// Pairs between two looks at the clock for a frame (a power of two).
+constexpr std::uint64_t kFrameCheckPairs = 16;
+
 }  // namespace
 
 DashboardOptions ReadDashboard(config::MapReader& d, const std::string& file) {
@@ -202,7 +207,7 @@ struct Dashboard::Impl {
   std::size_t stride = 0;
   std::mutex history_mu;
   std::unique_ptr<RowBlocks> history;
-  std::vector<double> pending, scratch;
+  std::vector<double> pending;
   std::vector<std::string> labels;  // label index -> label (the analyzer thread adds)
   std::mutex labels_mu;
 
@@ -471,7 +476,7 @@ Dashboard::Dashboard(const DashboardOptions& options, Layout layout)
   m.history = std::make_unique<RowBlocks>(
       m.stride, std::min(static_cast<std::size_t>(options.history_s * 20000.0),
                          kHistoryMaxBytes / (m.stride * sizeof(double))));
-  m.scratch.resize(m.stride);
+  m.pending.reserve(kFlushRows * m.stride);
   m.web_root = !options.web_root.empty()
                    ? options.web_root
                    : config::DataPath("dashboard", HAPNET_DASHBOARD_SOURCE_DIR);
@@ -551,34 +556,36 @@ void Dashboard::FeedNode(int side, const NodeView& view) {
   m.Publish(now, event);
 }
 
-constexpr std::size_t kFlushRows = 512;
-
 void Dashboard::FeedPair(const record::RecordingRow& row, const std::string& label,
                          const analysis::PairModes& pm,
                          const double extras[record::kPairExtraColumns]) {
   Impl& m = *impl_;
   ++m.rows;
-  double* r = m.scratch.data();
+  // Straight into the rows pending for the history (its capacity is kept from flush to flush).
+  const std::size_t at = m.pending.size();
+  m.pending.resize(at + m.stride);
+  double* r = m.pending.data() + at;
   r[0] = row.t_s;
-  for (int i = 0; i < m.n; ++i) {
-    r[1 + i] = row.master_position_m(i);
-    r[1 + m.n + i] = row.slave_position_m(i);
-    r[1 + 2 * m.n + i] = row.master_force_N(i);
-    r[1 + 3 * m.n + i] = row.slave_force_N(i);
-  }
-  r[1 + 4 * m.n] = static_cast<double>(m.LabelIndex(label));
-  std::copy(extras, extras + record::kPairExtraColumns, r + 2 + 4 * m.n);
-  m.pending.insert(m.pending.end(), r, r + m.stride);
-  // Into the history in blocks (the caller flushes the rest once per wakeup): a lock per row
-  // was a sixth of the analyzer's time at 10 kHz.
-  if (m.pending.size() >= kFlushRows * m.stride) FlushPending();
+  const int n = m.n;
+  const auto un = static_cast<std::size_t>(n);
+  std::copy_n(row.master_position_m.data(), un, r + 1);
+  std::copy_n(row.slave_position_m.data(), un, r + 1 + n);
+  std::copy_n(row.master_force_N.data(), un, r + 1 + 2 * n);
+  std::copy_n(row.slave_force_N.data(), un, r + 1 + 3 * n);
+  r[1 + 4 * n] = static_cast<double>(m.LabelIndex(label));
+  std::copy(extras, extras + record::kPairExtraColumns, r + 2 + 4 * n);
   m.AddTracking(label, pm);
   m.have_pair = true;
   m.last_row = row;
-  m.last_label = label;
+  if (m.last_label != label) m.last_label = label;
   m.last_modes = pm;
   std::copy(extras, extras + record::kPairExtraColumns, m.last_extras.begin());
-  m.Publish(Clock::now());
+  // Pairs come in bursts of a batch, frames at update_hz: the clock is read every few pairs
+  // (and for the first), and FlushPending() looks once more after a burst.
+  if ((m.rows & (kFrameCheckPairs - 1)) == 1) m.Publish(Clock::now());
+  // Into the history in blocks (the caller flushes the rest once per wakeup): a lock per row
+  // was a sixth of the analyzer's time at 10 kHz.
+  if (m.pending.size() >= kFlushRows * m.stride) FlushPending();
 }
 
 void Dashboard::FlushPending() {
@@ -593,6 +600,7 @@ void Dashboard::FlushPending() {
     m.pending.clear();
     m.history->DropBefore(newest_t_s - m.o.history_s);
   }
+  m.Publish(Clock::now());
 }
 
 }  // namespace hapnet::dashboard

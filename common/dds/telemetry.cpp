@@ -241,6 +241,10 @@ std::string ValidateTelemetryBatch(const hapnet_msg_TelemetryBatch& b, std::uint
   return "";
 }
 
+namespace {
+constexpr int kTakeSamples = 16;  // batches per dds_take
+}  // namespace
+
 TelemetrySubscriber::TelemetrySubscriber(const Participant& participant, control::Side side,
                                          int axes, int depth)
     : side_(side == control::Side::kMaster ? 0 : 1), axes_(axes) {
@@ -250,22 +254,27 @@ TelemetrySubscriber::TelemetrySubscriber(const Participant& participant, control
   topic_ = CreateTopic(participant, &hapnet_msg_TelemetryBatch_desc, name, topic_qos.get());
   reader_ = Entity(dds_create_reader(participant.get(), topic_.get(), qos.get(), nullptr));
   Check(reader_.get(), "dds_create_reader " + WireTopicName(participant.settings(), name));
+  samples_.resize(kTakeSamples);
+  std::memset(samples_.data(), 0, samples_.size() * sizeof(hapnet_msg_TelemetryBatch));
+}
+
+TelemetrySubscriber::~TelemetrySubscriber() {
+  for (auto& b : samples_) dds_sample_free(&b, &hapnet_msg_TelemetryBatch_desc, DDS_FREE_CONTENTS);
 }
 
 int TelemetrySubscriber::Take(
     const std::function<void(const TelemetryBatchInfo&, const link::CycleRecord&)>& on_record) {
-  constexpr int kMax = 16;
-  void* loans[kMax];
-  dds_sample_info_t infos[kMax];
+  void* buffers[kTakeSamples];
+  dds_sample_info_t infos[kTakeSamples];
+  for (int i = 0; i < kTakeSamples; ++i) buffers[i] = &samples_[static_cast<std::size_t>(i)];
   int total = 0;
   for (;;) {
-    for (void*& l : loans) l = nullptr;
-    const dds_return_t k = dds_take(reader_.get(), loans, infos, kMax, kMax);
+    const dds_return_t k = dds_take(reader_.get(), buffers, infos, kTakeSamples, kTakeSamples);
     if (k < 0) return k;
     if (k == 0) break;
     for (int i = 0; i < k; ++i) {
       if (!infos[i].valid_data) continue;
-      const auto& b = *static_cast<const hapnet_msg_TelemetryBatch*>(loans[i]);
+      const auto& b = samples_[static_cast<std::size_t>(i)];
       if (!ValidateTelemetryBatch(b, side_, axes_).empty()) {
         ++invalid_;
         continue;
@@ -300,8 +309,7 @@ int TelemetrySubscriber::Take(
       }
       ++total;
     }
-    dds_return_loan(reader_.get(), loans, k);
-    if (k < kMax) break;
+    if (k < kTakeSamples) break;
   }
   return total;
 }

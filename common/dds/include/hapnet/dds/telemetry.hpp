@@ -118,6 +118,9 @@ class TelemetrySubscriber {
  public:
   /// @throws DdsError during set-up.
   TelemetrySubscriber(const Participant& participant, control::Side side, int axes, int depth);
+  ~TelemetrySubscriber();
+  TelemetrySubscriber(const TelemetrySubscriber&) = delete;
+  TelemetrySubscriber& operator=(const TelemetrySubscriber&) = delete;
   /// Takes every batch received so far. Valid batches (this side, N axes, sizes that agree,
   /// finite positions and forces) are passed to @p on_record record by record, in order; the
   /// others are counted in invalid(). @return the batches taken, or a negative return code.
@@ -131,6 +134,9 @@ class TelemetrySubscriber {
   int axes_;
   Entity topic_, reader_;
   std::uint64_t invalid_ = 0;
+  // What Take() deserialises into, kept from take to take: Cyclone reuses their sequences'
+  // buffers, where a loan's are allocated and freed for every batch.
+  std::vector<hapnet_msg_TelemetryBatch> samples_;
 };
 
 /// Checks a received batch against @p side and @p axes. @return "" if it is valid, else what is
