@@ -31,12 +31,6 @@ bool IsLoopback(const std::string& a) {
   return a == "127.0.0.1" || a == "::1" || a == "localhost" || a.rfind("127.", 0) == 0;
 }
 
-json Vector(const AxisVector& v, int n) {
-  json a = json::array();
-  for (int i = 0; i < n; ++i) a.push_back(v(i));
-  return a;
-}
-
 std::string ReadFile(const std::string& path) {
   std::ifstream in(path, std::ios::binary);
   if (!in) throw std::runtime_error("dashboard: cannot read " + path);
@@ -185,6 +179,8 @@ struct Dashboard::Impl {
   // The analyzer thread's own state.
   std::array<NodeView, 2> nodes{};
   std::deque<json> events;
+  std::string events_text = "[]";  // events as JSON, made again only when one is added
+  json doc = json::object();       // the newest frame but its events (Publish)
   std::uint64_t event_id = 0;
   std::uint64_t rows = 0;
   // The newest pair, copied in by FeedPair (no allocation once sized), made JSON by Publish.
@@ -369,26 +365,32 @@ struct Dashboard::Impl {
   /// unless @p now_anyway (a new event goes out at once).
   void Publish(Clock::time_point now, bool now_anyway = false) {
     if (now < next_frame && !now_anyway) return;
-    json node_list = json::array();
+    json& node_list = doc["nodes"];
+    if (!node_list.is_array()) node_list = json::array({json::object(), json::object()});
     for (int k = 0; k < 2; ++k) {
       const NodeView& v = nodes[k];
-      node_list.push_back(
-          json{{"seen", v.seen},
-               {"state",
-                control::CouplingStateName(static_cast<control::CouplingState>(v.coupling_state))},
-               {"reason", control::SafeReasonName(static_cast<control::SafeReason>(v.reason))},
-               {"round_trip_us", v.round_trip_us},
-               {"age_ms", v.age_ms},
-               {"lost", v.lost},
-               {"sequence", v.sequence},
-               {"rate_hz", rate_hz[k]}});
+      json& j = node_list[static_cast<std::size_t>(k)];
+      j["seen"] = v.seen;
+      SetText(j["state"],
+              control::CouplingStateName(static_cast<control::CouplingState>(v.coupling_state)));
+      SetText(j["reason"], control::SafeReasonName(static_cast<control::SafeReason>(v.reason)));
+      j["round_trip_us"] = v.round_trip_us;
+      j["age_ms"] = v.age_ms;
+      j["lost"] = v.lost;
+      j["sequence"] = v.sequence;
+      j["rate_hz"] = rate_hz[k];
     }
-    json out = PairJson();
-    out["rows"] = rows;
-    out["nodes"] = std::move(node_list);
-    out["events"] = json(events);
-    out["event_count"] = event_id;
-    auto text = std::make_shared<const std::string>(out.dump());
+    if (have_pair) UpdatePair();
+    doc["rows"] = rows;
+    doc["event_count"] = event_id;
+    // The event list (up to 200) changes rarely: its text is spliced in as the last member,
+    // where serialising it for every frame was most of a frame's cost.
+    std::string dumped = doc.dump();
+    dumped.pop_back();
+    dumped += ",\"events\":";
+    dumped += events_text;
+    dumped += '}';
+    auto text = std::make_shared<const std::string>(std::move(dumped));
     if (std::unique_lock<std::mutex> lock(frame_mu, std::try_to_lock); lock.owns_lock()) {
       frame = std::move(text);
       ++frame_seq;
@@ -405,41 +407,58 @@ struct Dashboard::Impl {
     }
   }
 
-  json PairJson() const {
-    if (!have_pair) return json::object();
-    auto side = [this](const modal::SideModes& s) {
-      return json{{"x", Vector(s.position_modes_m, n)},
-                  {"f", Vector(s.force_modes_N, n)},
-                  {"thd_x", s.thd_position},
-                  {"thd_f", s.thd_force},
-                  {"content_x", Vector(s.content_position, n)},
-                  {"content_f", Vector(s.content_force, n)}};
+  // The frame is one document updated in place from frame to frame: its members keep their
+  // storage, where building it afresh allocated for every value.
+  static void SetVector(json& a, const AxisVector& v, int count) {
+    if (!a.is_array()) a = json::array();
+    auto& values = a.get_ref<json::array_t&>();
+    values.resize(static_cast<std::size_t>(count));
+    for (int i = 0; i < count; ++i) values[static_cast<std::size_t>(i)] = v(i);
+  }
+  static void SetText(json& j, std::string_view text) {
+    if (!j.is_string() || j.get_ref<const std::string&>() != text) j = std::string(text);
+  }
+
+  void UpdatePair() {
+    auto side = [this](json& j, const modal::SideModes& s) {
+      SetVector(j["x"], s.position_modes_m, n);
+      SetVector(j["f"], s.force_modes_N, n);
+      j["thd_x"] = s.thd_position;
+      j["thd_f"] = s.thd_force;
+      SetVector(j["content_x"], s.content_position, n);
+      SetVector(j["content_f"], s.content_force, n);
     };
-    return json{{"t_s", last_row.t_s},
-                {"phase", last_label},
-                {"m_seq", last_extras[0]},
-                {"s_seq", last_extras[1]},
-                {"mx", Vector(last_row.master_position_m, n)},
-                {"sx", Vector(last_row.slave_position_m, n)},
-                {"mf", Vector(last_row.master_force_N, n)},
-                {"sf", Vector(last_row.slave_force_N, n)},
-                {"master", side(last_modes.master)},
-                {"slave", side(last_modes.slave)},
-                {"tracking", TrackingJson()}};
+    doc["t_s"] = last_row.t_s;
+    SetText(doc["phase"], last_label);
+    doc["m_seq"] = last_extras[0];
+    doc["s_seq"] = last_extras[1];
+    SetVector(doc["mx"], last_row.master_position_m, n);
+    SetVector(doc["sx"], last_row.slave_position_m, n);
+    SetVector(doc["mf"], last_row.master_force_N, n);
+    SetVector(doc["sf"], last_row.slave_force_N, n);
+    side(doc["master"], last_modes.master);
+    side(doc["slave"], last_modes.slave);
+    UpdateTracking(doc["tracking"]);
   }
 
   // RMS per mode of X_m - X_s [m] and F_m + F_s [N] since the current phase began.
-  json TrackingJson() const {
-    json x = json::array(), f = json::array();
+  void UpdateTracking(json& t) const {
+    json& x = t["rms_x_m"];
+    json& f = t["rms_f_N"];
+    if (!x.is_array()) x = json::array();
+    if (!f.is_array()) f = json::array();
+    auto& xs = x.get_ref<json::array_t&>();
+    auto& fs = f.get_ref<json::array_t&>();
+    xs.resize(static_cast<std::size_t>(n));
+    fs.resize(static_cast<std::size_t>(n));
     const double count = segment_rows > 0 ? static_cast<double>(segment_rows) : 1.0;
     for (int j = 0; j < n; ++j) {
-      x.push_back(segment_rows > 0 ? json(std::sqrt(segment_sq_x[j] / count)) : json(nullptr));
-      f.push_back(segment_rows > 0 ? json(std::sqrt(segment_sq_f[j] / count)) : json(nullptr));
+      const auto u = static_cast<std::size_t>(j);
+      xs[u] = segment_rows > 0 ? json(std::sqrt(segment_sq_x[u] / count)) : json(nullptr);
+      fs[u] = segment_rows > 0 ? json(std::sqrt(segment_sq_f[u] / count)) : json(nullptr);
     }
-    return json{{"phase", segment_label},
-                {"rows", segment_rows},
-                {"rms_x_m", std::move(x)},
-                {"rms_f_N", std::move(f)}};
+    SetText(t["phase"], segment_label);
+    t["rows"] = segment_rows;
   }
 
   void AddTracking(const std::string& label, const analysis::PairModes& pm) {
@@ -461,6 +480,7 @@ struct Dashboard::Impl {
               control::CouplingStateName(static_cast<control::CouplingState>(v.coupling_state))},
              {"reason", control::SafeReasonName(static_cast<control::SafeReason>(v.reason))}});
     while (events.size() > 200) events.pop_front();
+    events_text = json(events).dump();
   }
 };
 

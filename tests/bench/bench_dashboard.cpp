@@ -48,5 +48,38 @@ void BM_FeedPairAndNode(benchmark::State& state) {
 }
 BENCHMARK(BM_FeedPairAndNode);
 
+// One event: a node's state change goes into the event list (full: 200 events, after many
+// changes) and builds a frame at once.
+void BM_Event(benchmark::State& state) {
+  hapnet::dashboard::DashboardOptions o;
+  o.port = 0;
+  hapnet::dashboard::Dashboard dash(o, Layout());
+  const std::vector<double> angles{-100, 25, 70, 110, 150};
+  hapnet::modal::ModalAnalyzer an(hapnet::modal::DfsTransform::FromDegrees(angles));
+  hapnet::record::RecordingRow row;
+  row.master_position_m = hapnet::AxisVector::LinSpaced(5, 0.011, 0.019);
+  row.slave_position_m = row.master_position_m * 0.999;
+  row.master_force_N = hapnet::AxisVector::LinSpaced(5, 0.1, 0.5);
+  row.slave_force_N = -row.master_force_N;
+  hapnet::analysis::PairModes pm;
+  an.Analyze(row.master_position_m, row.master_force_N, pm.master);
+  an.Analyze(row.slave_position_m, row.slave_force_N, pm.slave);
+  const double extras[hapnet::record::kPairExtraColumns] = {1, 1, 1e-5, 1.0, 1.0};
+  dash.FeedPair(row, "grasp", pm, extras);
+  hapnet::dashboard::NodeView node;
+  std::uint8_t s = 0;
+  for (int i = 0; i < 200; ++i) {
+    node.coupling_state = s ^= 1;
+    dash.FeedNode(0, node);
+  }
+  const auto before = dash.frames();
+  for (auto _ : state) {
+    node.coupling_state = s ^= 1;
+    dash.FeedNode(0, node);
+  }
+  state.counters["frames"] = static_cast<double>(dash.frames() - before);
+}
+BENCHMARK(BM_Event);
+
 }  // namespace
 BENCHMARK_MAIN();
