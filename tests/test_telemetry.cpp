@@ -46,9 +46,11 @@ TEST(SpscRing, DeliversInOrderRefusesWhenFullAndCountsSize) {
 }
 
 TEST(Telemetry, RecordsPerBatchFollowsTheRateAndTheIdlBound) {
-  TelemetryOptions o;
-  EXPECT_EQ(hapnet::dds::RecordsPerBatch(o, 10000.0), 100);
-  EXPECT_EQ(hapnet::dds::RecordsPerBatch(o, 1000.0), 10);
+  TelemetryOptions o;  // 40 ms a batch
+  EXPECT_EQ(hapnet::dds::RecordsPerBatch(o, 10000.0), 400);
+  EXPECT_EQ(hapnet::dds::RecordsPerBatch(o, 20000.0), 800);  // the highest rate fits
+  EXPECT_EQ(hapnet::dds::RecordsPerBatch(o, 1000.0), 40);
+  o.batch_s = 0.01;
   EXPECT_EQ(hapnet::dds::RecordsPerBatch(o, 50.0), 1);  // at least one cycle a batch
   o.batch_s = 0.1;
   EXPECT_EQ(hapnet::dds::RecordsPerBatch(o, 10000.0), 1000);

@@ -15,5 +15,5 @@ idle_stop_s: 0                # stop this long after the master goes quiet (0 = 
 status_interval_s: 1.0
 pairing_wait_s: 2.0           # a master cycle with no later slave cycle waits until the master's stream is this far past it [s]
 max_pair_skew_s: 0.1          # no pair when the nearest slave cycle is further off [s] (outage)
-history_batches: 1000         # telemetry batches each reader holds (10 s at 10 ms a batch); a full reader holds the nodes back, loses nothing
+history_batches: 250          # telemetry batches each reader holds (10 s at the nodes' 40 ms a batch); a full reader holds the nodes back, loses nothing
 receive_priority: 0           # SCHED_FIFO of Cyclone's receive threads (0 = normal; see docs/nodes.md)

@@ -33,7 +33,7 @@ bin=$build/bin
 cd "$(dirname "${BASH_SOURCE[0]}")/../.."
 
 
-for exe in bench_control bench_modal bench_sim hapnet-sim hapnet-analyzer; do
+for exe in bench_control bench_modal bench_sim bench_dashboard bench_analyzer hapnet-sim hapnet-analyzer; do
   if [[ ! -x $bin/$exe ]]; then
     echo "run_benchmarks.sh: $bin/$exe missing; build with HAPNET_BUILD_BENCHMARKS=ON" \
          "(cmake --build $build_arg --target benchmarks)" >&2
@@ -72,12 +72,15 @@ run_bench bench_control --benchmark_min_time="$min_time"
 run_bench bench_modal --benchmark_min_time="$min_time"
 # The whole 23 s scenario once per case (fixed iterations; the 1 s variants are for bench_smoke).
 run_bench bench_sim '--benchmark_filter=^(BM_Sim/paper(_recording)?/|BM_ReadRecording)'
+# The live analyzer's work per paired cycle, and the dashboard's.
+run_bench bench_dashboard --benchmark_min_time="$min_time"
+run_bench bench_analyzer --benchmark_min_time="$min_time"
 
 echo "== summary (median of $repetitions repetitions, [min - max])"
 "$python" - "$tmp" <<'EOF'
 import json, sys
 runs = {}     # run_name -> list of per-repetition results
-for name in ('bench_control', 'bench_modal', 'bench_sim'):
+for name in ('bench_control', 'bench_modal', 'bench_sim', 'bench_dashboard', 'bench_analyzer'):
     with open(f'{sys.argv[1]}/{name}.json') as f:
         for b in json.load(f)['benchmarks']:
             if b.get('run_type', 'iteration') == 'iteration':
@@ -102,6 +105,15 @@ rows = [
     ('DFS+THD+content rates, one side, N=16', fmt('BM_ModalAnalyze/N:16', unit='ns/sample', digits=1)),
     ('DFS Forward() only, N=5', fmt('BM_DfsForward/N:5', digits=1)),
     ('DFS Forward() only, N=16', fmt('BM_DfsForward/N:16', digits=1)),
+    ('live analyzer per pair: modes only', fmt('BM_AnalyzerPair/what:0')),
+    ('live analyzer per pair: + recording', fmt('BM_AnalyzerPair/what:1')),
+    ('live analyzer per pair: + dashboard', fmt('BM_AnalyzerPair/what:4')),
+    ('live analyzer per pair: all (demo)', fmt('BM_AnalyzerPair/what:7')),
+    ('recording row, N=5 (27 values)', fmt('BM_RecordingRow')),
+    ('one value %.10g: FormatG10', fmt('BM_FormatNumber/fast:1', digits=1)),
+    ('one value %.10g: std::to_chars', fmt('BM_FormatNumber/fast:0', digits=1)),
+    ('dashboard: a pair and two node samples', fmt('BM_FeedPairAndNode')),
+    ('dashboard: an event (200 listed) and its frame', fmt('BM_Event', unit='ns')),
 ]
 for case, label in (('BM_Sim/paper/iterations:1/manual_time', 'no recording'),
                     ('BM_Sim/paper_recording/iterations:1/manual_time', 'recording every cycle')):

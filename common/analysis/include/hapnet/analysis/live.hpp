@@ -38,8 +38,9 @@ struct LiveOptions {
   /// before the outage, or from a burst of held-back samples after it. Unit: [s].
   double max_pair_skew_s = 0.1;
   /// Telemetry batches each reader holds until the analyzer takes them (reliable: a full reader
-  /// holds the nodes' writers back, it loses nothing). 1000 batches: 10 s at 10 ms a batch.
-  int history_batches = 1000;
+  /// holds the nodes' writers back, it loses nothing). 250 batches: 10 s at the nodes' default
+  /// 40 ms a batch (about 28 MB at 10 kHz and N = 5).
+  int history_batches = 250;
   /// SCHED_FIFO priority of Cyclone's receive and delivery threads in the analyzer (0 = normal
   /// scheduling). At 10 kHz beside real-time nodes a normal-priority receive thread is starved
   /// and its socket buffer overflows; a priority far below the nodes' (78-80) keeps up without

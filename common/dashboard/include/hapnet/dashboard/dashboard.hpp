@@ -29,7 +29,9 @@ struct DashboardOptions {
   /// (`?token=` or `Authorization: Bearer`); the page's own files (HTML, script, style) hold no
   /// data and load without. Must be set to bind other than 127.0.0.1 / ::1 / localhost.
   std::string token;
-  double update_hz = 50.0;  ///< Frames per second sent to each browser. Unit: [Hz].
+  /// Frames per second sent to each browser: 25, as often as the nodes' telemetry batches
+  /// (40 ms) bring new pairs. Unit: [Hz].
+  double update_hz = 25.0;
   double history_s = 60.0;  ///< What the CSV download holds. Unit: [s].
   std::string web_root;     ///< The page's files ("" = the installed or source copy).
   bool enabled() const noexcept { return port >= 0; }

@@ -27,7 +27,9 @@ namespace hapnet::dds {
 /// Settings of a node's telemetry path (YAML `telemetry:`).
 struct TelemetryOptions {
   bool enabled = true;    ///< Publish the telemetry topic.
-  double batch_s = 0.01;  ///< Cycles per batch, as time: one write per period. Unit: [s].
+  /// Cycles per batch, as time: one write per period. 40 ms: at 10 kHz a batch a tenth as
+  /// costly to receive per cycle as one of 10 ms, and a live view at 25 Hz. Unit: [s].
+  double batch_s = 0.04;
   /// The ring between the loop and the writer: how long the readers may hold the writer up before
   /// records are dropped. Unit: [s].
   double queue_s = 2.0;
