@@ -30,6 +30,7 @@ hapnet_test(test_alloc_counter DEPS hapnet_alloc_counter LABELS unit)
 hapnet_test(test_paper_findings DEPS hapnet::sim hapnet::analysis LABELS physics)
 hapnet_test(test_config DEPS hapnet::config hapnet::sim LABELS unit)
 hapnet_test(test_recording DEPS hapnet::record hapnet::analysis LABELS unit)
+hapnet_test(test_fifo DEPS hapnet::analysis hapnet_alloc_counter LABELS unit)
 hapnet_test(test_node DEPS hapnet::app hapnet_alloc_counter LABELS unit)
 hapnet_test(test_can DEPS hapnet::can hapnet::vdrives LABELS unit)
 hapnet_test(test_can_drive DEPS hapnet::drive hapnet::vdrives hapnet::control hapnet_alloc_counter

@@ -2,16 +2,15 @@
 
 #include <time.h>
 
-#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
 #include <cstring>
-#include <memory>
 #include <optional>
 #include <thread>
 
 #include "hapnet.h"
+#include "hapnet/analysis/fifo.hpp"
 #include "hapnet/control/bilateral_cycle.hpp"
 #include "hapnet/dds/peer_watch.hpp"
 #include "hapnet/dds/telemetry.hpp"
@@ -32,46 +31,9 @@ struct Cycle {
   double force_N[kMaxAxes];
 };
 
-// A fixed-capacity FIFO of cycles (a deque allocated a block per 290-byte cycle: 20 000
-// allocations a second at 10 kHz). It starts again at the front whenever it empties or holds
-// only a few cycles (Compact), so that a run reuses the same warm pages instead of walking
-// through all of its capacity (a page fault every 14 cycles); the capacity is for a backlog.
-class CycleFifo {
- public:
-  explicit CycleFifo(std::size_t capacity) : size_(capacity + 1), items_(new Cycle[capacity + 1]) {}
-  bool empty() const { return head_ == tail_; }
-  std::size_t size() const { return head_ >= tail_ ? head_ - tail_ : head_ + size_ - tail_; }
-  std::size_t capacity() const { return size_ - 1; }
-  const Cycle& front() const { return items_[tail_]; }
-  const Cycle& back() const { return items_[head_ == 0 ? size_ - 1 : head_ - 1]; }
-  const Cycle& operator[](std::size_t i) const {
-    const std::size_t k = tail_ + i;
-    return items_[k >= size_ ? k - size_ : k];
-  }
-  // The caller keeps it below capacity (pop_front first).
-  Cycle& push_back() {
-    Cycle& c = items_[head_];
-    head_ = head_ + 1 == size_ ? 0 : head_ + 1;
-    return c;
-  }
-  void pop_front() {
-    tail_ = tail_ + 1 == size_ ? 0 : tail_ + 1;
-    if (tail_ == head_) tail_ = head_ = 0;
-  }
-  // Moves a few waiting cycles to the front.
-  void Compact() {
-    constexpr std::size_t kFew = 256, kFar = 4096;
-    if (head_ < tail_ || tail_ < kFar || head_ - tail_ > kFew) return;
-    std::copy(items_.get() + tail_, items_.get() + head_, items_.get());
-    head_ -= tail_;
-    tail_ = 0;
-  }
-
- private:
-  std::size_t size_;
-  std::unique_ptr<Cycle[]> items_;
-  std::size_t head_ = 0, tail_ = 0;
-};
+// The FIFOs of cycles are FixedFifo<Cycle>: a deque allocated a block per 290-byte cycle,
+// 20 000 allocations a second at 10 kHz.
+using CycleFifo = FixedFifo<Cycle>;
 
 // Continuity of one side's stream of cycles: gaps between the cycles received are lost cycles.
 struct SideTrack {
