@@ -120,6 +120,31 @@ TEST_F(DashboardServer, DataNeedsTheTokenThePageDoesNot) {
   EXPECT_EQ(c.Get("/chart.js")->status, 200);
 }
 
+// The live analyzer learns the phase labels from the master's telemetry after the page may
+// have loaded: the layout and the download follow them.
+TEST_F(DashboardServer, PhaseLabelsSetLaterReachTheLayoutAndTheDownload) {
+  hapnet::dashboard::DashboardOptions o;
+  o.port = 0;
+  hapnet::dashboard::Layout layout;
+  layout.angles_deg = {-100, 25, 70, 110, 150};
+  layout.mode_names = {"a0", "a1", "b1", "a2", "b2"};
+  Dashboard dash(o, layout);
+  const std::string url = dash.url();
+  httplib::Client c("127.0.0.1", std::stoi(url.substr(url.rfind(':') + 1)));
+  auto phase_column = [&] {
+    const std::string csv = c.Get("/history.csv")->body;
+    const std::size_t head = csv.find("\nt,");
+    return csv.substr(head + 1, csv.find('\n', head + 1) - head - 1).find(",phase,") !=
+           std::string::npos;
+  };
+  EXPECT_TRUE(nlohmann::json::parse(c.Get("/layout")->body)["phases"].empty());
+  EXPECT_FALSE(phase_column());
+  dash.SetPhaseLabels({"free", "grasp"});
+  EXPECT_EQ(nlohmann::json::parse(c.Get("/layout")->body)["phases"],
+            nlohmann::json({"free", "grasp"}));
+  EXPECT_TRUE(phase_column());
+}
+
 TEST_F(DashboardServer, FramesCarryTheNewestPairAndEventsAndTheCsvIsARecording) {
   hapnet::record::RecordingRow row;
   hapnet::analysis::PairModes pm;

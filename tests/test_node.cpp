@@ -682,6 +682,9 @@ TEST(NodeConfig, LoadsTheShippedConfigs) {
   EXPECT_DOUBLE_EQ(m.rate_hz, 10000.0);  // the paper's rate
   EXPECT_DOUBLE_EQ(m.control.period_s, 1e-4);
   EXPECT_NE(m.sim_scenario_file.find("paper.yaml"), std::string::npos);
+  // The scenario's phase labels, for the telemetry.
+  EXPECT_EQ(m.phase_labels, (std::vector<std::string>{"free", "grasp", "free", "grasp",
+                                                      "horizontal", "vertical", "release"}));
   EXPECT_FALSE(m.limits.has_travel());
   EXPECT_EQ(m.watchdog.safe_action, SafeAction::kHold);
   EXPECT_DOUBLE_EQ(m.watchdog.peer_timeout_s, 0.05);
@@ -793,6 +796,19 @@ TEST(NodeConfig, RefusesBadFilesNamingFileKeyAndValue) {
          control::Side::kMaster, {":4:", "control.modal_space.a0.kv_per_s", "not asymptotically"});
   const std::string f = dir.Write("m.yaml", "drive: {scenario: missing.yaml}\n");
   EXPECT_THROW(app::LoadNodeConfig(f, control::Side::kMaster), config::ConfigError);
+  // More phases than a telemetry batch can name.
+  std::string phases = "base: " + scen + "\nphases:\n";
+  for (int i = 0; i < 65; ++i) phases += "  - {label: free, duration_s: 0.1}\n";
+  const std::string many = dir.Write("many.yaml", phases);
+  const std::string g = dir.Write("g.yaml", "drive: {scenario: " + many + "}\n");
+  try {
+    app::LoadNodeConfig(g, control::Side::kMaster);
+    ADD_FAILURE() << "a scenario of 65 phases was accepted";
+  } catch (const config::ConfigError& e) {
+    const std::string what = e.what();
+    EXPECT_NE(what.find("drive.scenario"), std::string::npos) << what;
+    EXPECT_NE(what.find("65 phases, more than the 64"), std::string::npos) << what;
+  }
 }
 
 // A whole node cycle (drives, observers, supervisor, law, outgoing sample) without allocating.

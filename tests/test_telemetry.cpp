@@ -6,7 +6,9 @@
 
 #include <chrono>
 #include <cmath>
+#include <cstring>
 #include <limits>
+#include <string>
 #include <thread>
 #include <vector>
 
@@ -71,6 +73,7 @@ struct Batch {
     b.axis_values = {16, 16, values, false};
     records[0].sequence_number = 7;
     records[1].sequence_number = 8;
+    records[0].phase = records[1].phase = hapnet::link::kNoPhase;
   }
 };
 
@@ -95,6 +98,42 @@ TEST(Telemetry, ValidateNamesWhatIsWrongWithABatch) {
   empty.b.records._length = 0;
   empty.b.axis_values._length = 0;
   EXPECT_EQ(hapnet::dds::ValidateTelemetryBatch(empty.b, 1, 2), "no records");
+  // Phase indices need labels, and labels must be fit for a CSV cell.
+  Batch unnamed;
+  unnamed.records[1].phase = 0;
+  EXPECT_EQ(hapnet::dds::ValidateTelemetryBatch(unnamed.b, 1, 2),
+            "phase 0 in record 2 has no label (0 labels)");
+  char labels[2][32] = {"free", "grasp"};
+  Batch named;
+  named.records[0].phase = 1;
+  named.records[1].phase = hapnet::link::kNoPhase;
+  named.b.phase_labels = {2, 2, labels, false};
+  EXPECT_EQ(hapnet::dds::ValidateTelemetryBatch(named.b, 1, 2), "");
+  named.records[0].phase = 2;
+  EXPECT_EQ(hapnet::dds::ValidateTelemetryBatch(named.b, 1, 2),
+            "phase 2 in record 1 has no label (2 labels)");
+  named.records[0].phase = 1;
+  std::strcpy(labels[1], "gr,asp");
+  EXPECT_EQ(hapnet::dds::ValidateTelemetryBatch(named.b, 1, 2),
+            "phase label 2 'gr,asp' has a character other than a letter, a digit, '_' or '-'");
+  labels[1][0] = '\0';
+  EXPECT_EQ(hapnet::dds::ValidateTelemetryBatch(named.b, 1, 2), "phase label 2 is empty");
+  std::memset(labels[1], 'x', 32);  // no terminating NUL within the bound
+  EXPECT_EQ(hapnet::dds::ValidateTelemetryBatch(named.b, 1, 2),
+            "phase label 2 'xxxxxxxxxxxxxxxxxxxxxxxxxxxxxxxx' is longer than 31 characters");
+}
+
+TEST(Telemetry, PhaseLabelsProblemNamesTheLabelAndTheBound) {
+  using hapnet::dds::PhaseLabelsProblem;
+  EXPECT_EQ(PhaseLabelsProblem({}), "");
+  EXPECT_EQ(PhaseLabelsProblem({"free", "grasp", "pinch_2", "re-lease"}), "");
+  EXPECT_EQ(PhaseLabelsProblem({"free", "a b"}),
+            "phase label 2 'a b' has a character other than a letter, a digit, '_' or '-'");
+  EXPECT_EQ(PhaseLabelsProblem({std::string(32, 'y')}),
+            "phase label 1 '" + std::string(32, 'y') + "' is longer than 31 characters");
+  EXPECT_EQ(PhaseLabelsProblem(std::vector<std::string>(65, "free")),
+            "65 phases, more than the 64 a telemetry batch names");
+  EXPECT_EQ(PhaseLabelsProblem(std::vector<std::string>(64, "free")), "");
 }
 
 constexpr const char* kConfig =
@@ -138,7 +177,7 @@ struct Path {
     TelemetryOptions o;
     o.queue_s = queue_s;
     publisher = std::make_unique<hapnet::dds::TelemetryPublisher>(
-        *participant, hapnet::control::Side::kSlave, kAxes, 1000.0, o);
+        *participant, hapnet::control::Side::kSlave, kAxes, 1000.0, o, kLabels);
     publisher->SetSession(4242);
   }
   ~Path() {
@@ -154,8 +193,11 @@ struct Path {
     while (got.size() < n && std::chrono::steady_clock::now() < until) {
       subscriber->Take([&](const TelemetryBatchInfo& b, const CycleRecord& r) {
         if (infos != nullptr &&
-            (infos->empty() || infos->back().batch_sequence != b.batch_sequence))
+            (infos->empty() || infos->back().batch_sequence != b.batch_sequence)) {
           infos->push_back(b);
+          // The labels point into the received batch: kept as text.
+          labels.emplace_back(b.phase_labels, b.phase_labels + b.phase_label_count);
+        }
         got.push_back(r);
       });
       std::this_thread::sleep_for(std::chrono::milliseconds(5));
@@ -163,6 +205,9 @@ struct Path {
     return got;
   }
   static constexpr int kAxes = 3;
+  inline static const std::vector<std::string> kLabels = {"free", "grasp", "horizontal", "vertical",
+                                                          "release"};
+  std::vector<std::vector<std::string>> labels;  // each batch's phase labels
   dds_entity_t domain_;
   std::unique_ptr<hapnet::dds::Participant> participant;
   std::unique_ptr<hapnet::dds::TelemetrySubscriber> subscriber;
@@ -206,6 +251,7 @@ TEST(Telemetry, EveryRecordArrivesInOrderValueForValue) {
     EXPECT_EQ(infos[i].side, 1);
     EXPECT_EQ(infos[i].dropped_records, 0u);
     EXPECT_LE(infos[i].records, 1000);
+    EXPECT_EQ(p.labels[i], Path::kLabels) << "batch " << i + 1;
   }
   const hapnet::link::TelemetryCounters c = p.publisher->counters();
   EXPECT_EQ(c.offered, static_cast<std::uint64_t>(kRecords));

@@ -6,6 +6,7 @@
 #include <cmath>
 #include <cstdio>
 #include <cstring>
+#include <fstream>
 #include <optional>
 #include <thread>
 
@@ -128,18 +129,31 @@ LiveStats RunLive(const LiveOptions& o, const std::atomic<bool>& stop, PhaseSumm
                        std::vector<dds_entity_t>{master_reader.reader(), slave_reader.reader()},
                        std::vector<dds_entity_t>{modes_writer.get()}, "analyzer");
   }
-  const bool with_phase = !o.phase_labels.empty();
-  std::optional<record::RecordingWriter> rec;
-  if (!o.recording.empty()) {
-    rec.emplace(o.recording,
-                record::Metadata{{"angles_deg", record::JoinNumbers(o.angles_deg)},
-                                 {"generator", "hapnet-analyzer live"},
-                                 {"dds_domain", std::to_string(o.dds.domain)},
-                                 {"topic_prefix", o.dds.topic_prefix}},
-                n, with_phase, record::PairExtraColumns());
+  // The phase labels come with the master's telemetry; the outputs, whose columns depend on
+  // whether there are any, are opened with its first batch. Their files are checked now.
+  std::vector<std::string> labels;
+  bool labels_known = false;
+  for (const std::string* path : {&o.recording, &o.modes}) {
+    if (!path->empty() && !std::ofstream(*path)) {
+      throw record::RecordingError(*path + ": cannot create the file");
+    }
   }
+  std::optional<record::RecordingWriter> rec;
   std::optional<ModesCsvWriter> modes;
-  if (!o.modes.empty()) modes.emplace(o.modes, analyzer.transform().mode_names(), with_phase);
+  const auto open_outputs = [&] {
+    const bool with_phase = !labels.empty();
+    if (!o.recording.empty() && !rec) {
+      rec.emplace(o.recording,
+                  record::Metadata{{"angles_deg", record::JoinNumbers(o.angles_deg)},
+                                   {"generator", "hapnet-analyzer live"},
+                                   {"dds_domain", std::to_string(o.dds.domain)},
+                                   {"topic_prefix", o.dds.topic_prefix}},
+                  n, with_phase, record::PairExtraColumns());
+    }
+    if (!o.modes.empty() && !modes) {
+      modes.emplace(o.modes, analyzer.transform().mode_names(), with_phase);
+    }
+  };
   if (summary) *summary = PhaseSummary(analyzer.transform().mode_names());
 
   std::optional<dashboard::Dashboard> dash;
@@ -147,7 +161,6 @@ LiveStats RunLive(const LiveOptions& o, const std::atomic<bool>& stop, PhaseSumm
     dashboard::Layout layout;
     layout.angles_deg = o.angles_deg;
     layout.mode_names = analyzer.transform().mode_names();
-    layout.phase_labels = o.phase_labels;
     layout.recording_metadata = {{"angles_deg", record::JoinNumbers(o.angles_deg)},
                                  {"generator", "hapnet-analyzer live (dashboard download)"},
                                  {"dds_domain", std::to_string(o.dds.domain)},
@@ -192,9 +205,9 @@ LiveStats RunLive(const LiveOptions& o, const std::atomic<bool>& stop, PhaseSumm
     }
     analyzer.Analyze(row, pm);
     // Before the master's scenario starts (waiting for and ramping in the coupling).
-    const std::string& label = m.phase < o.phase_labels.size() ? o.phase_labels[m.phase]
-                               : with_phase                    ? kCoupling
-                                                               : kNoPhase;
+    const std::string& label = m.phase < labels.size() ? labels[m.phase]
+                               : !labels.empty()       ? kCoupling
+                                                       : kNoPhase;
     const double skew = static_cast<double>(m.t_ns - s.t_ns) * 1e-9;
     skew_sum += std::abs(skew);
     // m_sent and s_sent mark the rows whose sample went to the peer (all without a deadband).
@@ -243,6 +256,21 @@ LiveStats RunLive(const LiveOptions& o, const std::atomic<bool>& stop, PhaseSumm
     }
   };
 
+  // The master's phase labels, from its batches: kept as long as they stay the same (a new
+  // master session may bring others; the outputs keep the columns they were opened with).
+  std::uint64_t labels_batch = 0;
+  const auto take_labels = [&](const dds::TelemetryBatchInfo& b) {
+    if (labels_known && b.batch_sequence == labels_batch) return;  // once a batch
+    labels_batch = b.batch_sequence;
+    bool same = labels_known && static_cast<int>(labels.size()) == b.phase_label_count;
+    for (int i = 0; same && i < b.phase_label_count; ++i) same = labels[i] == b.phase_labels[i];
+    if (same) return;
+    labels.assign(b.phase_labels, b.phase_labels + b.phase_label_count);
+    labels_known = true;
+    if (dash) dash->SetPhaseLabels(labels);
+    open_outputs();
+  };
+
   const auto take = [&](dds::TelemetrySubscriber& reader, bool is_master) {
     SideTrack& track = is_master ? mtrack : strack;
     link::CycleRecord last{};
@@ -259,6 +287,7 @@ LiveStats RunLive(const LiveOptions& o, const std::atomic<bool>& stop, PhaseSumm
       dash->FeedNode(is_master ? 0 : 1, v);
     };
     const int k = reader.Take([&](const dds::TelemetryBatchInfo& b, const link::CycleRecord& r) {
+      if (is_master) take_labels(b);
       if (!track.Offer(b, r)) return;
       // A change of state is fed at once (the page lists it as an event); the rest once a batch.
       if (dash && in_batch > 0 && r.coupling_state != last.coupling_state) {
@@ -332,6 +361,7 @@ LiveStats RunLive(const LiveOptions& o, const std::atomic<bool>& stop, PhaseSumm
   // What arrived while the loop ended (the nodes' last batches, flushed at their exit).
   while (take(master_reader, true) + take(slave_reader, false) > 0) pair_ready(false);
   pair_ready(true);
+  open_outputs();  // a run without a master still leaves the outputs' headers
   if (rec) rec->Close();
   if (modes) modes->Close();
   st.master_samples = mtrack.received;

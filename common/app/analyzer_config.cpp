@@ -23,9 +23,7 @@ analysis::LiveOptions LoadAnalyzerConfig(const std::string& path) {
     if (!config::FileExists(scenario)) {
       root.Fail("scenario", "scenario file '" + scenario + "' does not exist");
     }
-    const sim::Scenario s = sim::LoadScenario(scenario);
-    scenario_angles = s.angles_deg;
-    for (const auto& p : s.phases) o.phase_labels.push_back(p.label);
+    scenario_angles = sim::LoadScenario(scenario).angles_deg;
   }
   o.angles_deg =
       root.NumberList("angles_deg", scenario_angles, 1, kMaxAxes, config::Range{-720, 720, false});
@@ -51,7 +49,7 @@ analysis::LiveOptions LoadAnalyzerConfig(const std::string& path) {
   if (root.Has("history_depth")) {
     root.Fail("history_depth",
               "the analyzer now takes reliable telemetry batches: use history_batches (batches "
-              "each reader holds, 1000 = 10 s at 10 ms a batch)");
+              "each reader holds, 250 = 10 s at 40 ms a batch)");
   }
   o.history_batches =
       static_cast<int>(root.Integer("history_batches", o.history_batches, 2, 100000));

@@ -31,7 +31,9 @@ void OnSignal(int) { g_stop.store(true); }
 
 node::DriveDefaults SimDriveDefaults(const std::string& scenario_path) {
   const sim::Scenario s = sim::LoadScenario(scenario_path);
-  return {s.angles_deg, s.control};
+  node::DriveDefaults d{s.angles_deg, s.control, {}};
+  for (const auto& p : s.phases) d.phase_labels.push_back(p.label);
+  return d;
 }
 
 NodeConfig LoadNodeConfig(const std::string& path, control::Side side) {

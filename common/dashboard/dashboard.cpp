@@ -158,6 +158,7 @@ void CheckDashboard(const DashboardOptions& o) {
 
 struct Dashboard::Impl {
   DashboardOptions o;
+  std::mutex layout_mu;  // its phase labels: the analyzer sets them, the server reads them
   Layout layout;
   int n = 0;
   std::string web_root, chart_js;
@@ -231,7 +232,8 @@ struct Dashboard::Impl {
     }
   }
 
-  json LayoutJson() const {
+  json LayoutJson() {
+    std::lock_guard<std::mutex> lock(layout_mu);
     return json{{"axes", n},
                 {"angles_deg", layout.angles_deg},
                 {"mode_names", layout.mode_names},
@@ -260,7 +262,11 @@ struct Dashboard::Impl {
       std::lock_guard<std::mutex> lock(labels_mu);
       names = labels;
     }
-    const bool with_phase = !layout.phase_labels.empty();
+    bool with_phase;
+    {
+      std::lock_guard<std::mutex> lock(layout_mu);
+      with_phase = !layout.phase_labels.empty();
+    }
     std::string out = record::RecordingHeader(layout.recording_metadata, n, with_phase,
                                               record::PairExtraColumns());
     out.reserve(out.size() + flat.size() * 14);
@@ -621,6 +627,12 @@ void Dashboard::FlushPending() {
     m.history->DropBefore(newest_t_s - m.o.history_s);
   }
   m.Publish(Clock::now());
+}
+
+void Dashboard::SetPhaseLabels(const std::vector<std::string>& labels) {
+  Impl& m = *impl_;
+  std::lock_guard<std::mutex> lock(m.layout_mu);
+  m.layout.phase_labels = labels;
 }
 
 }  // namespace hapnet::dashboard

@@ -4,6 +4,7 @@
 #include <time.h>
 
 #include <algorithm>
+#include <cctype>
 #include <cmath>
 #include <cstring>
 #include <memory>
@@ -64,8 +65,41 @@ std::string TelemetryTopic(control::Side side) {
   return std::string(control::SideName(side)) + "_telemetry";
 }
 
+namespace {
+
+// What is wrong with the label of phase index @p i ("" if nothing).
+std::string LabelProblem(std::string_view l, std::size_t i) {
+  if (l.empty()) return "phase label " + std::to_string(i + 1) + " is empty";
+  const auto which = [&] {
+    return "phase label " + std::to_string(i + 1) + " '" + std::string(l) + "'";
+  };
+  if (l.size() > static_cast<std::size_t>(kMaxPhaseLabelChars)) {
+    return which() + " is longer than " + std::to_string(kMaxPhaseLabelChars) + " characters";
+  }
+  for (const char ch : l) {
+    if (!std::isalnum(static_cast<unsigned char>(ch)) && ch != '_' && ch != '-') {
+      return which() + " has a character other than a letter, a digit, '_' or '-'";
+    }
+  }
+  return "";
+}
+
+}  // namespace
+
+std::string PhaseLabelsProblem(const std::vector<std::string>& labels) {
+  if (labels.size() > static_cast<std::size_t>(hapnet_msg_MAX_PHASES)) {
+    return std::to_string(labels.size()) + " phases, more than the " +
+           std::to_string(hapnet_msg_MAX_PHASES) + " a telemetry batch names";
+  }
+  for (std::size_t i = 0; i < labels.size(); ++i) {
+    if (std::string p = LabelProblem(labels[i], i); !p.empty()) return p;
+  }
+  return "";
+}
+
 TelemetryPublisher::TelemetryPublisher(const Participant& participant, control::Side side, int axes,
-                                       double rate_hz, const TelemetryOptions& o)
+                                       double rate_hz, const TelemetryOptions& o,
+                                       const std::vector<std::string>& phase_labels)
     : axes_(axes),
       per_batch_(RecordsPerBatch(o, rate_hz)),
       period_ns_(static_cast<std::int64_t>(static_cast<double>(per_batch_) / rate_hz * 1e9)),
@@ -74,6 +108,9 @@ TelemetryPublisher::TelemetryPublisher(const Participant& participant, control::
       values_(static_cast<std::size_t>(kMaxRecords) * 4 * static_cast<std::size_t>(axes)),
       priority_(o.priority) {
   if (axes < 1 || axes > kMaxAxes) throw std::invalid_argument("telemetry: axes out of range");
+  if (const std::string p = PhaseLabelsProblem(phase_labels); !p.empty()) {
+    throw std::invalid_argument("telemetry: " + p);
+  }
   const std::string name = TelemetryTopic(side);
   const QosPtr qos(CreateTelemetryQos(Endpoint::kWriter, Batches(o.history_s, o.batch_s),
                                       std::min(0.01, o.batch_s)),
@@ -90,6 +127,16 @@ TelemetryPublisher::TelemetryPublisher(const Participant& participant, control::
   batch_.axis_values._maximum = static_cast<std::uint32_t>(values_.size());
   batch_.axis_values._buffer = values_.data();
   batch_.axis_values._release = false;
+  if (!phase_labels.empty()) {
+    labels_.reset(new char[phase_labels.size()][kMaxPhaseLabelChars + 1]());
+    for (std::size_t i = 0; i < phase_labels.size(); ++i) {
+      std::memcpy(labels_[i], phase_labels[i].c_str(), phase_labels[i].size() + 1);
+    }
+  }
+  batch_.phase_labels._maximum = static_cast<std::uint32_t>(phase_labels.size());
+  batch_.phase_labels._length = static_cast<std::uint32_t>(phase_labels.size());
+  batch_.phase_labels._buffer = labels_.get();
+  batch_.phase_labels._release = false;
   thread_ = std::thread([this] { Run(); });
 }
 
@@ -237,6 +284,18 @@ std::string ValidateTelemetryBatch(const hapnet_msg_TelemetryBatch& b, std::uint
     if (k > 0 && b.records._buffer[k].sequence_number <= b.records._buffer[k - 1].sequence_number) {
       return "record sequence numbers not increasing at record " + std::to_string(k + 1);
     }
+    const std::uint8_t phase = b.records._buffer[k].phase;
+    if (phase != link::kNoPhase && phase >= b.phase_labels._length) {
+      return "phase " + std::to_string(phase) + " in record " + std::to_string(k + 1) +
+             " has no label (" + std::to_string(b.phase_labels._length) + " labels)";
+    }
+  }
+  for (std::uint32_t i = 0; i < b.phase_labels._length; ++i) {
+    const char* l = b.phase_labels._buffer[i];
+    if (std::string p = LabelProblem(std::string_view(l, strnlen(l, kMaxPhaseLabelChars + 1)), i);
+        !p.empty()) {
+      return p;
+    }
   }
   return "";
 }
@@ -286,6 +345,8 @@ int TelemetrySubscriber::Take(
       info.batch_sequence = b.batch_sequence;
       info.dropped_records = b.dropped_records;
       info.records = static_cast<int>(b.records._length);
+      info.phase_labels = b.phase_labels._buffer;
+      info.phase_label_count = static_cast<int>(b.phase_labels._length);
       const std::size_t n = static_cast<std::size_t>(axes_);
       link::CycleRecord r;
       for (std::uint32_t j = 0; j < b.records._length; ++j) {

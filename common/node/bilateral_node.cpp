@@ -55,8 +55,8 @@ class NodeDdsLink final : public link::PeerLink {
     if (c.telemetry.enabled && !c.standalone) {
       dds::TelemetryOptions t = c.telemetry;
       t.priority = c.realtime.priority > 3 ? c.realtime.priority - 3 : 0;
-      telemetry_ =
-          std::make_unique<dds::TelemetryPublisher>(participant_, c.side, c.axes(), c.rate_hz, t);
+      telemetry_ = std::make_unique<dds::TelemetryPublisher>(participant_, c.side, c.axes(),
+                                                             c.rate_hz, t, c.phase_labels);
       writers.push_back(telemetry_->writer());
     }
     if (c.dds.security.enabled) {

@@ -6,6 +6,7 @@
 #include "hapnet/config/yaml_reader.hpp"
 #include "hapnet/control/control_yaml.hpp"
 #include "hapnet/dds/dds_config.hpp"
+#include "hapnet/dds/telemetry.hpp"
 
 namespace hapnet::node {
 namespace {
@@ -48,6 +49,9 @@ NodeConfig Parse(MapReader& root, const std::string& path, control::Side side,
     }
     if (!sim_defaults) drive.Fail("backend", "this program has no simulated drives");
     defaults = sim_defaults(c.sim_scenario_file);
+    if (const std::string p = dds::PhaseLabelsProblem(defaults.phase_labels); !p.empty()) {
+      drive.Fail("scenario", "its phases cannot go with the telemetry: " + p);
+    }
   } else {
     if (drive.Has("scenario")) {
       drive.Fail("scenario",
@@ -140,6 +144,7 @@ NodeConfig Parse(MapReader& root, const std::string& path, control::Side side,
   // Controller: the backend's defaults (Table 1 for real drives, the scenario's for simulated
   // ones), then this file's overrides, at this node's rate.
   c.control = defaults.control;
+  c.phase_labels = defaults.phase_labels;
   control::ReadControlConfig(root.Map("control"), c.control, c.axes());
   c.control.period_s = 1.0 / c.rate_hz;
 

@@ -1,5 +1,5 @@
 # hapnet-analyzer live on one machine (loopback). Paths are relative to this file.
-scenario: ../scenarios/paper.yaml   # angles and phase labels (or give angles_deg: [...])
+scenario: ../scenarios/paper.yaml   # the angles (or give angles_deg: [...]); phase labels come with the master's telemetry
 dds:
   domain: 0
   topic_prefix: hapnet_

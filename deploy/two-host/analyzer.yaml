@@ -1,7 +1,9 @@
 # hapnet-analyzer live on the analyzer host of a two-host deployment (or on either node host:
 # then use that host's Cyclone XML). Installed as /etc/hapnet/analyzer.yaml. Paths are relative
 # to this file; units are SI.
-scenario: ../scenarios/paper.yaml   # actuator angles and phase labels (or give angles_deg: [...])
+# No scenario file on this host: the phase labels come with the master's telemetry, and the
+# actuator angles are given here (those of deploy/scenarios/paper.yaml; or scenario: FILE).
+angles_deg: [-100, 25, 70, 110, 150]
 dds:
   domain: 0                   # the same as the nodes'
   topic_prefix: hapnet_       # the same as the nodes'

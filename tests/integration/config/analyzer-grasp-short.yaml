@@ -1,6 +1,7 @@
-# deploy/config/analyzer.yaml with the short grasp scenario's phase labels (analyzer configs
-# have no base:). Paths are relative to this file.
-scenario: grasp-short.yaml
+# deploy/config/analyzer.yaml for the short grasp scenario (analyzer configs have no base:).
+# Paths are relative to this file. No scenario file: its angles are given, and the phase labels
+# come with the master's telemetry (the tests check them in the recording and the summary).
+angles_deg: [-100, 25, 70, 110, 150]
 dds:
   domain: 0
   topic_prefix: hapnet_

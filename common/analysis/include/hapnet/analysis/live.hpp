@@ -19,8 +19,8 @@ namespace hapnet::analysis {
 /// Settings of a live run (from the analyzer YAML and the command line).
 struct LiveOptions {
   dds::DdsSettings dds;
-  std::vector<double> angles_deg;         ///< Actuator angles. Unit: [deg].
-  std::vector<std::string> phase_labels;  ///< Labels of the master's phase indices.
+  /// Actuator angles. Unit: [deg]. (The phase labels come with the master's telemetry.)
+  std::vector<double> angles_deg;
   modal::IndexFloors floors;
   std::string recording;    ///< Recording CSV to write ("" = none).
   std::string modes;        ///< Modes CSV to write ("" = none).

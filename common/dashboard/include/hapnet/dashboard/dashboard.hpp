@@ -51,10 +51,12 @@ void CheckDashboard(const DashboardOptions& o);
 
 /// What the page knows of the set-up.
 struct Layout {
-  std::vector<double> angles_deg;         ///< Actuator angles. Unit: [deg].
-  std::vector<std::string> mode_names;    ///< a0, a1, b1, ... as the transform names them.
-  std::vector<std::string> phase_labels;  ///< The scenario's phases (may be empty).
-  record::Metadata recording_metadata;    ///< `# key: value` lines of the CSV download.
+  std::vector<double> angles_deg;       ///< Actuator angles. Unit: [deg].
+  std::vector<std::string> mode_names;  ///< a0, a1, b1, ... as the transform names them.
+  /// The master's phases (may be empty; the live analyzer sets them from the master's telemetry
+  /// with SetPhaseLabels()).
+  std::vector<std::string> phase_labels;
+  record::Metadata recording_metadata;  ///< `# key: value` lines of the CSV download.
 };
 
 /// One node as the analyzer last saw it.
@@ -92,6 +94,9 @@ class Dashboard {
   /// history) to the history, unless a download holds it now. The live analyzer calls this once
   /// per wakeup (every 10 ms), so that the download is never more than that behind.
   void FlushPending();
+  /// The labels of the master's phase indices, as its telemetry names them: for the page's
+  /// layout and the CSV download's phase column.
+  void SetPhaseLabels(const std::vector<std::string>& labels);
 
   /// The page's address, with the token where one is needed.
   std::string url() const;

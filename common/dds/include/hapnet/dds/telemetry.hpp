@@ -13,6 +13,7 @@
 #include <atomic>
 #include <cstdint>
 #include <functional>
+#include <memory>
 #include <string>
 #include <thread>
 #include <vector>
@@ -26,7 +27,7 @@ namespace hapnet::dds {
 
 /// Settings of a node's telemetry path (YAML `telemetry:`).
 struct TelemetryOptions {
-  bool enabled = true;    ///< Publish the telemetry topic.
+  bool enabled = true;  ///< Publish the telemetry topic.
   /// Cycles per batch, as time: one write per period. 40 ms: at 10 kHz a batch a tenth as
   /// costly to receive per cycle as one of 10 ms, and a live view at 25 Hz. Unit: [s].
   double batch_s = 0.04;
@@ -60,13 +61,24 @@ dds_qos_t* CreateTelemetryQos(Endpoint endpoint, int depth, double max_blocking_
 /// The topic name (before the prefix) of @p side's telemetry: "master_telemetry".
 std::string TelemetryTopic(control::Side side);
 
+/// Longest phase label a batch carries (the IDL's string<31>). Unit: [characters].
+constexpr int kMaxPhaseLabelChars = 31;
+
+/// What is wrong with @p labels as a batch's phase labels ("" if nothing): more than
+/// hapnet::msg::MAX_PHASES of them, or a label that is empty, longer than kMaxPhaseLabelChars or
+/// has a character other than a letter, a digit, '_' or '-' (a recording's CSV cell).
+std::string PhaseLabelsProblem(const std::vector<std::string>& labels);
+
 /// A node's telemetry publisher (link::TelemetrySink).
 class TelemetryPublisher final : public link::TelemetrySink {
  public:
   /// @param rate_hz the loop rate ([Hz]), to size the batches, ring and history.
-  /// @throws DdsError or std::invalid_argument during set-up.
+  /// @param phase_labels the labels of the phase indices the records carry (the node's
+  ///   scenario; empty without one), sent in every batch.
+  /// @throws DdsError or std::invalid_argument (naming the problem) during set-up.
   TelemetryPublisher(const Participant& participant, control::Side side, int axes, double rate_hz,
-                     const TelemetryOptions& options);
+                     const TelemetryOptions& options,
+                     const std::vector<std::string>& phase_labels = {});
   ~TelemetryPublisher() override;
   TelemetryPublisher(const TelemetryPublisher&) = delete;
   TelemetryPublisher& operator=(const TelemetryPublisher&) = delete;
@@ -91,7 +103,8 @@ class TelemetryPublisher final : public link::TelemetrySink {
   link::SpscRing<link::CycleRecord> ring_;
   std::vector<hapnet_msg_TelemetryRecord> records_;
   std::vector<double> values_;
-  hapnet_msg_TelemetryBatch batch_{};  // its sequences point into records_ and values_
+  std::unique_ptr<char[][kMaxPhaseLabelChars + 1]> labels_;
+  hapnet_msg_TelemetryBatch batch_{};  // its sequences point into records_, values_, labels_
   bool pending_ = false;               // writer thread: batch_ holds records not yet written
   std::uint64_t batch_sequence_ = 0;
   std::atomic<std::uint32_t> session_{0};
@@ -113,6 +126,9 @@ struct TelemetryBatchInfo {
   std::uint64_t batch_sequence = 0;
   std::uint64_t dropped_records = 0;  ///< Cycles the sender's queue had dropped so far.
   int records = 0;
+  /// The labels of the records' phase indices (NUL-terminated), valid during the callback.
+  const char (*phase_labels)[kMaxPhaseLabelChars + 1] = nullptr;
+  int phase_label_count = 0;
 };
 
 /// The analyzer's reader of one side's telemetry: reliable, KEEP_ALL up to @p depth batches.

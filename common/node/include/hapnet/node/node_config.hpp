@@ -35,6 +35,9 @@ struct NodeConfig {
   /// Master with a simulated hand: stop when the scenario's intent ends.
   bool stop_at_scenario_end = true;
   std::vector<double> angles_deg;  ///< Actuator angles. Unit: [deg].
+  /// Labels of the drives' phase indices (the simulated scenario's phases; none for real
+  /// drives), sent with the telemetry so that the analyzer needs no scenario file for them.
+  std::vector<std::string> phase_labels;
   control::ControlConfig control;
   WatchdogConfig watchdog;
   RealtimeConfig realtime;
@@ -72,6 +75,8 @@ struct NodeConfig {
 struct DriveDefaults {
   std::vector<double> angles_deg;  ///< Unit: [deg].
   control::ControlConfig control;  ///< Gains (Table 1 by default).
+  /// Labels of the phase indices the drives report (DriveInterface::ScenarioPhase), in order.
+  std::vector<std::string> phase_labels;
 };
 
 /// Defaults of `backend: sim` from its scenario file (absolute path). @throws on a bad file.
