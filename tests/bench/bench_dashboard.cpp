@@ -18,20 +18,34 @@ hapnet::dashboard::Layout Layout() {
   return l;
 }
 
-void BM_FeedPairAndNode(benchmark::State& state) {
-  hapnet::dashboard::DashboardOptions o;
-  o.port = 0;
-  hapnet::dashboard::Dashboard dash(o, Layout());
+// A pair of the paper's layout and its modes.
+void SamplePair(hapnet::record::RecordingRow& row, hapnet::analysis::PairModes& pm) {
   const std::vector<double> angles{-100, 25, 70, 110, 150};
-  hapnet::modal::ModalAnalyzer an(hapnet::modal::DfsTransform::FromDegrees(angles));
-  hapnet::record::RecordingRow row;
-  row.master_position_m = hapnet::AxisVector::Constant(5, 0.01);
-  row.slave_position_m = row.master_position_m;
+  const hapnet::modal::ModalAnalyzer an(hapnet::modal::DfsTransform::FromDegrees(angles));
+  row.master_position_m = hapnet::AxisVector::LinSpaced(5, 0.011, 0.019);
+  row.slave_position_m = row.master_position_m * 0.999;
   row.master_force_N = hapnet::AxisVector::LinSpaced(5, 0.1, 0.5);
   row.slave_force_N = -row.master_force_N;
-  hapnet::analysis::PairModes pm;
   an.Analyze(row.master_position_m, row.master_force_N, pm.master);
   an.Analyze(row.slave_position_m, row.slave_force_N, pm.slave);
+}
+
+// A dashboard on any free port, and a pair to feed it.
+struct Setup {
+  Setup() : dash(Options(), Layout()) { SamplePair(row, pm); }
+  static hapnet::dashboard::DashboardOptions Options() {
+    hapnet::dashboard::DashboardOptions o;
+    o.port = 0;
+    return o;
+  }
+  hapnet::dashboard::Dashboard dash;
+  hapnet::record::RecordingRow row;
+  hapnet::analysis::PairModes pm;
+};
+
+void BM_FeedPairAndNode(benchmark::State& state) {
+  Setup b;
+  auto& [dash, row, pm] = b;
   hapnet::dashboard::NodeView node;
   node.coupling_state = 2;
   const std::string label = "grasp";
@@ -51,19 +65,8 @@ BENCHMARK(BM_FeedPairAndNode);
 // One event: a node's state change goes into the event list (full: 200 events, after many
 // changes) and builds a frame at once.
 void BM_Event(benchmark::State& state) {
-  hapnet::dashboard::DashboardOptions o;
-  o.port = 0;
-  hapnet::dashboard::Dashboard dash(o, Layout());
-  const std::vector<double> angles{-100, 25, 70, 110, 150};
-  hapnet::modal::ModalAnalyzer an(hapnet::modal::DfsTransform::FromDegrees(angles));
-  hapnet::record::RecordingRow row;
-  row.master_position_m = hapnet::AxisVector::LinSpaced(5, 0.011, 0.019);
-  row.slave_position_m = row.master_position_m * 0.999;
-  row.master_force_N = hapnet::AxisVector::LinSpaced(5, 0.1, 0.5);
-  row.slave_force_N = -row.master_force_N;
-  hapnet::analysis::PairModes pm;
-  an.Analyze(row.master_position_m, row.master_force_N, pm.master);
-  an.Analyze(row.slave_position_m, row.slave_force_N, pm.slave);
+  Setup b;
+  auto& [dash, row, pm] = b;
   const double extras[hapnet::record::kPairExtraColumns] = {1, 1, 1e-5, 1.0, 1.0};
   dash.FeedPair(row, "grasp", pm, extras);
   hapnet::dashboard::NodeView node;
