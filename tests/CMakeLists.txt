@@ -76,6 +76,7 @@ target_compile_definitions(test_security PRIVATE
   HAPNET_TEST_CREDENTIALS="${HAPNET_TEST_CREDENTIALS}")
 hapnet_test(test_dds DEPS hapnet::dds LABELS unit)
 hapnet_test(test_telemetry DEPS hapnet::dds LABELS unit)
+hapnet_test(test_live DEPS hapnet::live hapnet::record LABELS unit)
 hapnet_test(test_deadband DEPS hapnet::control LABELS unit)
 hapnet_test(test_modal_control DEPS hapnet::control hapnet_alloc_counter LABELS unit)
 hapnet_test(test_modal_paper DEPS hapnet::sim hapnet::analysis LABELS physics)

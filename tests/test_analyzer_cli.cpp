@@ -124,8 +124,7 @@ TEST(AnalyzerCli, UsageErrors) {
   const RunResult s = RunCommand(std::string(HAPNET_SIM) + " -s /nonexistent.yaml -o /tmp/x.csv");
   EXPECT_GT(s.exit_code, 0) << s.output;
   EXPECT_LT(s.exit_code, 128) << s.output;
-  EXPECT_NE(s.output.find("File does not exist: /nonexistent.yaml"), std::string::npos)
-      << s.output;
+  EXPECT_NE(s.output.find("File does not exist: /nonexistent.yaml"), std::string::npos) << s.output;
 }
 
 TEST(SimCli, BadScenarioIsRefusedNamingFileAndKey) {
@@ -176,4 +175,33 @@ TEST(AnalyzerCli, LiveConfigErrors) {
   r = RunCommand(kAnalyzer + " live -c " + g);
   EXPECT_EQ(r.exit_code, 2) << r.output;
   EXPECT_NE(r.output.find("give 'angles_deg' or a 'scenario'"), std::string::npos) << r.output;
+}
+
+// The outputs open with the master's first batch (its phase labels decide the columns): an
+// unwritable path is refused at start-up all the same, and a run that saw no master leaves
+// the header, without a phase column.
+TEST(AnalyzerCli, LiveOutputsAreCheckedAtStartAndOpenWithTheMaster) {
+  hapnet::test::TempDir dir;
+  const std::string dds = std::string(HAPNET_SCENARIO_DIR) + "/../dds/cyclonedds-loopback.xml";
+  const std::string f = dir.Write("a.yaml",
+                                  "angles_deg: [-100, 25, 70, 110, 150]\ndds: {domain: 211, "
+                                  "topic_prefix: clitest_nomaster_, config_file: " +
+                                      dds + "}\n");
+  RunResult r = RunCommand(kAnalyzer + " live -q -c " + f +
+                           " --recording /nonexistent/dir/r.csv --duration 0.3");
+  EXPECT_EQ(r.exit_code, 2) << r.output;
+  EXPECT_NE(r.output.find("/nonexistent/dir/r.csv: cannot create"), std::string::npos) << r.output;
+  const std::string rec = dir.Path("r.csv");
+  r = RunCommand(kAnalyzer + " live -q -c " + f + " --recording " + rec + " --duration 0.3");
+  EXPECT_EQ(r.exit_code, 3) << r.output;  // no rows
+  std::ifstream in(rec);
+  std::string line, header;
+  while (std::getline(in, line)) {
+    if (!line.empty() && line[0] != '#') {
+      header = line;
+      break;
+    }
+  }
+  EXPECT_EQ(header.rfind("t,m_x1,", 0), 0u) << header;
+  EXPECT_EQ(header.find(",phase"), std::string::npos) << header;
 }

@@ -1,6 +1,7 @@
 #include "hapnet/analysis/live.hpp"
 
 #include <time.h>
+#include <unistd.h>
 
 #include <chrono>
 #include <cmath>
@@ -27,7 +28,8 @@ struct Cycle {
   std::int64_t t_ns;
   std::int64_t last_round_trip_ns;
   std::uint8_t phase;
-  bool transmitted;  // its sample went to the peer (control::kStatusTransmitted)
+  bool transmitted;         // its sample went to the peer (control::kStatusTransmitted)
+  std::uint16_t label_set;  // master: the labels of its phase index (RunLive's label_sets)
   double position_m[kMaxAxes];
   double force_N[kMaxAxes];
 };
@@ -101,6 +103,16 @@ std::int64_t RealtimeNow() {
   return static_cast<std::int64_t>(t.tv_sec) * 1000000000LL + t.tv_nsec;
 }
 
+// Throws record::RecordingError if @p path cannot be written, and leaves no file behind that
+// was not there (a run stopped before the master's first batch writes no output).
+void CheckCanCreate(const std::string& path) {
+  const bool existed = access(path.c_str(), F_OK) == 0;
+  if (existed ? access(path.c_str(), W_OK) != 0 : !std::ofstream(path, std::ios::app)) {
+    throw record::RecordingError(path + ": cannot create the file");
+  }
+  if (!existed) std::remove(path.c_str());
+}
+
 // Cycles of one side waiting for their partner: at most 10 s of them at 10 kHz.
 constexpr std::size_t kMaxPendingCycles = 100000;
 
@@ -130,18 +142,20 @@ LiveStats RunLive(const LiveOptions& o, const std::atomic<bool>& stop, PhaseSumm
                        std::vector<dds_entity_t>{modes_writer.get()}, "analyzer");
   }
   // The phase labels come with the master's telemetry; the outputs, whose columns depend on
-  // whether there are any, are opened with its first batch. Their files are checked now.
-  std::vector<std::string> labels;
-  bool labels_known = false;
+  // whether there are any, are opened with its first batch. Whether they can be written is
+  // checked now.
   for (const std::string* path : {&o.recording, &o.modes}) {
-    if (!path->empty() && !std::ofstream(*path)) {
-      throw record::RecordingError(*path + ": cannot create the file");
-    }
+    if (!path->empty()) CheckCanCreate(*path);
   }
+  // Every set of labels the master's sessions have brought (a new master process may run
+  // another scenario): each master cycle keeps the index of the set its batch came with.
+  std::vector<std::vector<std::string>> label_sets(1);
+  std::uint16_t label_set = 0;
+  bool labels_known = false;
   std::optional<record::RecordingWriter> rec;
   std::optional<ModesCsvWriter> modes;
   const auto open_outputs = [&] {
-    const bool with_phase = !labels.empty();
+    const bool with_phase = !label_sets[label_set].empty();
     if (!o.recording.empty() && !rec) {
       rec.emplace(o.recording,
                   record::Metadata{{"angles_deg", record::JoinNumbers(o.angles_deg)},
@@ -205,6 +219,7 @@ LiveStats RunLive(const LiveOptions& o, const std::atomic<bool>& stop, PhaseSumm
     }
     analyzer.Analyze(row, pm);
     // Before the master's scenario starts (waiting for and ramping in the coupling).
+    const std::vector<std::string>& labels = label_sets[m.label_set];
     const std::string& label = m.phase < labels.size() ? labels[m.phase]
                                : !labels.empty()       ? kCoupling
                                                        : kNoPhase;
@@ -256,18 +271,25 @@ LiveStats RunLive(const LiveOptions& o, const std::atomic<bool>& stop, PhaseSumm
     }
   };
 
-  // The master's phase labels, from its batches: kept as long as they stay the same (a new
-  // master session may bring others; the outputs keep the columns they were opened with).
+  // The master's phase labels, from its batches, looked at once a batch. The outputs keep the
+  // columns they were opened with (a phase column or not).
+  std::uint32_t labels_session = 0;
   std::uint64_t labels_batch = 0;
   const auto take_labels = [&](const dds::TelemetryBatchInfo& b) {
-    if (labels_known && b.batch_sequence == labels_batch) return;  // once a batch
+    if (labels_known && b.session_id == labels_session && b.batch_sequence == labels_batch) return;
+    labels_session = b.session_id;
     labels_batch = b.batch_sequence;
-    bool same = labels_known && static_cast<int>(labels.size()) == b.phase_label_count;
-    for (int i = 0; same && i < b.phase_label_count; ++i) same = labels[i] == b.phase_labels[i];
+    const std::vector<std::string>& now = label_sets[label_set];
+    bool same = labels_known && static_cast<int>(now.size()) == b.phase_label_count;
+    for (int i = 0; same && i < b.phase_label_count; ++i) same = now[i] == b.phase_labels[i];
     if (same) return;
-    labels.assign(b.phase_labels, b.phase_labels + b.phase_label_count);
+    if (labels_known && label_sets.size() < 65535) {
+      label_sets.emplace_back();
+      label_set = static_cast<std::uint16_t>(label_sets.size() - 1);
+    }
+    label_sets[label_set].assign(b.phase_labels, b.phase_labels + b.phase_label_count);
     labels_known = true;
-    if (dash) dash->SetPhaseLabels(labels);
+    if (dash) dash->SetPhaseLabels(label_sets[label_set]);
     open_outputs();
   };
 
@@ -307,6 +329,7 @@ LiveStats RunLive(const LiveOptions& o, const std::atomic<bool>& stop, PhaseSumm
       c.last_round_trip_ns = r.last_round_trip_ns;
       c.phase = r.phase;
       c.transmitted = (r.status & control::kStatusTransmitted) != 0;
+      c.label_set = label_set;
       std::memcpy(c.position_m, r.position_m, sizeof c.position_m);
       std::memcpy(c.force_N, r.force_N, sizeof c.force_N);
     });

@@ -77,8 +77,9 @@ char* FormatG10(char* out, double value) noexcept {
   const double a = std::fabs(value);
   // Whole numbers below 10^10 (sequences, flags, zero) print as integers under %.10g.
   if (a < 1e10 && value == static_cast<double>(static_cast<std::int64_t>(value))) {
+    char* const end = out + 32;
     if (value == 0.0 && std::signbit(value)) *out++ = '-';
-    return std::to_chars(out, out + 32, static_cast<std::int64_t>(value)).ptr;
+    return std::to_chars(out, end, static_cast<std::int64_t>(value)).ptr;
   }
   // The fast path covers what recordings hold: finite, nonzero, 1e-13 <= |x| < 1e15 (so that
   // the scale 10^(9-e) is an exact double).

@@ -20,8 +20,8 @@
            A kernel that holds packets (the NFQUEUE delay of the tests) charges them to this
            buffer, and a full one blocks the loop's write. Capped by net.core.wmem_max. -->
       <SocketSendBufferSize max="4MB"/>
-      <!-- The reliable telemetry of both nodes comes in here: a 10 ms batch of every cycle from
-           each, 100 batches a second (about 2.2 KB a batch at 1 kHz and N = 5, 22 KB at 10 kHz,
+      <!-- The reliable telemetry of both nodes comes in here: a 40 ms batch of every cycle from
+           each, 25 batches a second (about 9 KB a batch at 1 kHz and N = 5, 90 KB at 10 kHz,
            in fragments of 1344 B), and a node whose link was down retransmits up to its 3 s of
            history in a burst. A full buffer drops fragments, whose repair costs a round of
            NACKs each. The default 1 MB is 0.2 s at 10 kHz: at least 4 MB, or the analyzer stops

@@ -115,7 +115,7 @@ hapnet::dashboard::Layout DashLayout(const hapnet::analysis::PairAnalyzer& an) {
 }
 
 // Everything RunLive does per pair, with @p what: 1 the recording (a file under /tmp), 2 the
-// summary, 4 the dashboard (no browser; a frame at the default 50 Hz).
+// summary, 4 the dashboard (no browser; a frame at the default 25 Hz).
 void BM_AnalyzerPair(benchmark::State& state) {
   const int what = static_cast<int>(state.range(0));
   const auto rows = Rows();

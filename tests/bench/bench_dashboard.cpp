@@ -1,5 +1,5 @@
 // What the dashboard costs the analyzer's thread per pair (FeedPair) and per node sample
-// (FeedNode), with a frame built at the default 50 Hz; no browser connected.
+// (FeedNode), with a frame built at the default 25 Hz; no browser connected.
 #include <benchmark/benchmark.h>
 
 #include <vector>

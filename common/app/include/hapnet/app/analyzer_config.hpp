@@ -1,7 +1,8 @@
 #pragma once
 /// @file
 /// The analyzer's YAML (`hapnet-analyzer live -c`): DDS, the angles (or a scenario to take them
-/// and the phase labels from), floors, outputs, pairing and the dashboard. It sits with the
+/// from; the phase labels come with the master's telemetry), floors, outputs, pairing and the
+/// dashboard. It sits with the
 /// programs' mains because a scenario file is the simulation's format; the live analysis itself
 /// (analysis/live.hpp) needs neither the simulation nor the nodes.
 

@@ -148,10 +148,11 @@ void AppendRow(std::string& out, const RecordingRow& row, int axes, const std::s
 
 /// Writes @p value as printf's "%.10g" (ten significant digits, trailing zeros dropped), the
 /// same characters as std::to_chars(general, 10), into @p out (at least 32 bytes).
-/// @return one past the last character. Values outside 1e-13 <= |x| < 1e15, zero, non-finite
-/// values and those too close to a rounding tie to decide in double arithmetic are left to
-/// std::to_chars; the rest take a path about twice as fast (on a recording's values). No
-/// equation of the paper. Never throws.
+/// @return one past the last character (it may write further, within the 32 bytes). Whole
+/// numbers below 10^10 (zero too) are written as integers; values outside 1e-13 <= |x| < 1e15,
+/// non-finite values and those too close to a rounding tie to decide in double arithmetic are
+/// left to std::to_chars; the rest take a path about three times as fast (on a recording's
+/// values). No equation of the paper. Never throws.
 char* FormatG10(char* out, double value) noexcept;
 
 /// Appends @p value to @p out with 10 significant digits (%g style); NaN as `nan`. No equation
