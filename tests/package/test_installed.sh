@@ -37,7 +37,11 @@ cmake -S "$src/tests/package/consumer" -B "$work/consumer" -DCMAKE_PREFIX_PATH="
   >"$work/consumer-configure.log" 2>&1 || { cat "$work/consumer-configure.log"; exit 1; }
 cmake --build "$work/consumer" >"$work/consumer-build.log" 2>&1 \
   || { cat "$work/consumer-build.log"; exit 1; }
-"$work/consumer/consumer"
+# From an empty folder, which it must leave empty (its recording goes to a temporary folder).
+mkdir "$work/consumer-cwd"
+(cd "$work/consumer-cwd" && "$work/consumer/consumer")
+left=$(ls -A "$work/consumer-cwd")
+[ -z "$left" ] || { echo "the consumer left files in its working directory: $left"; exit 1; }
 
 echo "== the installed tools, with $src and $build out of reach"
 cat >"$work/run.sh" <<RUN

@@ -6,7 +6,10 @@
 // - hapnet::latency: the nearest-rank summary of known values.
 // Prints the results and exits 0 when they are right.
 #include <cmath>
+#include <unistd.h>
+
 #include <cstdio>
+#include <filesystem>
 #include <fstream>
 #include <string>
 #include <vector>
@@ -52,7 +55,12 @@ bool Control() {
 }
 
 bool Analysis(const std::vector<double>& angles) {
-  const std::string path = "consumer-recording.csv";
+  // In a folder of its own under the system's temporary directory, removed afterwards: never
+  // into the working directory (a source tree).
+  const std::filesystem::path dir = std::filesystem::temp_directory_path() /
+                                    ("hapnet-consumer-" + std::to_string(getpid()));
+  std::filesystem::create_directories(dir);
+  const std::string path = (dir / "recording.csv").string();
   {
     std::ofstream out(path);
     out << "# angles_deg: -100,25,70,110,150\nt";
@@ -74,6 +82,7 @@ bool Analysis(const std::vector<double>& angles) {
   hapnet::analysis::OfflineOptions o;
   o.input = path;
   const hapnet::analysis::OfflineResult r = hapnet::analysis::RunOffline(o);
+  std::filesystem::remove_all(dir);
   std::printf("analysis: %ld rows, N = %d, %s\n", r.rows, r.axes,
               r.mode_names.empty() ? "-" : r.mode_names[1].c_str());
   return r.rows == 3 && r.axes == 5 && r.mode_names.size() == 5 && r.mode_names[1] == "a1";
