@@ -64,7 +64,8 @@ add_library(hapnet_live STATIC analysis/live.cpp)
 add_library(hapnet::live ALIAS hapnet_live)
 target_link_libraries(hapnet_live PUBLIC hapnet::analysis hapnet::dds hapnet::rt hapnet::dashboard
                       PRIVATE hapnet_warnings)
-# The analyzer's YAML (it reads scenario files for the angles and phase labels).
+# The analyzer's YAML (it may read a scenario file for the angles; the phase labels come with
+# the master's telemetry).
 add_library(hapnet_analyzer_app STATIC app/analyzer_config.cpp)
 add_library(hapnet::analyzer_app ALIAS hapnet_analyzer_app)
 target_include_directories(hapnet_analyzer_app PUBLIC
