@@ -82,10 +82,14 @@ def per_mode_tracking(summary_path):
 
 
 def loop_end_ns(st, duration_s):
-    """When the loop of a node stopped by --duration duration_s ended, in CLOCK_MONOTONIC ns
-    (one clock for all processes on this host): its origin, from any listed event (the cycle's
-    monotonic_ns less its wakeup latency and its node time t_s), plus duration_s. None without
-    events (a node that never saw its peer)."""
+    """When the loop of a node ended, in CLOCK_MONOTONIC ns (one clock for all processes on this
+    host): its statistics' last_cycle_end_monotonic_ns (the loop stops at its --duration, at
+    its scenario's end or on a signal, whichever comes first). For statistics without it, the
+    loop's origin, from any listed event (the cycle's monotonic_ns less its wakeup latency and
+    its node time t_s), plus duration_s. None without either (a node that never saw its
+    peer)."""
+    if st.get("last_cycle_end_monotonic_ns"):
+        return st["last_cycle_end_monotonic_ns"]
     for e in st.get("events", []):
         try:
             return (e["monotonic_ns"] - e["wake_latency_ms"] * 1e6 - e["t_s"] * 1e9 +

@@ -858,6 +858,14 @@ TEST(BilateralNode, ADeadbandNodeSendsItsKeepalivesOnly) {
   EXPECT_NE(json.find("\"deadband\": \"axes, predict\""), std::string::npos) << json;
   // 1000 cycles at 1 kHz: one second of the node's time.
   EXPECT_NE(json.find("\"samples_sent_per_s\": 200.0"), std::string::npos) << json;
+  // When the loop stopped, for a peer's "after this node stopped" (CLOCK_MONOTONIC, the last
+  // cycle's end: within this test's run).
+  const std::int64_t end_ns = node.stats().last_cycle_end_monotonic_ns;
+  EXPECT_GT(end_ns, 0);
+  EXPECT_LE(end_ns, MonotonicNs());
+  EXPECT_NE(json.find("\"last_cycle_end_monotonic_ns\": " + std::to_string(end_ns)),
+            std::string::npos)
+      << json;
   c.standalone = true;
   try {
     BilateralNode latency(c, make_drive(), std::make_unique<LinkEnd>(wire.slave()));

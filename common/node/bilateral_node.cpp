@@ -221,7 +221,7 @@ bool BilateralNode::Impl::Cycle(double t_s, std::int64_t wake_latency_ns,
     telemetry_sink->Offer(record_out);
   }
   const std::int64_t end = MonotonicNs();
-  telemetry.OnCycleEnd(end - start, end - now, overruns, inbox);
+  telemetry.OnCycleEnd(end - start, end - now, end, overruns, inbox);
 
   if (config.duration_s > 0 && t_s >= config.duration_s) return false;
   return !(config.stop_at_scenario_end && drive->ScenarioFinished(t_s));

@@ -104,9 +104,11 @@ void Telemetry::OnCycle(const control::CycleResult& r, double t_s, double peer_a
   live_state_.store(static_cast<int>(sup.state), std::memory_order_relaxed);
 }
 
-void Telemetry::OnCycleEnd(std::int64_t cycle_ns, std::int64_t publish_ns, std::uint64_t overruns,
+void Telemetry::OnCycleEnd(std::int64_t cycle_ns, std::int64_t publish_ns,
+                           std::int64_t end_monotonic_ns, std::uint64_t overruns,
                            const link::PeerInbox& inbox) noexcept {
   ++stats_.cycles;
+  stats_.last_cycle_end_monotonic_ns = end_monotonic_ns;
   stats_.overruns = overruns;
   stats_.compute_time.Add(cycle_ns - publish_ns);
   stats_.publish_time.Add(publish_ns);
@@ -195,6 +197,7 @@ std::string Telemetry::Json(CouplingState final_state, SafeReason final_reason,
                   {"security_messages", security_messages},
                   {"refused_participants", s.refused_participants},
                   {"first_safe_monotonic_ns", s.first_safe_monotonic_ns},
+                  {"last_cycle_end_monotonic_ns", s.last_cycle_end_monotonic_ns},
                   {"first_safe_reason", control::SafeReasonName(s.first_safe_reason)},
                   {"events_not_listed", events_not_listed_},
                   {"events", events},

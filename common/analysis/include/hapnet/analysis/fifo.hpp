@@ -21,10 +21,13 @@ class FixedFifo {
  public:
   /// Up to @p capacity elements. @throws std::bad_alloc.
   explicit FixedFifo(std::size_t capacity) : size_(capacity + 1), items_(new T[capacity + 1]) {}
+  /// Whether it holds no element.
   bool empty() const noexcept { return head_ == tail_; }
+  /// Elements held.
   std::size_t size() const noexcept {
     return head_ >= tail_ ? head_ - tail_ : head_ + size_ - tail_;
   }
+  /// Most elements it holds.
   std::size_t capacity() const noexcept { return size_ - 1; }
   /// The oldest element; the FIFO must not be empty.
   const T& front() const noexcept { return items_[tail_]; }

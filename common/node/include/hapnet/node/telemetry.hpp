@@ -78,6 +78,9 @@ struct NodeStats {
   double max_coupled_force_step_N = 0.0;  ///< The same while coupled, for comparison.
   std::uint64_t events_dropped = 0;
   std::int64_t first_safe_monotonic_ns = 0;  ///< CLOCK_MONOTONIC of the first safe entry.
+  /// CLOCK_MONOTONIC at the end of the last cycle: when the loop stopped (by its duration, the
+  /// scenario's end or a signal), for a peer's "after this node stopped". Unit: [ns].
+  std::int64_t last_cycle_end_monotonic_ns = 0;
   /// Largest distance of any axis from where it was at the first cycle. Unit: [m].
   double max_excursion_m = 0.0;
   /// Participants seen on the domain that never matched this node's topics (security on).
@@ -114,10 +117,10 @@ class Telemetry {
   /// [s], as in control::PeerView).
   void OnCycle(const control::CycleResult& r, double t_s, double peer_age_s, double since_arrival_s,
                bool have_peer, std::int64_t wake_latency_ns, std::int64_t cycle_start_ns) noexcept;
-  /// Loop thread: the cycle's timing after its publish: the whole cycle and the publish alone.
-  /// Unit: [ns].
-  void OnCycleEnd(std::int64_t cycle_ns, std::int64_t publish_ns, std::uint64_t overruns,
-                  const link::PeerInbox& inbox) noexcept;
+  /// Loop thread: the cycle's timing after its publish: the whole cycle and the publish alone,
+  /// and the cycle's end (CLOCK_MONOTONIC, @p end_monotonic_ns). Unit: [ns].
+  void OnCycleEnd(std::int64_t cycle_ns, std::int64_t publish_ns, std::int64_t end_monotonic_ns,
+                  std::uint64_t overruns, const link::PeerInbox& inbox) noexcept;
 
   /// Caller's thread: pops queued events into the event log; @p log is called for each.
   template <class F>
