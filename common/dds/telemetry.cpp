@@ -5,9 +5,11 @@
 
 #include <algorithm>
 #include <cctype>
+#include <chrono>
 #include <cmath>
 #include <cstring>
 #include <memory>
+#include <mutex>
 #include <stdexcept>
 
 namespace hapnet::dds {
@@ -140,10 +142,7 @@ TelemetryPublisher::TelemetryPublisher(const Participant& participant, control::
   thread_ = std::thread([this] { Run(); });
 }
 
-TelemetryPublisher::~TelemetryPublisher() {
-  closing_.store(true);
-  if (thread_.joinable()) thread_.join();
-}
+TelemetryPublisher::~TelemetryPublisher() { StopThread(); }
 
 void TelemetryPublisher::SetSession(std::uint32_t session_id) noexcept {
   session_.store(session_id, std::memory_order_release);
@@ -224,8 +223,12 @@ void TelemetryPublisher::Run() noexcept {
     next += period_ns_;
     const std::int64_t now = MonotonicNow();
     if (next < now - period_ns_) next = now;  // after a long stall: no burst of empty wakeups
-    timespec ts{static_cast<time_t>(next / 1'000'000'000), static_cast<long>(next % 1'000'000'000)};
-    clock_nanosleep(CLOCK_MONOTONIC, TIMER_ABSTIME, &ts, nullptr);
+    {
+      // Until the next period, or at once when the node closes (not a batch period later).
+      std::unique_lock<std::mutex> lock(wake_mu_);
+      wake_.wait_until(lock, std::chrono::steady_clock::time_point(std::chrono::nanoseconds(next)),
+                       [this] { return closing_.load(std::memory_order_relaxed); });
+    }
     // A backlog (after the readers held the writer up) goes out in full batches.
     while (!closing_.load(std::memory_order_relaxed) && WriteOne() &&
            ring_.size() >= static_cast<std::size_t>(per_batch_)) {
@@ -233,9 +236,17 @@ void TelemetryPublisher::Run() noexcept {
   }
 }
 
-bool TelemetryPublisher::Flush(double timeout_s) noexcept {
-  closing_.store(true);
+void TelemetryPublisher::StopThread() noexcept {
+  {
+    std::lock_guard<std::mutex> lock(wake_mu_);
+    closing_.store(true);
+  }
+  wake_.notify_all();
   if (thread_.joinable()) thread_.join();
+}
+
+bool TelemetryPublisher::Flush(double timeout_s) noexcept {
+  StopThread();
   const std::int64_t deadline = MonotonicNow() + static_cast<std::int64_t>(timeout_s * 1e9);
   while ((pending_ || ring_.Front() != nullptr) && MonotonicNow() < deadline) {
     (void)WriteOne();

@@ -11,9 +11,11 @@
 /// the loop: the ring fills instead, and only a ring that is full drops records, counted.
 
 #include <atomic>
+#include <condition_variable>
 #include <cstdint>
 #include <functional>
 #include <memory>
+#include <mutex>
 #include <string>
 #include <thread>
 #include <vector>
@@ -92,6 +94,7 @@ class TelemetryPublisher final : public link::TelemetrySink {
 
  private:
   void Run() noexcept;
+  void StopThread() noexcept;
   // Packs queued records into the batch (if none is pending) and writes it. @return true if a
   // batch went out; false if the queue was empty or the write must be retried.
   bool WriteOne() noexcept;
@@ -109,6 +112,8 @@ class TelemetryPublisher final : public link::TelemetrySink {
   std::uint64_t batch_sequence_ = 0;
   std::atomic<std::uint32_t> session_{0};
   std::atomic<bool> closing_{false};
+  std::mutex wake_mu_;  // the writer thread's sleep, cut short by StopThread()
+  std::condition_variable wake_;
   // Loop thread.
   std::atomic<std::uint64_t> offered_{0}, dropped_{0};
   std::atomic<std::size_t> high_water_{0};
