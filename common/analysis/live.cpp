@@ -46,10 +46,12 @@ struct SideTrack {
   std::uint64_t lost = 0, received = 0, batches = 0, dropped = 0;
   std::uint64_t dropped_before = 0;  // what earlier sessions' nodes dropped
   std::uint64_t last_batch = 0;
+  bool new_batch = false;  // the last Offer() began a batch
   std::int64_t newest_t_ns = 0;
 
   // @return false for a cycle already seen (a repeated batch of this session).
   bool Offer(const dds::TelemetryBatchInfo& b, const link::CycleRecord& r) {
+    new_batch = false;
     if (!started || b.session_id != session) {
       if (started) dropped_before += dropped;
       started = true;
@@ -60,6 +62,7 @@ struct SideTrack {
     }
     if (b.batch_sequence != last_batch) {
       last_batch = b.batch_sequence;
+      new_batch = true;
       ++batches;
       dropped = b.dropped_records;
     }
@@ -271,14 +274,9 @@ LiveStats RunLive(const LiveOptions& o, const std::atomic<bool>& stop, PhaseSumm
     }
   };
 
-  // The master's phase labels, from its batches, looked at once a batch. The outputs keep the
-  // columns they were opened with (a phase column or not).
-  std::uint32_t labels_session = 0;
-  std::uint64_t labels_batch = 0;
+  // The master's phase labels, from each of its batches. The outputs keep the columns they were
+  // opened with (a phase column or not).
   const auto take_labels = [&](const dds::TelemetryBatchInfo& b) {
-    if (labels_known && b.session_id == labels_session && b.batch_sequence == labels_batch) return;
-    labels_session = b.session_id;
-    labels_batch = b.batch_sequence;
     const std::vector<std::string>& now = label_sets[label_set];
     bool same = labels_known && static_cast<int>(now.size()) == b.phase_label_count;
     for (int i = 0; same && i < b.phase_label_count; ++i) same = now[i] == b.phase_labels[i];
@@ -309,8 +307,9 @@ LiveStats RunLive(const LiveOptions& o, const std::atomic<bool>& stop, PhaseSumm
       dash->FeedNode(is_master ? 0 : 1, v);
     };
     const int k = reader.Take([&](const dds::TelemetryBatchInfo& b, const link::CycleRecord& r) {
-      if (is_master) take_labels(b);
-      if (!track.Offer(b, r)) return;
+      const bool fresh = track.Offer(b, r);
+      if (is_master && track.new_batch) take_labels(b);
+      if (!fresh) return;
       // A change of state is fed at once (the page lists it as an event); the rest once a batch.
       if (dash && in_batch > 0 && r.coupling_state != last.coupling_state) {
         feed_node(last, in_batch);

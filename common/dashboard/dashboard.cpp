@@ -603,7 +603,7 @@ void Dashboard::FeedPair(const record::RecordingRow& row, const std::string& lab
   m.AddTracking(label, pm);
   m.have_pair = true;
   m.last_row = row;
-  if (m.last_label != label) m.last_label = label;
+  m.last_label = label;
   m.last_modes = pm;
   std::copy(extras, extras + record::kPairExtraColumns, m.last_extras.begin());
   // Pairs come in bursts of a batch, frames at update_hz: the clock is read every few pairs

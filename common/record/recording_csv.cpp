@@ -145,13 +145,20 @@ char* FormatG10(char* out, double value) noexcept {
   return p;
 }
 
+namespace {
+
+// A recording's cell for @p value: FormatG10, or `nan`. @p out has room for 32 bytes.
+char* FormatCell(char* out, double value) noexcept {
+  if (!std::isnan(value)) return FormatG10(out, value);
+  std::memcpy(out, "nan", 3);
+  return out + 3;
+}
+
+}  // namespace
+
 void AppendNumber(std::string& out, double value) {
-  if (std::isnan(value)) {
-    out += "nan";
-    return;
-  }
   char buf[32];
-  out.append(buf, static_cast<std::size_t>(FormatG10(buf, value) - buf));
+  out.append(buf, static_cast<std::size_t>(FormatCell(buf, value) - buf));
 }
 
 bool RecordingReader::ReadLine(std::string_view& line) {
@@ -380,12 +387,7 @@ class RowText {
   ~RowText() { Flush(); }
   void Number(double value) {
     if (end_ - p_ < 40) Flush();
-    if (std::isnan(value)) {
-      std::memcpy(p_, "nan", 3);
-      p_ += 3;
-    } else {
-      p_ = FormatG10(p_, value);
-    }
+    p_ = FormatCell(p_, value);
   }
   void Char(char c) {
     if (p_ == end_) Flush();
